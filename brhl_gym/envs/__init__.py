@@ -1,0 +1,5 @@
+"""Gymnasium environments of brhl-gym."""
+
+from brhl_gym.envs.track import BRHLTrackEnv
+
+__all__ = ["BRHLTrackEnv"]

@@ -1,0 +1,394 @@
+"""``BRHL/Track-v0``: master-slave gait tracking by the biped robot with heterogeneous legs."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pybullet as pb
+
+from brhl_gym.coordination import REFERENCE_MODES, SlaveReference
+from brhl_gym.errors import ActionError, ArgumentError, TrialOverError, expect
+from brhl_gym.gait import GaitReference
+from brhl_gym.master import MasterController, MasterGains
+from brhl_gym.noise import (
+    Disturbance,
+    DisturbanceStreams,
+    InitialStateError,
+    ParameterMismatch,
+    SensorNoise,
+    TorqueNoise,
+)
+from brhl_gym.robot.fourbar import icr as fourbar_icr
+from brhl_gym.robot.params import JOINTS, BRHLParams
+from brhl_gym.sim import BRHLSim
+from brhl_gym.trial import TrialRecorder
+
+ACTUATION_MODES = ("bionic", "all")
+"""Allowed values of the ``actuated`` argument."""
+PREVIEW_STEPS = (2, 5, 10)
+"""Steps ahead at which the observation previews the bionic reference."""
+RESET_OPTIONS = ("new_experiment",)
+"""Keys allowed in ``reset(options=...)``."""
+RMS_GRID = 0.02
+"""The paper's sampling interval (s): the grid on which E_RMS is computed."""
+MAX_JOINT_SPEED = 100.0
+"""A joint faster than this (rad/s) is a physics blow-up."""
+MAX_LOOP_ERROR = 0.010
+"""A four-bar loop opened wider than this (m) is a broken constraint."""
+
+
+class BRHLTrackEnv(gym.Env):
+    r"""Gait tracking by the biped robot with heterogeneous legs (BRHL) on a test rig.
+
+    ## Description
+
+    The robot of "Biped robot control strategy and open-closed-loop iterative learning control" (Fig. 1
+    and Eq. 1), simulated in PyBullet: a crotch fixed to the world (the rig), an artificial leg (hip,
+    single-axis knee, ankle) and a bionic prosthetic leg (hip, four-bar polycentric knee closed by a
+    point-to-point constraint, ankle), all in the sagittal plane; the legs swing freely without ground
+    contact. Master-slave coordination: a built-in master controller (computed torque from the nominal
+    model plus PD, :mod:`brhl_gym.master`) makes the artificial leg track the planned gait
+    theta*(t); the agent drives the bionic leg, whose reference is the artificial leg's measured
+    trajectory half a cycle earlier: theta_b(t + dT) -> theta_a(t) -> theta*(t).
+
+    One episode is one trial of iterative learning control: one gait period (``period``, 0.8 s) of
+    ``period / control_dt`` steps (160). ``reset(seed=s)`` starts a new experiment at iteration 1;
+    every further ``reset()`` is the next iteration, from the same initial state.
+
+    ## Action Space
+
+    ``Box(-1, 1, (3,), float32)``: normalized torques, multiplied by the bionic leg's torque limits.
+    With ``actuated="all"``, ``Box(-1, 1, (6,), float32)`` and the master controller is off.
+
+    | index | joint | limit (N m) |
+    |-------|-------|-------------|
+    | 0 | bionic hip | 150 |
+    | 1 | bionic knee: torque T2 on the four-bar's anterior bar | 100 |
+    | 2 | bionic ankle | 30 |
+    | 3 | artificial hip (``actuated="all"`` only) | 250 |
+    | 4 | artificial knee (``actuated="all"`` only) | 100 |
+    | 5 | artificial ankle (``actuated="all"`` only) | 30 |
+
+    Out-of-range actions are clipped to [-1, 1] and counted in ``info["action_clipped"]``; a NaN or
+    infinite action, or one of the wrong shape, raises :class:`~brhl_gym.errors.ActionError`.
+
+    ## Observation Space
+
+    ``Box(-inf, inf, (32,), float32)``. Angles are flexion / dorsiflexion positive; the bionic knee is
+    the relative thigh-to-shank angle of the four-bar. Measured angles carry the sensor noise, if any.
+
+    | index | observation | unit |
+    |-------|-------------|------|
+    | 0-2 | bionic hip, knee, ankle angle (measured) | rad |
+    | 3-5 | bionic hip, knee, ankle velocity | rad/s |
+    | 6-8 | bionic reference angles now | rad |
+    | 9-11 | bionic reference velocities now | rad/s |
+    | 12-14 | bionic reference angles 2 steps ahead | rad |
+    | 15-17 | bionic reference angles 5 steps ahead | rad |
+    | 18-20 | bionic reference angles 10 steps ahead | rad |
+    | 21-23 | artificial hip, knee, ankle angle (measured) | rad |
+    | 24-26 | artificial hip, knee, ankle velocity | rad/s |
+    | 27-29 | planned gait theta*(t), hip, knee, ankle | rad |
+    | 30-31 | gait phase: sin, cos of 2 pi t / period | 1 |
+
+    ## Rewards
+
+    ``reward = reward_tracking + reward_effort``, both in ``info``:
+
+    - ``reward_tracking = -tracking_weight * sum(e**2)``, e the bionic leg's true tracking error (rad)
+      after the step;
+    - ``reward_effort = -effort_weight * sum(a**2)``, a the clipped action.
+
+    ## Starting State
+
+    The artificial leg at theta*(0) and the bionic leg at its reference theta*(-dT), both at the
+    reference velocities, plus the initial-state error of an
+    :class:`~brhl_gym.noise.InitialStateError` disturbance, if any.
+
+    ## Episode End
+
+    Truncation after ``period / control_dt`` steps by Gymnasium's ``TimeLimit`` (registered
+    ``max_episode_steps``); stepping past it raises :class:`~brhl_gym.errors.TrialOverError`.
+    Termination on a physics blow-up: a non-finite state, a joint faster than 100 rad/s, or the
+    four-bar's loop opened by more than 10 mm; ``info["termination_reason"]`` says which.
+
+    ## Info
+
+    Every step: ``iteration``, ``time`` (s), ``tracking_error`` (3, rad), ``reference`` (3, rad),
+    ``master_error`` (3, rad: artificial leg against theta*), ``torque`` (6, N m, as applied, artificial
+    then bionic), ``knee_angle`` (rad), ``icr`` (2, m, x anterior and z proximal in the thigh frame from
+    the knee centre), ``loop_error`` (m), ``d_icr`` (m) and ``damper_force`` (N) = T2 / d_icr, the
+    equivalent MR-damper force, ``action_clipped`` (count), ``reward_tracking``, ``reward_effort``. The
+    last step adds ``trial``: the whole trial's arrays and ``rms_deg``, the bionic knee's RMS error in
+    degrees on the 0.02 s grid (the paper's E_RMS), see :class:`~brhl_gym.trial.TrialRecorder`.
+
+    ## Arguments
+
+    | argument | default | meaning |
+    |----------|---------|---------|
+    | ``gait`` | ``"winter"`` | ``"winter"`` or a path to a gait CSV (see :mod:`brhl_gym.gait`) |
+    | ``period`` | 0.8 | trial length T (s), a multiple of ``control_dt`` and of 0.02 s |
+    | ``control_dt`` | 0.005 | control period (s) |
+    | ``physics_dt`` | 0.001 | physics step (s), at most 1 ms, dividing ``control_dt`` |
+    | ``delay`` | ``period / 2`` | master-slave delay dT (s), a multiple of ``control_dt`` |
+    | ``reference`` | ``"master"`` | ``"master"``: artificial leg's measured trajectory delayed; ``"planned"``: theta* |
+    | ``actuated`` | ``"bionic"`` | ``"bionic"`` (3 actions) or ``"all"`` (6 actions, no master) |
+    | ``disturbances`` | ``()`` | :mod:`brhl_gym.noise` disturbances |
+    | ``tracking_weight`` | 10.0 | weight of the squared tracking error (1/rad^2) |
+    | ``effort_weight`` | 0.01 | weight of the squared normalized action |
+    | ``params`` | ``BRHLParams()`` | the nominal robot |
+    | ``master_gains`` | ``MasterGains()`` | the master controller's error dynamics |
+    | ``solver_iterations`` | 200 | PyBullet constraint-solver iterations per physics step |
+    | ``render_mode`` | ``None`` | ``"rgb_array"`` (headless) or ``"human"`` (PyBullet GUI) |
+
+    ## Version History
+
+    - v0: first release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        *,
+        gait: str = "winter",
+        period: float = 0.8,
+        control_dt: float = 0.005,
+        physics_dt: float = 0.001,
+        delay: float | None = None,
+        reference: str = "master",
+        actuated: str = "bionic",
+        disturbances: tuple[Disturbance, ...] | list[Disturbance] = (),
+        tracking_weight: float = 10.0,
+        effort_weight: float = 0.01,
+        params: BRHLParams | None = None,
+        master_gains: MasterGains | None = None,
+        solver_iterations: int = 200,
+        render_mode: str | None = None,
+    ) -> None:
+        _positive("period", period, "s")
+        _positive("control_dt", control_dt, "s")
+        _positive("physics_dt", physics_dt, "s")
+        self.n_steps = _ratio("period", period, control_dt, "control_dt")
+        _ratio("period", period, RMS_GRID, "the 0.02 s E_RMS grid")
+        self._grid_every = _ratio("0.02 s E_RMS grid", RMS_GRID, control_dt, "control_dt")
+        expect(physics_dt <= 0.001 + 1e-12, "physics_dt", physics_dt, "at most 0.001 s")
+        substeps = _ratio("control_dt", control_dt, physics_dt, "physics_dt")
+        delay = 0.5 * period if delay is None else delay
+        expect(isinstance(delay, int | float) and 0 <= delay < period, "delay", delay,
+               f"a time in s in [0, period = {period})")
+        delay_steps = _ratio("delay", delay, control_dt, "control_dt") if delay > 0 else 0
+        expect(reference in REFERENCE_MODES, "reference", reference, f"one of {REFERENCE_MODES}")
+        expect(actuated in ACTUATION_MODES, "actuated", actuated, f"one of {ACTUATION_MODES}")
+        expect(render_mode is None or render_mode in self.metadata["render_modes"], "render_mode", render_mode,
+               f"None or one of {self.metadata['render_modes']}")
+        for name, w in (("tracking_weight", tracking_weight), ("effort_weight", effort_weight)):
+            expect(isinstance(w, int | float) and math.isfinite(w) and w >= 0, name, w, "a finite weight >= 0")
+        expect(isinstance(solver_iterations, int) and solver_iterations >= 1, "solver_iterations",
+               solver_iterations, "a positive integer")
+        disturbances = tuple(disturbances)
+        for d in disturbances:
+            expect(isinstance(d, Disturbance), "disturbances", d, "a sequence of brhl_gym.noise.Disturbance")
+        self.params = params if params is not None else BRHLParams()
+        expect(isinstance(self.params, BRHLParams), "params", params, "a BRHLParams or None")
+
+        self.period, self.control_dt, self.delay = float(period), float(control_dt), float(delay)
+        self.reference_mode, self.actuated = reference, actuated
+        self.tracking_weight, self.effort_weight = float(tracking_weight), float(effort_weight)
+        self.render_mode = render_mode
+        self.disturbances = tuple(d for d in disturbances if d.active)
+        self.gait = GaitReference.from_name_or_path(gait, period)
+        self.master = MasterController(self.params.artificial, master_gains)
+        self.slave = SlaveReference(self.gait, control_dt, self.n_steps, delay_steps, reference,
+                                    max(PREVIEW_STEPS))
+        t = np.arange(self.n_steps + 1) * control_dt
+        self._planned = self.gait.sample(t)  # angles, velocities, accelerations at every step (n_steps + 1, 3)
+        self._phase = np.stack([np.sin(2 * np.pi * t / period), np.cos(2 * np.pi * t / period)], axis=1)
+        self._bionic_limits = np.asarray(self.params.bionic.torque_limits, dtype=float)
+        self._artificial_limits = np.asarray(self.params.artificial.torque_limits, dtype=float)
+
+        n_act = 3 if actuated == "bionic" else 6
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (32,), np.float32)
+
+        self.sim = BRHLSim(self.params, physics_dt=physics_dt, substeps=substeps,
+                           solver_iterations=solver_iterations, gui=render_mode == "human")
+        self._plant = self.params
+        self._streams: DisturbanceStreams | None = None
+        self.iteration = 0
+        self._n = self.n_steps  # no trial under way until reset()
+        self._recorder = TrialRecorder(self.n_steps, self._grid_every, n_act)
+
+    # -- Gymnasium API --------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start the next iteration, or a new experiment at iteration 1 when ``seed`` is given."""
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
+            raise ArgumentError(f"options has unknown keys {unknown}; allowed keys are {list(RESET_OPTIONS)}")
+        if seed is not None or self._streams is None or options.get("new_experiment", False):
+            root = int(self.np_random.integers(0, 2**63 - 1))
+            self._streams = DisturbanceStreams(self.disturbances, root)
+            self.iteration = 0
+        self.iteration += 1
+        self._draw_disturbances()
+
+        q0 = np.concatenate([self._planned[0][0], self.slave.q[0]]) + self._initial_error
+        qd0 = np.concatenate([self._planned[1][0], self.slave.qd[0]])
+        self.sim.reset_state(q0, qd0)
+        self.slave.begin_trial()
+        self._n = 0
+        self._state = self.sim.read()
+        self._q_meas = self._state.q + self._sensor[0]
+        self.slave.record_master(0, self._q_meas[:3], self._state.qd[:3])
+        self._recorder.begin(self.iteration)
+        return self._get_obs(), {"iteration": self.iteration}
+
+    def step(self, action):
+        """Apply one control step; see the class docstring for what comes back."""
+        n = self._n
+        if n >= self.n_steps:
+            raise TrialOverError(f"the trial's {self.n_steps} steps are done (or it terminated); call reset()")
+        a = self._check_action(action)
+        clipped = np.clip(a, -1.0, 1.0)
+        n_clipped = int(np.count_nonzero(clipped != a))
+        if self.actuated == "bionic":
+            pq, pqd, pqdd = self._planned[0][n], self._planned[1][n], self._planned[2][n]
+            tau_a = self.master.torque(self._q_meas[:3], self._state.qd[:3], pq, pqd, pqdd)
+            tau_b = clipped * self._bionic_limits
+        else:
+            tau_b = clipped[:3] * self._bionic_limits
+            tau_a = clipped[3:] * self._artificial_limits
+        tau_b = tau_b + self._torque_noise[n]
+        torque = np.concatenate([tau_a, tau_b])
+        self.sim.step(torque)
+        self._n = n = n + 1
+        self._state = state = self.sim.read()
+        self._q_meas = state.q + self._sensor[n]
+        self.slave.record_master(n, self._q_meas[:3], state.qd[:3])
+
+        ref = self.slave.q[n]
+        error = ref - state.q[3:]
+        reward_tracking = -self.tracking_weight * float(error @ error)
+        reward_effort = -self.effort_weight * float(clipped @ clipped)
+        d_icr = self._damper_lever(state.icr)
+        info = {
+            "iteration": self.iteration,
+            "time": n * self.control_dt,
+            "tracking_error": error,
+            "reference": ref.copy(),
+            "master_error": self._planned[0][n] - state.q[:3],
+            "torque": torque,
+            "knee_angle": float(state.q[4]),
+            "icr": state.icr,
+            "loop_error": state.loop_error,
+            "d_icr": d_icr,
+            "damper_force": float(tau_b[1] / d_icr),
+            "action_clipped": n_clipped,
+            "reward_tracking": reward_tracking,
+            "reward_effort": reward_effort,
+        }
+        self._recorder.record(n, state, self._q_meas, ref, self._planned[0][n], torque, clipped, info)
+        reason = self._blow_up(state)
+        terminated = reason is not None
+        if terminated:
+            info["termination_reason"] = reason
+            self._n = self.n_steps
+        if terminated or n == self.n_steps:
+            info["trial"] = self._recorder.finish(n, reason)
+        return self._get_obs(), reward_tracking + reward_effort, terminated, False, info
+
+    def render(self):
+        """An RGB image (H, W, 3) uint8 of the rig seen from the side (``"rgb_array"``); nothing for ``"human"``."""
+        if self.render_mode != "rgb_array":
+            return None
+        cid = self.sim.client
+        view = pb.computeViewMatrix(cameraEyePosition=(0.9, 1.6, 0.8), cameraTargetPosition=(0.0, 0.0, 0.55),
+                                    cameraUpVector=(0, 0, 1), physicsClientId=cid)
+        proj = pb.computeProjectionMatrixFOV(fov=45, aspect=4 / 3, nearVal=0.05, farVal=5.0, physicsClientId=cid)
+        _, _, rgba, _, _ = pb.getCameraImage(320, 240, viewMatrix=view, projectionMatrix=proj,
+                                             renderer=pb.ER_TINY_RENDERER, physicsClientId=cid)
+        return np.asarray(rgba, dtype=np.uint8).reshape(240, 320, 4)[:, :, :3]
+
+    def close(self):
+        """Disconnect the PyBullet client."""
+        if getattr(self, "sim", None) is not None:
+            self.sim.close()
+
+    # -- hooks ------------------------------------------------------------------------------------------
+    def _get_obs(self) -> np.ndarray:
+        n, s, q = self._n, self._state, self._q_meas
+        ref = self.slave
+        return np.concatenate([
+            q[3:], s.qd[3:], ref.q[n], ref.qd[n], ref.q[n + PREVIEW_STEPS[0]], ref.q[n + PREVIEW_STEPS[1]],
+            ref.q[n + PREVIEW_STEPS[2]], q[:3], s.qd[:3], self._planned[0][n], self._phase[n],
+        ]).astype(np.float32)
+
+    def _check_action(self, action) -> np.ndarray:
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ActionError(f"action must be an array of {self.action_space.shape[0]} numbers; got {action!r}") \
+                from exc
+        if a.shape != self.action_space.shape:
+            raise ActionError(f"action must have shape {self.action_space.shape}; got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ActionError(f"action must be finite; got {a.tolist()} (NaN or infinite values)")
+        return a
+
+    def _draw_disturbances(self) -> None:
+        """This iteration's realizations: torque noise, sensor noise, initial error, plant parameters."""
+        n = self.n_steps
+        self._torque_noise = np.zeros((n, 3))
+        self._sensor = np.zeros((n + 1, 6))
+        self._initial_error = np.zeros(6)
+        plant = self.params
+        for d, value in self._streams.next_iteration(n):
+            if isinstance(d, TorqueNoise):
+                self._torque_noise = self._torque_noise + value
+            elif isinstance(d, SensorNoise):
+                self._sensor = self._sensor + value
+            elif isinstance(d, InitialStateError):
+                self._initial_error = self._initial_error + value
+            elif isinstance(d, ParameterMismatch):
+                plant = ParameterMismatch.apply(plant, value)
+            else:
+                raise ArgumentError(f"disturbances: unsupported kind {type(d).__name__}")
+        if plant != self._plant:
+            self.sim.reload(plant)
+            self._plant = plant
+
+    def _damper_lever(self, icr: np.ndarray) -> float:
+        """D_icr (m): the ICR's distance from the damper's piston axis (thigh frame), see LegParams."""
+        (x1, z1), (x2, z2) = self.params.bionic.damper_axis
+        dx, dz = x2 - x1, z2 - z1
+        return abs(dx * (icr[1] - z1) - dz * (icr[0] - x1)) / math.hypot(dx, dz)
+
+    def _blow_up(self, state) -> str | None:
+        if not (np.all(np.isfinite(state.q)) and np.all(np.isfinite(state.qd))):
+            return "non-finite state"
+        if np.max(np.abs(state.qd)) > MAX_JOINT_SPEED:
+            return f"joint speed above {MAX_JOINT_SPEED} rad/s"
+        if not state.loop_error <= MAX_LOOP_ERROR:
+            return f"four-bar loop opened by {state.loop_error * 1e3:.1f} mm (> {MAX_LOOP_ERROR * 1e3:.0f} mm)"
+        return None
+
+
+def _positive(name: str, value: float, unit: str) -> None:
+    expect(isinstance(value, int | float) and math.isfinite(value) and value > 0, name, value,
+           f"a positive number of {unit}")
+
+
+def _ratio(name: str, value: float, step: float, step_name: str) -> int:
+    """``value / step`` as an integer, or an error saying that ``name`` must be a multiple of ``step``."""
+    k = round(value / step)
+    expect(k >= 1 and abs(k * step - value) <= 1e-9 * max(1.0, value), name, value,
+           f"a positive multiple of {step_name} ({step:g} s)")
+    return int(k)
+
+
+__all__ = ["BRHLTrackEnv", "JOINTS", "fourbar_icr"]

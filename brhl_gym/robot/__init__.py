@@ -1,0 +1,1 @@
+"""The BRHL robot: leg parameters, the four-bar knee, URDF generation and the nominal dynamics."""

@@ -1,0 +1,204 @@
+"""The BRHL in PyBullet: one physics client per instance, stepping and state reads.
+
+Every PyBullet call names its ``physicsClientId``, so any number of simulators live in one process.
+The bionic knee's four-bar is loaded as a tree and closed here with a point-to-point constraint at the
+posterior bar's distal pivot D; its closure error is read back every control step.
+
+Three facts the code depends on (measured on this model): a constraint's frame positions are relative
+to each link's centre-of-mass frame; link indices follow the URDF tree depth-first, so joints are found
+by name; and a ``TORQUE_CONTROL`` command lasts for one ``stepSimulation`` only, so it is sent before
+every substep.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+
+from brhl_gym.errors import expect
+from brhl_gym.robot import fourbar
+from brhl_gym.robot.params import BRHLParams
+from brhl_gym.robot.urdf import PREFIX, build_urdf
+
+ACTUATED = ("a_hip", "a_knee", "a_ankle", "b_hip", "b_knee_anterior", "b_ankle")
+"""Actuated joints in action order: artificial hip, knee, ankle; bionic hip, four-bar drive (T2), ankle."""
+PASSIVE = ("b_knee_coupler", "b_knee_posterior")
+"""Unactuated joints of the four-bar."""
+
+
+@dataclass(frozen=True)
+class SimState:
+    """What one read of the simulator gives, in leg coordinates (flexion/dorsiflexion positive).
+
+    Attributes:
+        q: joint angles (6,) rad: artificial hip, knee, ankle, bionic hip, knee, ankle. The bionic knee is
+            the relative thigh-to-shank angle computed from the link poses.
+        qd: joint velocities (6,) rad/s, in the same order.
+        icr: the four-bar's instant centre of rotation (x anterior, z along the thigh) in m, in the thigh
+            frame with origin at the knee centre.
+        loop_error: distance between the two halves of the closing pivot D (m).
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    icr: np.ndarray
+    loop_error: float
+
+
+def _pitch(quaternion: tuple[float, float, float, float]) -> float:
+    """Rotation about world +y (rad) of an orientation that turns about y only."""
+    return 2.0 * math.atan2(quaternion[1], quaternion[3])
+
+
+def line_intersection(p1: np.ndarray, p2: np.ndarray, p3: np.ndarray, p4: np.ndarray) -> np.ndarray:
+    """Intersection of the line through p1, p2 with the line through p3, p4 (2-D); NaN if parallel."""
+    d1, d2 = p2 - p1, p4 - p3
+    den = d1[0] * d2[1] - d1[1] * d2[0]
+    if abs(den) < 1e-12:
+        return np.full(2, np.nan)
+    s = ((p3[0] - p1[0]) * d2[1] - (p3[1] - p1[1]) * d2[0]) / den
+    return p1 + s * d1
+
+
+class BRHLSim:
+    """The robot on its rig in one PyBullet client.
+
+    Args:
+        params: the plant's parameters (what is simulated).
+        physics_dt: physics time step (s).
+        substeps: physics steps per control step.
+        solver_iterations: constraint solver iterations per physics step.
+        gui: open PyBullet's GUI instead of a headless client.
+    """
+
+    def __init__(self, params: BRHLParams, physics_dt: float = 0.001, substeps: int = 5,
+                 solver_iterations: int = 200, gui: bool = False) -> None:
+        expect(physics_dt > 0 and math.isfinite(physics_dt), "physics_dt", physics_dt, "a positive time step in s")
+        expect(isinstance(substeps, int) and substeps >= 1, "substeps", substeps, "a positive integer")
+        self.params = params
+        self.physics_dt = physics_dt
+        self.substeps = substeps
+        self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        self._solver_iterations = solver_iterations
+        self._load(params)
+
+    # -- set-up ---------------------------------------------------------------------------------------
+    def _load(self, params: BRHLParams) -> None:
+        cid = self.client
+        pb.resetSimulation(physicsClientId=cid)
+        pb.setGravity(0.0, 0.0, -9.81, physicsClientId=cid)
+        pb.setTimeStep(self.physics_dt, physicsClientId=cid)
+        pb.setPhysicsEngineParameter(numSolverIterations=self._solver_iterations, deterministicOverlappingPairs=1,
+                                     physicsClientId=cid)
+        fd, path = tempfile.mkstemp(suffix=".urdf", prefix="brhl_")
+        try:
+            with os.fdopen(fd, "w") as f:
+                f.write(build_urdf(params))
+            self.body = pb.loadURDF(path, basePosition=(0.0, 0.0, params.hip_height), useFixedBase=True,
+                                    flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+        finally:
+            os.remove(path)
+        self.params = params
+        n = pb.getNumJoints(self.body, physicsClientId=cid)
+        self.joint = {pb.getJointInfo(self.body, j, physicsClientId=cid)[1].decode(): j for j in range(n)}
+        self.link = {pb.getJointInfo(self.body, j, physicsClientId=cid)[12].decode(): j for j in range(n)}
+        for j in range(-1, n):
+            pb.changeDynamics(self.body, j, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+        pb.setJointMotorControlArray(self.body, list(range(n)), pb.VELOCITY_CONTROL, forces=[0.0] * n,
+                                     physicsClientId=cid)
+        self.actuated = [self.joint[name] for name in ACTUATED]
+        self._read_joints = [self.joint[name] for name in ("a_hip", "a_knee", "a_ankle", "b_hip", "b_ankle")]
+        leg = params.bionic
+        g = leg.fourbar
+        b = PREFIX["bionic"]
+        self._links = [self.link[f"{b}thigh"], self.link[f"{b}anterior_bar"], self.link[f"{b}posterior_bar"],
+                       self.link[f"{b}shank"]]
+        # the closing pivot D as a point of the posterior bar and of the shank, from their COM frames
+        sh = leg.shank
+        bar_d = 0.5 * (np.subtract(g.d, g.b))
+        shank_com = np.array([0.0, -sh.com * sh.length]) - np.asarray(g.c)
+        shank_d = np.subtract(g.d, g.c) - shank_com
+        self._shank_d = np.array([shank_d[0], 0.0, shank_d[1]])
+        self.constraint = pb.createConstraint(
+            self.body, self.link[f"{b}posterior_bar"], self.body, self.link[f"{b}shank"], pb.JOINT_POINT2POINT,
+            (0, 1, 0), (bar_d[0], 0.0, bar_d[1]), tuple(self._shank_d), physicsClientId=cid)
+        pb.changeConstraint(self.constraint, maxForce=1e5, physicsClientId=cid)
+        self._torques = [0.0] * len(self.actuated)
+
+    def reload(self, params: BRHLParams) -> None:
+        """Rebuild the simulation for new plant parameters (used by parameter mismatch)."""
+        self._load(params)
+
+    def close(self) -> None:
+        """Disconnect the client; safe to call twice."""
+        if self.client >= 0:
+            try:
+                pb.disconnect(physicsClientId=self.client)
+            except pb.error:
+                pass
+            self.client = -1
+
+    # -- state ----------------------------------------------------------------------------------------
+    def reset_state(self, q: np.ndarray, qd: np.ndarray) -> None:
+        """Place both legs at angles ``q`` (6,) rad and velocities ``qd`` (6,) rad/s, in leg coordinates.
+
+        The four-bar's three tree joints are set from the knee flexion by the linkage's kinematics, so
+        the loop starts closed.
+        """
+        cid, body = self.client, self.body
+        g = self.params.bionic.fourbar
+        angles = fourbar.joint_angles(g, float(q[4]))
+        rates = fourbar.joint_rates(g, float(q[4]), float(qd[4]))
+        # URDF four-bar joints turn about +y: their angle is minus the counter-clockwise linkage angle
+        values = {
+            "a_hip": (q[0], qd[0]), "a_knee": (q[1], qd[1]), "a_ankle": (q[2], qd[2]),
+            "b_hip": (q[3], qd[3]), "b_ankle": (q[5], qd[5]),
+            "b_knee_anterior": (-angles.anterior, -rates.anterior),
+            "b_knee_coupler": (-angles.shank, -rates.shank),
+            "b_knee_posterior": (-angles.posterior, -rates.posterior),
+        }
+        for name, (angle, rate) in values.items():
+            pb.resetJointState(body, self.joint[name], float(angle), float(rate), physicsClientId=cid)
+
+    def step(self, torques: np.ndarray) -> None:
+        """Apply ``torques`` (6,) N m to the actuated joints, held over ``substeps`` physics steps."""
+        cid, body, joints = self.client, self.body, self.actuated
+        forces = [float(t) for t in torques]
+        for _ in range(self.substeps):
+            pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
+            pb.stepSimulation(physicsClientId=cid)
+
+    def read(self) -> SimState:
+        """Joint angles and velocities, the knee's ICR and the loop-closure error, from PyBullet."""
+        cid, body = self.client, self.body
+        js = pb.getJointStates(body, self._read_joints, physicsClientId=cid)
+        thigh, ant, post, shank = pb.getLinkStates(body, self._links, computeLinkVelocity=1,
+                                                   computeForwardKinematics=1, physicsClientId=cid)
+        pitch_thigh, pitch_shank = _pitch(thigh[5]), _pitch(shank[5])
+        knee = pitch_shank - pitch_thigh
+        knee_rate = shank[7][1] - thigh[7][1]
+        q = np.array([js[0][0], js[1][0], js[2][0], js[3][0], knee, js[4][0]])
+        qd = np.array([js[0][1], js[1][1], js[2][1], js[3][1], knee_rate, js[4][1]])
+        # pivots in the world's x-z plane: A, B are bar frame origins; C is the shank frame origin;
+        # each bar's centre of mass is its midpoint, so its distal pivot is 2 COM - proximal pivot
+        a = np.array([ant[4][0], ant[4][2]])
+        c = np.array([shank[4][0], shank[4][2]])
+        b = np.array([post[4][0], post[4][2]])
+        d_bar = 2.0 * np.array([post[0][0], post[0][2]]) - b
+        s, co = math.sin(pitch_shank), math.cos(pitch_shank)
+        sd = self._shank_d
+        d_shank = np.array([shank[0][0] + co * sd[0] + s * sd[2], shank[0][2] - s * sd[0] + co * sd[2]])
+        loop_error = float(np.hypot(*(d_bar - d_shank)))
+        icr_world = line_intersection(a, c, b, d_bar)
+        # world -> thigh frame with origin at the knee centre (thigh frame turned by pitch_thigh about +y)
+        knee_centre = np.array([thigh[4][0], thigh[4][2]]) + self.params.bionic.thigh.length * np.array(
+            [-math.sin(pitch_thigh), -math.cos(pitch_thigh)])
+        rel = icr_world - knee_centre
+        st, ct = math.sin(pitch_thigh), math.cos(pitch_thigh)
+        icr = np.array([ct * rel[0] - st * rel[1], st * rel[0] + ct * rel[1]])
+        return SimState(q=q, qd=qd, icr=icr, loop_error=loop_error)
