@@ -10,6 +10,7 @@ frequency w and damping ratio zeta of the error dynamics.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,9 +63,14 @@ class MasterController:
         self.chain = PlanarChain.from_leg(leg)
         self.limits = np.asarray(leg.torque_limits, dtype=float)
 
-    def torque(self, q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarray,
-               qdd_ref: np.ndarray) -> np.ndarray:
-        """Joint torques (3,) N m for the measured state (``q``, ``qd``) and the reference at this instant."""
-        g = self.gains
-        v = qdd_ref + g.kd * (qd_ref - qd) + g.kp * (q_ref - q)
-        return np.clip(inverse_dynamics(self.chain, q, qd, v), -self.limits, self.limits)
+    def torque(self, q: np.ndarray, qd: np.ndarray, q_ref: Sequence[float], qd_ref: Sequence[float],
+               qdd_ref: Sequence[float]) -> np.ndarray:
+        """Joint torques (3,) N m for the measured state (``q``, ``qd``) and the reference at this instant.
+
+        The reference may be given as lists of floats (faster) or arrays.
+        """
+        kp, kd = self.gains.kp, self.gains.kd
+        q, qd = q.tolist(), qd.tolist()
+        v = [a + kd * (b - c) + kp * (d - e) for a, b, c, d, e in zip(qdd_ref, qd_ref, qd, q_ref, q, strict=True)]
+        tau = inverse_dynamics(self.chain, q, qd, v)
+        return np.minimum(np.maximum(tau, -self.limits), self.limits)

@@ -55,16 +55,6 @@ def _pitch(quaternion: tuple[float, float, float, float]) -> float:
     return 2.0 * math.atan2(quaternion[1], quaternion[3])
 
 
-def line_intersection(p1: np.ndarray, p2: np.ndarray, p3: np.ndarray, p4: np.ndarray) -> np.ndarray:
-    """Intersection of the line through p1, p2 with the line through p3, p4 (2-D); NaN if parallel."""
-    d1, d2 = p2 - p1, p4 - p3
-    den = d1[0] * d2[1] - d1[1] * d2[0]
-    if abs(den) < 1e-12:
-        return np.full(2, np.nan)
-    s = ((p3[0] - p1[0]) * d2[1] - (p3[1] - p1[1]) * d2[0]) / den
-    return p1 + s * d1
-
-
 class BRHLSim:
     """The robot on its rig in one PyBullet client.
 
@@ -168,37 +158,45 @@ class BRHLSim:
     def step(self, torques: np.ndarray) -> None:
         """Apply ``torques`` (6,) N m to the actuated joints, held over ``substeps`` physics steps."""
         cid, body, joints = self.client, self.body, self.actuated
-        forces = [float(t) for t in torques]
+        forces = np.asarray(torques, dtype=float).tolist()
         for _ in range(self.substeps):
             pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
             pb.stepSimulation(physicsClientId=cid)
 
     def read(self) -> SimState:
-        """Joint angles and velocities, the knee's ICR and the loop-closure error, from PyBullet."""
+        """Joint angles and velocities, the knee's ICR and the loop-closure error, from PyBullet.
+
+        Plain float arithmetic on purpose: this runs every control step and numpy's per-call overhead
+        would cost more than the maths.
+        """
         cid, body = self.client, self.body
         js = pb.getJointStates(body, self._read_joints, physicsClientId=cid)
         thigh, ant, post, shank = pb.getLinkStates(body, self._links, computeLinkVelocity=1,
                                                    computeForwardKinematics=1, physicsClientId=cid)
         pitch_thigh, pitch_shank = _pitch(thigh[5]), _pitch(shank[5])
-        knee = pitch_shank - pitch_thigh
-        knee_rate = shank[7][1] - thigh[7][1]
-        q = np.array([js[0][0], js[1][0], js[2][0], js[3][0], knee, js[4][0]])
-        qd = np.array([js[0][1], js[1][1], js[2][1], js[3][1], knee_rate, js[4][1]])
+        q = np.array([js[0][0], js[1][0], js[2][0], js[3][0], pitch_shank - pitch_thigh, js[4][0]])
+        qd = np.array([js[0][1], js[1][1], js[2][1], js[3][1], shank[7][1] - thigh[7][1], js[4][1]])
         # pivots in the world's x-z plane: A, B are bar frame origins; C is the shank frame origin;
-        # each bar's centre of mass is its midpoint, so its distal pivot is 2 COM - proximal pivot
-        a = np.array([ant[4][0], ant[4][2]])
-        c = np.array([shank[4][0], shank[4][2]])
-        b = np.array([post[4][0], post[4][2]])
-        d_bar = 2.0 * np.array([post[0][0], post[0][2]]) - b
-        s, co = math.sin(pitch_shank), math.cos(pitch_shank)
-        sd = self._shank_d
-        d_shank = np.array([shank[0][0] + co * sd[0] + s * sd[2], shank[0][2] - s * sd[0] + co * sd[2]])
-        loop_error = float(np.hypot(*(d_bar - d_shank)))
-        icr_world = line_intersection(a, c, b, d_bar)
-        # world -> thigh frame with origin at the knee centre (thigh frame turned by pitch_thigh about +y)
-        knee_centre = np.array([thigh[4][0], thigh[4][2]]) + self.params.bionic.thigh.length * np.array(
-            [-math.sin(pitch_thigh), -math.cos(pitch_thigh)])
-        rel = icr_world - knee_centre
+        # each bar's centre of mass is its midpoint, so its distal pivot D is 2 COM - B
+        ax, az = ant[4][0], ant[4][2]
+        cx, cz = shank[4][0], shank[4][2]
+        bx, bz = post[4][0], post[4][2]
+        dx, dz = 2.0 * post[0][0] - bx, 2.0 * post[0][2] - bz
+        sn, co = math.sin(pitch_shank), math.cos(pitch_shank)
+        sdx, sdz = self._shank_d[0], self._shank_d[2]
+        ex = shank[0][0] + co * sdx + sn * sdz - dx
+        ez = shank[0][2] - sn * sdx + co * sdz - dz
+        loop_error = math.hypot(ex, ez)
+        # ICR: lines A-C and B-D; then world -> thigh frame (turned by pitch_thigh about +y, origin at knee)
+        ux, uz, vx, vz = cx - ax, cz - az, dx - bx, dz - bz
+        den = ux * vz - uz * vx
         st, ct = math.sin(pitch_thigh), math.cos(pitch_thigh)
-        icr = np.array([ct * rel[0] - st * rel[1], st * rel[0] + ct * rel[1]])
+        length = self.params.bionic.thigh.length
+        kx, kz = thigh[4][0] - length * st, thigh[4][2] - length * ct
+        if abs(den) < 1e-12:
+            icr = np.full(2, np.nan)
+        else:
+            t = ((bx - ax) * vz - (bz - az) * vx) / den
+            rx, rz = ax + t * ux - kx, az + t * uz - kz
+            icr = np.array([ct * rx - st * rz, st * rx + ct * rz])
         return SimState(q=q, qd=qd, icr=icr, loop_error=loop_error)

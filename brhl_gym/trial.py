@@ -18,62 +18,52 @@ def rms_deg(error_rad: np.ndarray) -> np.ndarray:
 
 
 class TrialRecorder:
-    """Preallocated arrays for one trial of ``n_steps`` steps; index n - 1 holds the state after step n.
+    """One trial's rows, appended step by step and stacked into arrays when the trial ends.
+
+    Row n - 1 holds the state after step n (1-based). Appending references is cheap; the arrays are
+    built once per trial, off the per-step path.
 
     Args:
         n_steps: steps per trial.
         grid_every: control steps per 0.02 s grid interval.
-        n_actions: size of the action.
     """
 
-    def __init__(self, n_steps: int, grid_every: int, n_actions: int) -> None:
-        self.n_steps, self.grid_every, self.n_actions = n_steps, grid_every, n_actions
+    FIELDS = ("q", "q_measured", "qd", "reference", "planned", "torque", "action", "icr", "loop_error",
+              "damper_force")
+    """The per-step arrays, in :meth:`record`'s argument order."""
+
+    def __init__(self, n_steps: int, grid_every: int) -> None:
+        self.n_steps, self.grid_every = n_steps, grid_every
+        self.begin(0)
 
     def begin(self, iteration: int) -> None:
-        """Fresh arrays for a new trial (the previous trial's dict keeps its own)."""
-        n = self.n_steps
+        """Start an empty record of a new trial."""
         self.iteration = iteration
-        self.q = np.zeros((n, 6))
-        self.q_measured = np.zeros((n, 6))
-        self.qd = np.zeros((n, 6))
-        self.reference = np.zeros((n, 3))
-        self.planned = np.zeros((n, 3))
-        self.torque = np.zeros((n, 6))
-        self.action = np.zeros((n, self.n_actions))
-        self.icr = np.zeros((n, 2))
-        self.loop_error = np.zeros(n)
-        self.damper_force = np.zeros(n)
+        self.rows: list[tuple] = []
         self.clipped = 0
 
-    def record(self, n, state, q_measured, reference, planned, torque, action, info) -> None:
-        """Store the state after step ``n`` (1-based) and what produced it."""
-        i = n - 1
-        self.q[i] = state.q
-        self.q_measured[i] = q_measured
-        self.qd[i] = state.qd
-        self.reference[i] = reference
-        self.planned[i] = planned
-        self.torque[i] = torque
-        self.action[i] = action
-        self.icr[i] = state.icr
-        self.loop_error[i] = state.loop_error
-        self.damper_force[i] = info["damper_force"]
-        self.clipped += info["action_clipped"]
+    def record(self, q, q_measured, qd, reference, planned, torque, action, icr, loop_error, damper_force,
+               n_clipped: int) -> None:
+        """Append the state after the next step and what produced it (the arrays are not copied)."""
+        self.rows.append((q, q_measured, qd, reference, planned, torque, action, icr, loop_error, damper_force))
+        self.clipped += n_clipped
 
-    def finish(self, n: int, reason: str | None) -> dict:
-        """The trial's dict after ``n`` recorded steps; ``reason`` is why it ended early, if it did.
+    def finish(self, reason: str | None) -> dict:
+        """The trial's dict; ``reason`` is why it ended early, if it did.
 
         Keys: ``iteration``, ``steps``, ``completed``, ``termination_reason``, the arrays ``q``,
         ``q_measured``, ``qd`` (n, 6: artificial then bionic), ``reference``, ``planned``, ``error``
         (bionic reference - true angle) (n, 3), ``master_error`` (planned - artificial) (n, 3), ``torque``
         (n, 6), ``action`` (n, A), ``icr`` (n, 2), ``loop_error``, ``damper_force`` (n,), ``grid`` (the
-        step indices of the 0.02 s grid), and the scalars ``rms_deg`` (E_RMS, bionic knee),
+        row indices of the 0.02 s grid), and the scalars ``rms_deg`` (E_RMS, bionic knee),
         ``rms_deg_joints`` and ``master_rms_deg_joints`` (dicts by joint), ``max_loop_error`` (m),
         ``actions_clipped``.
         """
-        sl = slice(0, n)
-        error = self.reference[sl] - self.q[sl, 3:]
-        master_error = self.planned[sl] - self.q[sl, :3]
+        n = len(self.rows)
+        arrays = {name: np.array(column) for name, column in zip(self.FIELDS, zip(*self.rows), strict=True)} \
+            if n else {name: np.zeros((0,)) for name in self.FIELDS}
+        error = arrays["reference"] - arrays["q"][:, 3:] if n else np.zeros((0, 3))
+        master_error = arrays["planned"] - arrays["q"][:, :3] if n else np.zeros((0, 3))
         grid = np.arange(self.grid_every - 1, n, self.grid_every)
         bionic = rms_deg(error[grid]) if grid.size else np.full(3, np.nan)
         master = rms_deg(master_error[grid]) if grid.size else np.full(3, np.nan)
@@ -82,15 +72,13 @@ class TrialRecorder:
             "steps": n,
             "completed": reason is None and n == self.n_steps,
             "termination_reason": reason,
-            "q": self.q[sl], "q_measured": self.q_measured[sl], "qd": self.qd[sl],
-            "reference": self.reference[sl], "planned": self.planned[sl],
-            "error": error, "master_error": master_error,
-            "torque": self.torque[sl], "action": self.action[sl],
-            "icr": self.icr[sl], "loop_error": self.loop_error[sl], "damper_force": self.damper_force[sl],
+            **arrays,
+            "error": error,
+            "master_error": master_error,
             "grid": grid,
             "rms_deg": float(bionic[1]),
             "rms_deg_joints": dict(zip(JOINTS, map(float, bionic), strict=True)),
             "master_rms_deg_joints": dict(zip(JOINTS, map(float, master), strict=True)),
-            "max_loop_error": float(np.max(self.loop_error[sl])) if n else 0.0,
+            "max_loop_error": float(np.max(arrays["loop_error"])) if n else 0.0,
             "actions_clipped": self.clipped,
         }

@@ -253,24 +253,29 @@ def test_non_finite_angles_are_rejected() -> None:
 
 
 def test_closing_arc_matches_a_brute_force_scan() -> None:
+    """The analytic closing interval against a scan, for dyads open on one side, the other, both or none."""
     rng = np.random.default_rng(7)
     t = np.arange(-2 * math.pi, 2 * math.pi, 1e-3)
     i0 = int(np.argmin(np.abs(t)))
-    checked = {"bounded": 0, "unbounded": 0}
-    while min(checked.values()) < 20:
+    seen = {"unbounded": 0, "too far": 0, "too near": 0, "both": 0}
+    for _ in range(20000):
+        if min(seen.values()) >= 5:
+            break
         g, v = rng.normal(size=2), rng.normal(size=2)
-        r0, r1 = rng.uniform(0.2, 2.0, size=2)
-        dist = np.hypot(g[0] + np.cos(t) * v[0] - np.sin(t) * v[1], g[1] + np.sin(t) * v[0] + np.cos(t) * v[1])
-        ok = (abs(r0 - r1) < dist) & (dist < r0 + r1)
+        r0, r1 = rng.uniform(0.1, 2.0, size=2)
+        cos, sin = np.cos(t), np.sin(t)
+        dist = np.hypot(g[0] + cos * v[0] - sin * v[1], g[1] + sin * v[0] + cos * v[1])
+        near, far = dist <= abs(r0 - r1), dist >= r0 + r1
+        ok = ~near & ~far
         if not ok[i0]:
             continue
         lo, hi = fb._closing_arc(g, v, abs(r0 - r1), r0 + r1)
+        kind = {(False, False): "unbounded", (False, True): "too far", (True, False): "too near"}
+        seen[kind.get((bool(near.any()), bool(far.any())), "both")] += 1
         bad = np.nonzero(~ok)[0]
         if bad.size == 0:
             assert (lo, hi) == (-math.inf, math.inf)
-            checked["unbounded"] += 1
             continue
-        first_bad_above, first_bad_below = bad[bad > i0], bad[bad < i0]
-        assert hi == pytest.approx(t[first_bad_above[0]], abs=2e-3)
-        assert lo == pytest.approx(t[first_bad_below[-1]], abs=2e-3)
-        checked["bounded"] += 1
+        assert hi == pytest.approx(t[bad[bad > i0][0]], abs=2e-3)
+        assert lo == pytest.approx(t[bad[bad < i0][-1]], abs=2e-3)
+    assert min(seen.values()) >= 5, seen

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import os
+import sys
 from typing import Any
 
 import gymnasium as gym
@@ -38,6 +40,9 @@ MAX_JOINT_SPEED = 100.0
 """A joint faster than this (rad/s) is a physics blow-up."""
 MAX_LOOP_ERROR = 0.010
 """A four-bar loop opened wider than this (m) is a broken constraint."""
+_PI3, _V3 = [math.pi] * 3, [MAX_JOINT_SPEED] * 3
+OBS_BOUNDS = np.array(_PI3 + _V3 + _PI3 + _V3 + _PI3 * 3 + _PI3 + _V3 + _PI3 + [1.0, 1.0], dtype=np.float32)
+"""Symmetric bounds of the observation, see the class docstring."""
 
 
 class BRHLTrackEnv(gym.Env):
@@ -77,22 +82,23 @@ class BRHLTrackEnv(gym.Env):
 
     ## Observation Space
 
-    ``Box(-inf, inf, (32,), float32)``. Angles are flexion / dorsiflexion positive; the bionic knee is
-    the relative thigh-to-shank angle of the four-bar. Measured angles carry the sensor noise, if any.
+    ``Box(low, high, (32,), float32)`` with the bounds below; every value is clipped to its bounds.
+    Angles are flexion / dorsiflexion positive; the bionic knee is the relative thigh-to-shank angle of
+    the four-bar. Measured angles carry the sensor noise, if any.
 
-    | index | observation | unit |
-    |-------|-------------|------|
-    | 0-2 | bionic hip, knee, ankle angle (measured) | rad |
-    | 3-5 | bionic hip, knee, ankle velocity | rad/s |
-    | 6-8 | bionic reference angles now | rad |
-    | 9-11 | bionic reference velocities now | rad/s |
-    | 12-14 | bionic reference angles 2 steps ahead | rad |
-    | 15-17 | bionic reference angles 5 steps ahead | rad |
-    | 18-20 | bionic reference angles 10 steps ahead | rad |
-    | 21-23 | artificial hip, knee, ankle angle (measured) | rad |
-    | 24-26 | artificial hip, knee, ankle velocity | rad/s |
-    | 27-29 | planned gait theta*(t), hip, knee, ankle | rad |
-    | 30-31 | gait phase: sin, cos of 2 pi t / period | 1 |
+    | index | observation | bounds | unit |
+    |-------|-------------|--------|------|
+    | 0-2 | bionic hip, knee, ankle angle (measured) | +-pi | rad |
+    | 3-5 | bionic hip, knee, ankle velocity | +-100 | rad/s |
+    | 6-8 | bionic reference angles now | +-pi | rad |
+    | 9-11 | bionic reference velocities now | +-100 | rad/s |
+    | 12-14 | bionic reference angles 2 steps ahead | +-pi | rad |
+    | 15-17 | bionic reference angles 5 steps ahead | +-pi | rad |
+    | 18-20 | bionic reference angles 10 steps ahead | +-pi | rad |
+    | 21-23 | artificial hip, knee, ankle angle (measured) | +-pi | rad |
+    | 24-26 | artificial hip, knee, ankle velocity | +-100 | rad/s |
+    | 27-29 | planned gait theta*(t), hip, knee, ankle | +-pi | rad |
+    | 30-31 | gait phase: sin, cos of 2 pi t / period | +-1 | 1 |
 
     ## Rewards
 
@@ -189,6 +195,9 @@ class BRHLTrackEnv(gym.Env):
             expect(isinstance(w, int | float) and math.isfinite(w) and w >= 0, name, w, "a finite weight >= 0")
         expect(isinstance(solver_iterations, int) and solver_iterations >= 1, "solver_iterations",
                solver_iterations, "a positive integer")
+        if render_mode == "human" and not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
+            raise ArgumentError("render_mode='human' opens PyBullet's GUI and needs a display, but DISPLAY is not "
+                                "set; use render_mode='rgb_array' on a headless machine")
         disturbances = tuple(disturbances)
         for d in disturbances:
             expect(isinstance(d, Disturbance), "disturbances", d, "a sequence of brhl_gym.noise.Disturbance")
@@ -205,14 +214,15 @@ class BRHLTrackEnv(gym.Env):
         self.slave = SlaveReference(self.gait, control_dt, self.n_steps, delay_steps, reference,
                                     max(PREVIEW_STEPS))
         t = np.arange(self.n_steps + 1) * control_dt
-        self._planned = self.gait.sample(t)  # angles, velocities, accelerations at every step (n_steps + 1, 3)
+        self._planned = self.gait.sample(t)  # angles, velocities, accelerations (n_steps + 1, 3) each
+        self._planned_lists = [tuple(x[n].tolist() for x in self._planned) for n in range(self.n_steps + 1)]
         self._phase = np.stack([np.sin(2 * np.pi * t / period), np.cos(2 * np.pi * t / period)], axis=1)
         self._bionic_limits = np.asarray(self.params.bionic.torque_limits, dtype=float)
         self._artificial_limits = np.asarray(self.params.artificial.torque_limits, dtype=float)
 
         n_act = 3 if actuated == "bionic" else 6
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n_act,), np.float32)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (32,), np.float32)
+        self.observation_space = gym.spaces.Box(-OBS_BOUNDS, OBS_BOUNDS, dtype=np.float32)
 
         self.sim = BRHLSim(self.params, physics_dt=physics_dt, substeps=substeps,
                            solver_iterations=solver_iterations, gui=render_mode == "human")
@@ -220,7 +230,7 @@ class BRHLTrackEnv(gym.Env):
         self._streams: DisturbanceStreams | None = None
         self.iteration = 0
         self._n = self.n_steps  # no trial under way until reset()
-        self._recorder = TrialRecorder(self.n_steps, self._grid_every, n_act)
+        self._recorder = TrialRecorder(self.n_steps, self._grid_every)
 
     # -- Gymnasium API --------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -254,11 +264,10 @@ class BRHLTrackEnv(gym.Env):
         if n >= self.n_steps:
             raise TrialOverError(f"the trial's {self.n_steps} steps are done (or it terminated); call reset()")
         a = self._check_action(action)
-        clipped = np.clip(a, -1.0, 1.0)
+        clipped = np.minimum(np.maximum(a, -1.0), 1.0)
         n_clipped = int(np.count_nonzero(clipped != a))
         if self.actuated == "bionic":
-            pq, pqd, pqdd = self._planned[0][n], self._planned[1][n], self._planned[2][n]
-            tau_a = self.master.torque(self._q_meas[:3], self._state.qd[:3], pq, pqd, pqdd)
+            tau_a = self.master.torque(self._q_meas[:3], self._state.qd[:3], *self._planned_lists[n])
             tau_b = clipped * self._bionic_limits
         else:
             tau_b = clipped[:3] * self._bionic_limits
@@ -271,35 +280,38 @@ class BRHLTrackEnv(gym.Env):
         self._q_meas = state.q + self._sensor[n]
         self.slave.record_master(n, self._q_meas[:3], state.qd[:3])
 
-        ref = self.slave.q[n]
+        ref = self.slave.q[n].copy()
+        planned = self._planned[0][n]
         error = ref - state.q[3:]
         reward_tracking = -self.tracking_weight * float(error @ error)
         reward_effort = -self.effort_weight * float(clipped @ clipped)
         d_icr = self._damper_lever(state.icr)
+        damper_force = float(tau_b[1]) / d_icr
         info = {
             "iteration": self.iteration,
             "time": n * self.control_dt,
             "tracking_error": error,
-            "reference": ref.copy(),
-            "master_error": self._planned[0][n] - state.q[:3],
+            "reference": ref,
+            "master_error": planned - state.q[:3],
             "torque": torque,
             "knee_angle": float(state.q[4]),
             "icr": state.icr,
             "loop_error": state.loop_error,
             "d_icr": d_icr,
-            "damper_force": float(tau_b[1] / d_icr),
+            "damper_force": damper_force,
             "action_clipped": n_clipped,
             "reward_tracking": reward_tracking,
             "reward_effort": reward_effort,
         }
-        self._recorder.record(n, state, self._q_meas, ref, self._planned[0][n], torque, clipped, info)
+        self._recorder.record(state.q, self._q_meas, state.qd, ref, planned, torque, clipped, state.icr,
+                              state.loop_error, damper_force, n_clipped)
         reason = self._blow_up(state)
         terminated = reason is not None
         if terminated:
             info["termination_reason"] = reason
             self._n = self.n_steps
         if terminated or n == self.n_steps:
-            info["trial"] = self._recorder.finish(n, reason)
+            info["trial"] = self._recorder.finish(reason)
         return self._get_obs(), reward_tracking + reward_effort, terminated, False, info
 
     def render(self):
@@ -323,10 +335,11 @@ class BRHLTrackEnv(gym.Env):
     def _get_obs(self) -> np.ndarray:
         n, s, q = self._n, self._state, self._q_meas
         ref = self.slave
-        return np.concatenate([
+        obs = np.concatenate([
             q[3:], s.qd[3:], ref.q[n], ref.qd[n], ref.q[n + PREVIEW_STEPS[0]], ref.q[n + PREVIEW_STEPS[1]],
             ref.q[n + PREVIEW_STEPS[2]], q[:3], s.qd[:3], self._planned[0][n], self._phase[n],
-        ]).astype(np.float32)
+        ])
+        return np.minimum(np.maximum(obs, -OBS_BOUNDS), OBS_BOUNDS).astype(np.float32)
 
     def _check_action(self, action) -> np.ndarray:
         try:
@@ -336,7 +349,7 @@ class BRHLTrackEnv(gym.Env):
                 from exc
         if a.shape != self.action_space.shape:
             raise ActionError(f"action must have shape {self.action_space.shape}; got shape {a.shape}")
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             raise ActionError(f"action must be finite; got {a.tolist()} (NaN or infinite values)")
         return a
 
@@ -366,12 +379,16 @@ class BRHLTrackEnv(gym.Env):
         """D_icr (m): the ICR's distance from the damper's piston axis (thigh frame), see LegParams."""
         (x1, z1), (x2, z2) = self.params.bionic.damper_axis
         dx, dz = x2 - x1, z2 - z1
-        return abs(dx * (icr[1] - z1) - dz * (icr[0] - x1)) / math.hypot(dx, dz)
+        x, z = icr.tolist()
+        return abs(dx * (z - z1) - dz * (x - x1)) / math.hypot(dx, dz)
 
     def _blow_up(self, state) -> str | None:
-        if not (np.all(np.isfinite(state.q)) and np.all(np.isfinite(state.qd))):
+        speed = float(np.abs(state.qd).max())
+        if speed <= MAX_JOINT_SPEED and state.loop_error <= MAX_LOOP_ERROR and math.isfinite(state.q.sum()):
+            return None
+        if not (np.isfinite(state.q).all() and math.isfinite(speed) and math.isfinite(state.loop_error)):
             return "non-finite state"
-        if np.max(np.abs(state.qd)) > MAX_JOINT_SPEED:
+        if speed > MAX_JOINT_SPEED:
             return f"joint speed above {MAX_JOINT_SPEED} rad/s"
         if not state.loop_error <= MAX_LOOP_ERROR:
             return f"four-bar loop opened by {state.loop_error * 1e3:.1f} mm (> {MAX_LOOP_ERROR * 1e3:.0f} mm)"

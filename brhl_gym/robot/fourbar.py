@@ -289,8 +289,9 @@ def flexion_from_anterior_angle(geom: FourBarGeometry, alpha: float) -> float:
 def icr(geom: FourBarGeometry, phi: float) -> np.ndarray:
     """Instant centre of rotation (x, y) of the shank in the thigh frame at flexion ``phi`` (rad), m.
 
-    The intersection of the lines through A, C(phi) and B, D(phi); (nan, nan) when the bars are parallel
-    (|sin| of their angle below 1e-12), i.e. at a toggle, where the ICR is at infinity.
+    The intersection of the lines through A, C(phi) and B, D(phi). If the bars are parallel (|sin| of their
+    angle below 1e-12) the ICR is at infinity and (nan, nan) is returned; that happens only at the ends of
+    :func:`flexion_limits`, so within them it is a guard against rounding.
     """
     a, b, _, _ = geom.points()
     u, w, _ = _bars(geom, phi)

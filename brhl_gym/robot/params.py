@@ -88,7 +88,9 @@ class LegParams:
         damper_axis: the MR damper's mounts (thigh-side, shank-side) in the linkage's thigh frame at
             extension (m, x anterior, z proximal, origin at the knee centre). Its piston axis is the line
             through them; D_icr, the ICR's distance from that line, gives the equivalent damper force
-            F_d = T2 / D_icr (the paper's T2 = F_d D_icr). Used only by the four-bar leg.
+            F_d = T2 / D_icr (the paper's T2 = F_d D_icr). The axis is taken as fixed in the thigh frame;
+            the default, a vertical line 110 mm behind the knee centre, keeps D_icr between about 30 mm
+            (ICR at -5 deg) and 95 mm over the knee's range. Used only by the four-bar leg.
     """
 
     name: str
@@ -102,7 +104,7 @@ class LegParams:
     lateral_offset: float
     fourbar: FourBarGeometry | None = None
     bar_mass: float = 0.0
-    damper_axis: tuple[tuple[float, float], tuple[float, float]] = ((-0.035, 0.20), (-0.030, -0.12))
+    damper_axis: tuple[tuple[float, float], tuple[float, float]] = ((-0.110, 0.25), (-0.110, -0.20))
 
     def __post_init__(self) -> None:
         """Validate the leg."""

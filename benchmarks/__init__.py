@@ -1,0 +1,1 @@
+"""Benchmarks of brhl-gym: scripts that measure and save, not tests."""

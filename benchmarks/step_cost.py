@@ -1,0 +1,100 @@
+"""Cost of ``env.step`` against the raw PyBullet work it wraps, measured as ratios in one run.
+
+Raw work = what one control step asks of PyBullet on the same model and client: the torque command and
+``stepSimulation`` for each substep, then the joint and link state reads, with no Python around them
+beyond the calls. The env is timed unwrapped and through ``gym.make`` (Gymnasium's default wrappers).
+Blocks of trials alternate between the three so that machine noise hits them alike; the ratios are
+medians over blocks. Target (issue 2): unwrapped at most 1.25x the raw cost.
+
+    python -m benchmarks.step_cost [--blocks 15] [--out benchmarks/results/step_cost.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pybullet as pb
+
+import brhl_gym
+
+
+def raw_trial(sim, torques: np.ndarray) -> float:
+    """Seconds for one trial of raw PyBullet calls with the recorded torques (n_steps, 6)."""
+    cid, body, joints, links = sim.client, sim.body, sim.actuated, sim._links
+    reads = sim._read_joints
+    substeps = sim.substeps
+    commands = [list(map(float, row)) for row in torques]
+    start = time.perf_counter()
+    for forces in commands:
+        for _ in range(substeps):
+            pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
+            pb.stepSimulation(physicsClientId=cid)
+        pb.getJointStates(body, reads, physicsClientId=cid)
+        pb.getLinkStates(body, links, computeLinkVelocity=1, computeForwardKinematics=1, physicsClientId=cid)
+    return time.perf_counter() - start
+
+
+def env_trial(env, actions: np.ndarray) -> float:
+    """Seconds for the ``step`` calls of one trial (the reset is not timed)."""
+    env.reset()
+    start = time.perf_counter()
+    for a in actions:
+        env.step(a)
+    return time.perf_counter() - start
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description="env.step cost against raw PyBullet")
+    parser.add_argument("--blocks", type=int, default=15, help="alternating measurement blocks (default 15)")
+    parser.add_argument("--trials", type=int, default=3, help="trials per block and variant (default 3)")
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/step_cost.json"))
+    args = parser.parse_args(argv)
+
+    wrapped = gym.make("BRHL/Track-v0")
+    env = wrapped.unwrapped
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-0.3, 0.3, (env.n_steps, 3)).astype(np.float32)
+    env.reset(seed=0)
+    torques = np.array([env.step(a)[4]["torque"] for a in actions])
+    n = env.n_steps
+    times = {"raw": [], "unwrapped": [], "wrapped": []}
+    for _ in range(args.blocks):
+        for name in times:
+            total = 0.0
+            for _ in range(args.trials):
+                if name == "raw":
+                    env.reset()
+                    total += raw_trial(env.sim, torques)
+                elif name == "unwrapped":
+                    total += env_trial(env, actions)
+                else:
+                    total += env_trial(wrapped, actions)
+            times[name].append(total / (args.trials * n))
+    raw = np.array(times["raw"])
+    result = {
+        "machine": {"cpu": platform.processor() or platform.machine(), "python": platform.python_version(),
+                    "brhl_gym": brhl_gym.__version__, "pybullet": pb.getAPIVersion()},
+        "steps_per_trial": n,
+        "us_per_step": {k: float(np.median(v) * 1e6) for k, v in times.items()},
+        "ratio_unwrapped": float(np.median(np.array(times["unwrapped"]) / raw)),
+        "ratio_wrapped": float(np.median(np.array(times["wrapped"]) / raw)),
+        "target_unwrapped": 1.25,
+    }
+    wrapped.close()
+    print(f"raw PyBullet    {result['us_per_step']['raw']:8.1f} us/step")
+    print(f"env (unwrapped) {result['us_per_step']['unwrapped']:8.1f} us/step  ratio {result['ratio_unwrapped']:.3f}")
+    print(f"env (gym.make)  {result['us_per_step']['wrapped']:8.1f} us/step  ratio {result['ratio_wrapped']:.3f}")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    print(f"saved {args.out}")
+    return result
+
+
+if __name__ == "__main__":
+    main()
