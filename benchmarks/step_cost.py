@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import time
 from pathlib import Path
@@ -22,6 +23,17 @@ import numpy as np
 import pybullet as pb
 
 import brhl_gym
+
+
+def cpu_name() -> str:
+    """The CPU's model name (Linux), else what ``platform`` knows."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 def raw_trial(sim, torques: np.ndarray) -> float:
@@ -78,7 +90,7 @@ def main(argv: list[str] | None = None) -> dict:
             times[name].append(total / (args.trials * n))
     raw = np.array(times["raw"])
     result = {
-        "machine": {"cpu": platform.processor() or platform.machine(), "python": platform.python_version(),
+        "machine": {"cpu": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(),
                     "brhl_gym": brhl_gym.__version__, "pybullet": pb.getAPIVersion()},
         "steps_per_trial": n,
         "us_per_step": {k: float(np.median(v) * 1e6) for k, v in times.items()},

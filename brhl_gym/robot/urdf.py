@@ -141,3 +141,9 @@ def write_urdf(params: BRHLParams, path: str | Path) -> Path:
     path = Path(path)
     path.write_text(build_urdf(params))
     return path
+
+
+if __name__ == "__main__":  # regenerate the shipped nominal URDF: python -m brhl_gym.robot.urdf
+    from brhl_gym.resources import asset_path
+
+    print(write_urdf(BRHLParams(), asset_path("brhl.urdf")))
