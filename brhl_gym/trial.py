@@ -60,10 +60,12 @@ class TrialRecorder:
         ``actions_clipped``.
         """
         n = len(self.rows)
-        arrays = {name: np.array(column) for name, column in zip(self.FIELDS, zip(*self.rows), strict=True)} \
-            if n else {name: np.zeros((0,)) for name in self.FIELDS}
-        error = arrays["reference"] - arrays["q"][:, 3:] if n else np.zeros((0, 3))
-        master_error = arrays["planned"] - arrays["q"][:, :3] if n else np.zeros((0, 3))
+        if n == 0:
+            raise RuntimeError("finish() needs at least one recorded step")
+        arrays = {name: np.array(column) for name, column in zip(self.FIELDS, zip(*self.rows, strict=True),
+                                                                  strict=True)}
+        error = arrays["reference"] - arrays["q"][:, 3:]
+        master_error = arrays["planned"] - arrays["q"][:, :3]
         grid = np.arange(self.grid_every - 1, n, self.grid_every)
         bionic = rms_deg(error[grid]) if grid.size else np.full(3, np.nan)
         master = rms_deg(master_error[grid]) if grid.size else np.full(3, np.nan)
@@ -79,6 +81,6 @@ class TrialRecorder:
             "rms_deg": float(bionic[1]),
             "rms_deg_joints": dict(zip(JOINTS, map(float, bionic), strict=True)),
             "master_rms_deg_joints": dict(zip(JOINTS, map(float, master), strict=True)),
-            "max_loop_error": float(np.max(arrays["loop_error"])) if n else 0.0,
+            "max_loop_error": float(np.max(arrays["loop_error"])),
             "actions_clipped": self.clipped,
         }
