@@ -37,19 +37,19 @@ class SlaveReference:
         self.mode = mode
         self.delay_steps = delay_steps
         t = np.arange(n_steps + preview + 1) * control_dt - delay_steps * control_dt
-        self._planned_q = planned.angles(t)
-        self._planned_qd = planned.velocities(t)
-        self.q = self._planned_q.copy()
-        self.qd = self._planned_qd.copy()
+        self._planned_q = planned.angles(t).tolist()
+        self._planned_qd = planned.velocities(t).tolist()
+        self.begin_trial()
 
     def begin_trial(self) -> None:
         """Forget the previous trial's master measurements."""
-        if self.mode == "master":
-            self.q[:] = self._planned_q
-            self.qd[:] = self._planned_qd
+        self.q: list[list[float]] = list(self._planned_q)
+        """Reference angles (rad) by step: ``q[n]`` is the list of bionic hip, knee, ankle at step n."""
+        self.qd: list[list[float]] = list(self._planned_qd)
+        """Reference velocities (rad/s) by step, like :attr:`q`."""
 
-    def record_master(self, n: int, q: np.ndarray, qd: np.ndarray) -> None:
-        """Store the artificial leg's measured state at step ``n`` as the reference of step n + D."""
+    def record_master(self, n: int, q: list[float], qd: list[float]) -> None:
+        """Store the artificial leg's measured state at step ``n`` (lists of 3) as the reference of step n + D."""
         m = n + self.delay_steps
         if self.mode == "master" and m < len(self.q):
             self.q[m] = q

@@ -13,8 +13,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
 from brhl_gym.errors import expect
 from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics
 from brhl_gym.robot.params import LegParams
@@ -61,16 +59,15 @@ class MasterController:
     def __init__(self, leg: LegParams, gains: MasterGains | None = None) -> None:
         self.gains = gains or MasterGains()
         self.chain = PlanarChain.from_leg(leg)
-        self.limits = np.asarray(leg.torque_limits, dtype=float)
+        self.limits = tuple(float(t) for t in leg.torque_limits)
 
-    def torque(self, q: np.ndarray, qd: np.ndarray, q_ref: Sequence[float], qd_ref: Sequence[float],
-               qdd_ref: Sequence[float]) -> np.ndarray:
+    def torque(self, q: Sequence[float], qd: Sequence[float], q_ref: Sequence[float], qd_ref: Sequence[float],
+               qdd_ref: Sequence[float]) -> list[float]:
         """Joint torques (3,) N m for the measured state (``q``, ``qd``) and the reference at this instant.
 
-        The reference may be given as lists of floats (faster) or arrays.
+        Sequences of floats in, a list out: this runs every control step, where lists beat small arrays.
         """
         kp, kd = self.gains.kp, self.gains.kd
-        q, qd = q.tolist(), qd.tolist()
         v = [a + kd * (b - c) + kp * (d - e) for a, b, c, d, e in zip(qdd_ref, qd_ref, qd, q_ref, q, strict=True)]
         tau = inverse_dynamics(self.chain, q, qd, v)
-        return np.minimum(np.maximum(tau, -self.limits), self.limits)
+        return [min(max(t, -lim), lim) for t, lim in zip(tau.tolist(), self.limits, strict=True)]

@@ -25,9 +25,12 @@ def _check_level(name: str, value: float, unit: str) -> None:
            f"a finite, non-negative level in {unit}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Disturbance:
     """Base class. Subclasses set ``kind`` and implement :meth:`sample`.
+
+    The level is a subclass's first field, so ``TorqueNoise(2.0)`` is a 2 N m noise; ``repetitive`` is
+    keyword-only.
 
     Attributes:
         repetitive: the same realization in every iteration of an experiment.
@@ -134,9 +137,9 @@ class ParameterMismatch(Disturbance):
     """
 
     kind: ClassVar[str] = "mismatch"
-    repetitive: bool = True
     mass_std: float = 0.0
     length_std: float = 0.0
+    repetitive: bool = field(default=True, kw_only=True)
 
     def __post_init__(self) -> None:
         """Validate the levels."""

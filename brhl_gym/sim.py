@@ -15,7 +15,8 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-from dataclasses import dataclass
+from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 import pybullet as pb
@@ -31,8 +32,7 @@ PASSIVE = ("b_knee_coupler", "b_knee_posterior")
 """Unactuated joints of the four-bar."""
 
 
-@dataclass(frozen=True)
-class SimState:
+class SimState(NamedTuple):
     """What one read of the simulator gives, in leg coordinates (flexion/dorsiflexion positive).
 
     Attributes:
@@ -42,12 +42,16 @@ class SimState:
         icr: the four-bar's instant centre of rotation (x anterior, z along the thigh) in m, in the thigh
             frame with origin at the knee centre.
         loop_error: distance between the two halves of the closing pivot D (m).
+        q_list, qd_list, icr_list: the same values as lists of floats, for arithmetic on the hot path.
     """
 
     q: np.ndarray
     qd: np.ndarray
     icr: np.ndarray
     loop_error: float
+    q_list: list[float]
+    qd_list: list[float]
+    icr_list: list[float]
 
 
 def _pitch(quaternion: tuple[float, float, float, float]) -> float:
@@ -155,10 +159,10 @@ class BRHLSim:
         for name, (angle, rate) in values.items():
             pb.resetJointState(body, self.joint[name], float(angle), float(rate), physicsClientId=cid)
 
-    def step(self, torques: np.ndarray) -> None:
+    def step(self, torques: Sequence[float]) -> None:
         """Apply ``torques`` (6,) N m to the actuated joints, held over ``substeps`` physics steps."""
         cid, body, joints = self.client, self.body, self.actuated
-        forces = np.asarray(torques, dtype=float).tolist()
+        forces = torques if isinstance(torques, list) else np.asarray(torques, dtype=float).tolist()
         for _ in range(self.substeps):
             pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
             pb.stepSimulation(physicsClientId=cid)
@@ -174,8 +178,8 @@ class BRHLSim:
         thigh, ant, post, shank = pb.getLinkStates(body, self._links, computeLinkVelocity=1,
                                                    computeForwardKinematics=1, physicsClientId=cid)
         pitch_thigh, pitch_shank = _pitch(thigh[5]), _pitch(shank[5])
-        q = np.array([js[0][0], js[1][0], js[2][0], js[3][0], pitch_shank - pitch_thigh, js[4][0]])
-        qd = np.array([js[0][1], js[1][1], js[2][1], js[3][1], shank[7][1] - thigh[7][1], js[4][1]])
+        q = [js[0][0], js[1][0], js[2][0], js[3][0], pitch_shank - pitch_thigh, js[4][0]]
+        qd = [js[0][1], js[1][1], js[2][1], js[3][1], shank[7][1] - thigh[7][1], js[4][1]]
         # pivots in the world's x-z plane: A, B are bar frame origins; C is the shank frame origin;
         # each bar's centre of mass is its midpoint, so its distal pivot D is 2 COM - B
         ax, az = ant[4][0], ant[4][2]
@@ -194,9 +198,9 @@ class BRHLSim:
         length = self.params.bionic.thigh.length
         kx, kz = thigh[4][0] - length * st, thigh[4][2] - length * ct
         if abs(den) < 1e-12:
-            icr = np.full(2, np.nan)
+            icr = [math.nan, math.nan]
         else:
             t = ((bx - ax) * vz - (bz - az) * vx) / den
             rx, rz = ax + t * ux - kx, az + t * uz - kz
-            icr = np.array([ct * rx - st * rz, st * rx + ct * rz])
-        return SimState(q=q, qd=qd, icr=icr, loop_error=loop_error)
+            icr = [ct * rx - st * rz, st * rx + ct * rz]
+        return SimState(np.array(q), np.array(qd), np.array(icr), loop_error, q, qd, icr)

@@ -35,8 +35,9 @@ def _joint_origin(sim: BRHLSim, joint: str) -> np.ndarray:
         inertial_pos, inertial_orn = pb.getDynamicsInfo(sim.body, -1, physicsClientId=sim.client)[3:5]
     else:
         inertial_pos, inertial_orn = pb.getDynamicsInfo(sim.body, parent, physicsClientId=sim.client)[3:5]
-    pos, _ = pb.multiplyTransforms(inertial_pos, inertial_orn, info[14], (0, 0, 0, 1))
-    return np.array(pos)
+    # the generated URDF has no rotated inertial or joint frames (and pb.multiplyTransforms is float32)
+    assert inertial_orn == (0.0, 0.0, 0.0, 1.0) and info[15] == (0.0, 0.0, 0.0, 1.0)
+    return np.add(inertial_pos, info[14])
 
 
 def _segments(leg: LegParams):
@@ -142,8 +143,6 @@ def test_inverse_dynamics_algorithm_equals_pybullet(sim: BRHLSim) -> None:
                                    rtol=0, atol=1e-9)
 
 
-@pytest.mark.xfail(reason="BUG: urdf.py writes COM positions with %.6f and inertias with %.8f, so the loaded "
-                          "plant differs from the nominal 'exact' chain by up to ~1e-4 N m", strict=True)
 def test_inverse_dynamics_of_nominal_chain_equals_pybullet(sim: BRHLSim, params: BRHLParams) -> None:
     chain = PlanarChain.from_leg(params.artificial)
     for q, qd, qdd in _random_states(25):
@@ -197,12 +196,12 @@ def test_pose_knee_angle_equals_sum_of_tree_joint_angles(sim: BRHLSim) -> None:
     sim.reset_state(*_state(20 * DEG))
     seen = []
     for _ in range(40):
-        sim.step(np.array([0.0, 0.0, 0.0, 5.0, -8.0, 1.0]))
+        sim.step(np.array([0.0, 0.0, 0.0, 0.0, 4.0, 0.0]))  # T2 flexes the knee, clear of its stops
         s = sim.read()
         assert s.q[4] == pytest.approx(_urdf_knee(sim), abs=1e-6)
-        assert s.loop_error < 1e-3
+        assert s.loop_error < 1e-4
         seen.append(s.q[4])
-    assert np.ptp(seen) > 5 * DEG  # the knee did move
+    assert np.ptp(seen) > 10 * DEG  # the knee did move
 
 
 def test_icr_locus_from_pybullet_is_j_shaped(sim: BRHLSim, params: BRHLParams) -> None:

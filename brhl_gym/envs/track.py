@@ -5,12 +5,14 @@ from __future__ import annotations
 import math
 import os
 import sys
+import warnings
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pybullet as pb
 
+from brhl_gym import STEPS_PER_TRIAL
 from brhl_gym.coordination import REFERENCE_MODES, SlaveReference
 from brhl_gym.errors import ActionError, ArgumentError, TrialOverError, expect
 from brhl_gym.gait import GaitReference
@@ -116,15 +118,19 @@ class BRHLTrackEnv(gym.Env):
 
     ## Episode End
 
-    Truncation after ``period / control_dt`` steps by Gymnasium's ``TimeLimit`` (registered
-    ``max_episode_steps``); stepping past it raises :class:`~brhl_gym.errors.TrialOverError`.
+    Truncation after ``period / control_dt`` steps (160), the end of the trial: the environment says so
+    itself, and the registered ``max_episode_steps=160`` makes Gymnasium's ``TimeLimit`` agree. With
+    another period, pass ``max_episode_steps=period / control_dt`` to ``gym.make``; a ``reset`` after a
+    longer trial that stopped at step 160 warns. Stepping past the trial raises
+    :class:`~brhl_gym.errors.TrialOverError`.
+
     Termination on a physics blow-up: a non-finite state, a joint faster than 100 rad/s, or the
     four-bar's loop opened by more than 10 mm; ``info["termination_reason"]`` says which.
 
     ## Info
 
     Every step: ``iteration``, ``time`` (s), ``tracking_error`` (3, rad), ``reference`` (3, rad),
-    ``master_error`` (3, rad: artificial leg against theta*), ``torque`` (6, N m, as applied, artificial
+    ``master_error`` (3, rad: artificial leg against theta*), ``torque`` (6, N m, as applied: artificial
     then bionic), ``knee_angle`` (rad), ``icr`` (2, m, x anterior and z proximal in the thigh frame from
     the knee centre), ``loop_error`` (m), ``d_icr`` (m) and ``damper_force`` (N) = T2 / d_icr, the
     equivalent MR-damper force, ``action_clipped`` (count), ``reward_tracking``, ``reward_effort``. The
@@ -216,9 +222,9 @@ class BRHLTrackEnv(gym.Env):
         t = np.arange(self.n_steps + 1) * control_dt
         self._planned = self.gait.sample(t)  # angles, velocities, accelerations (n_steps + 1, 3) each
         self._planned_lists = [tuple(x[n].tolist() for x in self._planned) for n in range(self.n_steps + 1)]
-        self._phase = np.stack([np.sin(2 * np.pi * t / period), np.cos(2 * np.pi * t / period)], axis=1)
-        self._bionic_limits = np.asarray(self.params.bionic.torque_limits, dtype=float)
-        self._artificial_limits = np.asarray(self.params.artificial.torque_limits, dtype=float)
+        self._phase_lists = np.stack([np.sin(2 * np.pi * t / period), np.cos(2 * np.pi * t / period)], 1).tolist()
+        self._limits = list(self.params.bionic.torque_limits) + (
+            list(self.params.artificial.torque_limits) if actuated == "all" else [])
 
         n_act = 3 if actuated == "bionic" else 6
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n_act,), np.float32)
@@ -236,6 +242,11 @@ class BRHLTrackEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start the next iteration, or a new experiment at iteration 1 when ``seed`` is given."""
         super().reset(seed=seed)
+        if self._n == STEPS_PER_TRIAL < self.n_steps:  # the signature of the registered TimeLimit
+            warnings.warn(
+                f"the previous trial stopped after {self._n} of its {self.n_steps} steps, where the registered "
+                f"TimeLimit truncates; pass max_episode_steps={self.n_steps} to gym.make (period={self.period} s)",
+                stacklevel=2)
         options = dict(options or {})
         unknown = sorted(set(options) - set(RESET_OPTIONS))
         if unknown:
@@ -247,14 +258,13 @@ class BRHLTrackEnv(gym.Env):
         self.iteration += 1
         self._draw_disturbances()
 
+        self.slave.begin_trial()
         q0 = np.concatenate([self._planned[0][0], self.slave.q[0]]) + self._initial_error
         qd0 = np.concatenate([self._planned[1][0], self.slave.qd[0]])
         self.sim.reset_state(q0, qd0)
-        self.slave.begin_trial()
         self._n = 0
         self._state = self.sim.read()
-        self._q_meas = self._state.q + self._sensor[0]
-        self.slave.record_master(0, self._q_meas[:3], self._state.qd[:3])
+        self._measure(0)
         self._recorder.begin(self.iteration)
         return self._get_obs(), {"iteration": self.iteration}
 
@@ -263,30 +273,37 @@ class BRHLTrackEnv(gym.Env):
         n = self._n
         if n >= self.n_steps:
             raise TrialOverError(f"the trial's {self.n_steps} steps are done (or it terminated); call reset()")
-        a = self._check_action(action)
-        clipped = np.minimum(np.maximum(a, -1.0), 1.0)
-        n_clipped = int(np.count_nonzero(clipped != a))
+        values = self._check_action(action)
+        clipped = [-1.0 if v < -1.0 else 1.0 if v > 1.0 else v for v in values]
+        n_clipped = sum(c != v for c, v in zip(clipped, values, strict=True))
+        limits = self._limits
         if self.actuated == "bionic":
-            tau_a = self.master.torque(self._q_meas[:3], self._state.qd[:3], *self._planned_lists[n])
-            tau_b = clipped * self._bionic_limits
+            state = self._state
+            tau_a = self.master.torque(self._q_meas_list[:3], state.qd_list[:3], *self._planned_lists[n])
+            tau_b = [c * lim for c, lim in zip(clipped, limits, strict=True)]
         else:
-            tau_b = clipped[:3] * self._bionic_limits
-            tau_a = clipped[3:] * self._artificial_limits
-        tau_b = tau_b + self._torque_noise[n]
-        torque = np.concatenate([tau_a, tau_b])
-        self.sim.step(torque)
+            tau = [c * lim for c, lim in zip(clipped, limits, strict=True)]
+            tau_b, tau_a = tau[:3], tau[3:]
+        if self._torque_noise is not None:
+            tau_b = [t + w for t, w in zip(tau_b, self._torque_noise[n], strict=True)]
+        torque_list = tau_a + tau_b
+        self.sim.step(torque_list)
         self._n = n = n + 1
         self._state = state = self.sim.read()
-        self._q_meas = state.q + self._sensor[n]
-        self.slave.record_master(n, self._q_meas[:3], state.qd[:3])
+        self._measure(n)
+        q_meas = self._q_meas
 
-        ref = self.slave.q[n].copy()
+        ref_list = self.slave.q[n]
+        ref = np.array(ref_list)
         planned = self._planned[0][n]
-        error = ref - state.q[3:]
-        reward_tracking = -self.tracking_weight * float(error @ error)
-        reward_effort = -self.effort_weight * float(clipped @ clipped)
-        d_icr = self._damper_lever(state.icr)
-        damper_force = float(tau_b[1]) / d_icr
+        e0, e1, e2 = (r - x for r, x in zip(ref_list, state.q_list[3:], strict=True))
+        error = np.array((e0, e1, e2))
+        reward_tracking = -self.tracking_weight * (e0 * e0 + e1 * e1 + e2 * e2)
+        reward_effort = -self.effort_weight * sum(c * c for c in clipped)
+        d_icr = self._damper_lever(state.icr_list)
+        damper_force = tau_b[1] / d_icr
+        torque = np.array(torque_list)
+        action_used = np.array(clipped)
         info = {
             "iteration": self.iteration,
             "time": n * self.control_dt,
@@ -294,7 +311,7 @@ class BRHLTrackEnv(gym.Env):
             "reference": ref,
             "master_error": planned - state.q[:3],
             "torque": torque,
-            "knee_angle": float(state.q[4]),
+            "knee_angle": state.q_list[4],
             "icr": state.icr,
             "loop_error": state.loop_error,
             "d_icr": d_icr,
@@ -303,16 +320,28 @@ class BRHLTrackEnv(gym.Env):
             "reward_tracking": reward_tracking,
             "reward_effort": reward_effort,
         }
-        self._recorder.record(state.q, self._q_meas, state.qd, ref, planned, torque, clipped, state.icr,
+        self._recorder.record(state.q, q_meas, state.qd, ref, planned, torque, action_used, state.icr,
                               state.loop_error, damper_force, n_clipped)
+        obs = self._get_obs()
         reason = self._blow_up(state)
         terminated = reason is not None
+        truncated = n == self.n_steps and not terminated
         if terminated:
             info["termination_reason"] = reason
-            self._n = self.n_steps
-        if terminated or n == self.n_steps:
+            self._n = self.n_steps  # no further step in this trial
+        if terminated or truncated:
             info["trial"] = self._recorder.finish(reason)
-        return self._get_obs(), reward_tracking + reward_effort, terminated, False, info
+        return obs, reward_tracking + reward_effort, terminated, truncated, info
+
+    def _measure(self, n: int) -> None:
+        """The measured angles after step ``n`` (sensor noise added) and the master's record of them."""
+        state = self._state
+        if self._sensor is None:
+            self._q_meas, self._q_meas_list = state.q, state.q_list
+        else:
+            self._q_meas = state.q + self._sensor[n]
+            self._q_meas_list = self._q_meas.tolist()
+        self.slave.record_master(n, self._q_meas_list[:3], state.qd_list[:3])
 
     def render(self):
         """An RGB image (H, W, 3) uint8 of the rig seen from the side (``"rgb_array"``); nothing for ``"human"``."""
@@ -333,15 +362,15 @@ class BRHLTrackEnv(gym.Env):
 
     # -- hooks ------------------------------------------------------------------------------------------
     def _get_obs(self) -> np.ndarray:
-        n, s, q = self._n, self._state, self._q_meas
-        ref = self.slave
-        obs = np.concatenate([
-            q[3:], s.qd[3:], ref.q[n], ref.qd[n], ref.q[n + PREVIEW_STEPS[0]], ref.q[n + PREVIEW_STEPS[1]],
-            ref.q[n + PREVIEW_STEPS[2]], q[:3], s.qd[:3], self._planned[0][n], self._phase[n],
-        ])
-        return np.minimum(np.maximum(obs, -OBS_BOUNDS), OBS_BOUNDS).astype(np.float32)
+        n, q, qd = self._n, self._q_meas_list, self._state.qd_list
+        ref_q, p1, p2, p3 = self.slave.q, *PREVIEW_STEPS
+        obs = np.array(q[3:] + qd[3:] + ref_q[n] + self.slave.qd[n] + ref_q[n + p1] + ref_q[n + p2] + ref_q[n + p3]
+                       + q[:3] + qd[:3] + self._planned_lists[n][0] + self._phase_lists[n], dtype=np.float32)
+        np.minimum(obs, OBS_BOUNDS, out=obs)
+        return np.maximum(obs, -OBS_BOUNDS, out=obs)
 
-    def _check_action(self, action) -> np.ndarray:
+    def _check_action(self, action) -> list[float]:
+        """The action as a list of floats, or an ActionError that says what is wrong with it."""
         try:
             a = np.asarray(action, dtype=np.float64)
         except (TypeError, ValueError) as exc:
@@ -349,42 +378,47 @@ class BRHLTrackEnv(gym.Env):
                 from exc
         if a.shape != self.action_space.shape:
             raise ActionError(f"action must have shape {self.action_space.shape}; got shape {a.shape}")
-        if not np.isfinite(a).all():
-            raise ActionError(f"action must be finite; got {a.tolist()} (NaN or infinite values)")
-        return a
+        values = a.tolist()
+        if not all(map(math.isfinite, values)):
+            raise ActionError(f"action must be finite; got {values} (NaN or infinite values)")
+        return values
 
     def _draw_disturbances(self) -> None:
         """This iteration's realizations: torque noise, sensor noise, initial error, plant parameters."""
         n = self.n_steps
-        self._torque_noise = np.zeros((n, 3))
-        self._sensor = np.zeros((n + 1, 6))
+        torque_noise, sensor = np.zeros((n, 3)), np.zeros((n + 1, 6))
         self._initial_error = np.zeros(6)
         plant = self.params
+        kinds = set()
         for d, value in self._streams.next_iteration(n):
+            kinds.add(type(d))
             if isinstance(d, TorqueNoise):
-                self._torque_noise = self._torque_noise + value
+                torque_noise = torque_noise + value
             elif isinstance(d, SensorNoise):
-                self._sensor = self._sensor + value
+                sensor = sensor + value
             elif isinstance(d, InitialStateError):
                 self._initial_error = self._initial_error + value
             elif isinstance(d, ParameterMismatch):
                 plant = ParameterMismatch.apply(plant, value)
             else:
                 raise ArgumentError(f"disturbances: unsupported kind {type(d).__name__}")
+        # absent noise is None, not zeros: the undisturbed hot path does no arithmetic with it
+        self._torque_noise = torque_noise.tolist() if TorqueNoise in kinds else None
+        self._sensor = sensor if SensorNoise in kinds else None
         if plant != self._plant:
             self.sim.reload(plant)
             self._plant = plant
 
-    def _damper_lever(self, icr: np.ndarray) -> float:
+    def _damper_lever(self, icr: list[float]) -> float:
         """D_icr (m): the ICR's distance from the damper's piston axis (thigh frame), see LegParams."""
         (x1, z1), (x2, z2) = self.params.bionic.damper_axis
         dx, dz = x2 - x1, z2 - z1
-        x, z = icr.tolist()
+        x, z = icr
         return abs(dx * (z - z1) - dz * (x - x1)) / math.hypot(dx, dz)
 
     def _blow_up(self, state) -> str | None:
-        speed = float(np.abs(state.qd).max())
-        if speed <= MAX_JOINT_SPEED and state.loop_error <= MAX_LOOP_ERROR and math.isfinite(state.q.sum()):
+        speed = max(map(abs, state.qd_list))
+        if speed <= MAX_JOINT_SPEED and state.loop_error <= MAX_LOOP_ERROR and math.isfinite(sum(state.q_list)):
             return None
         if not (np.isfinite(state.q).all() and math.isfinite(speed) and math.isfinite(state.loop_error)):
             return "non-finite state"

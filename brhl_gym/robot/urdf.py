@@ -29,9 +29,14 @@ _WIDTH = 0.05  # visual width of the segments (m)
 
 
 def _inertial(mass: float, inertia: float, x: float, z: float) -> str:
+    """The inertial element, at full precision (shortest round-trip repr).
+
+    The loaded plant is then exactly the parameters; only visuals are rounded.
+    """
+    mass, inertia, x, z = float(mass), float(inertia), float(x), float(z)
     small = max(inertia * 0.1, 1e-6)
-    return (f'<inertial><origin xyz="{x:.6f} 0 {z:.6f}"/><mass value="{mass:.6f}"/>'
-            f'<inertia ixx="{inertia:.8f}" iyy="{inertia:.8f}" izz="{small:.8f}" ixy="0" ixz="0" iyz="0"/>'
+    return (f'<inertial><origin xyz="{x!r} 0 {z!r}"/><mass value="{mass!r}"/>'
+            f'<inertia ixx="{inertia!r}" iyy="{inertia!r}" izz="{small!r}" ixy="0" ixz="0" iyz="0"/>'
             "</inertial>")
 
 
@@ -48,10 +53,12 @@ def _link(name: str, inertial: str, visuals: str = "") -> str:
 def _joint(name: str, parent: str, child: str, x: float, y: float, z: float, axis: str,
            limits: tuple[float, float] | None, effort: float) -> str:
     kind = "revolute" if limits is not None else "continuous"
-    limit = (f'<limit lower="{limits[0]:.6f}" upper="{limits[1]:.6f}" effort="{effort:.3f}" velocity="100"/>'
-             if limits is not None else f'<limit effort="{effort:.3f}" velocity="100"/>')
+    x, y, z, effort = float(x), float(y), float(z), float(effort)
+    limits = None if limits is None else (float(limits[0]), float(limits[1]))
+    limit = (f'<limit lower="{limits[0]!r}" upper="{limits[1]!r}" effort="{effort!r}" velocity="100"/>'
+             if limits is not None else f'<limit effort="{effort!r}" velocity="100"/>')
     return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
-            f'<origin xyz="{x:.6f} {y:.6f} {z:.6f}"/><axis xyz="{axis}"/>{limit}'
+            f'<origin xyz="{x!r} {y!r} {z!r}"/><axis xyz="{axis}"/>{limit}'
             '<dynamics damping="0" friction="0"/></joint>')
 
 
