@@ -52,7 +52,8 @@ class TrialRecorder:
         """The trial's dict; ``reason`` is why it ended early, if it did.
 
         Keys: ``iteration``, ``steps``, ``completed``, ``termination_reason``, the arrays ``q``,
-        ``q_measured``, ``qd`` (n, 6: artificial then bionic), ``reference``, ``planned``, ``error``
+        ``q_measured``, ``qd`` (n, 6: artificial then bionic), ``reference`` (and, added by the
+        environment, ``reference_velocity``), ``planned``, ``error``
         (bionic reference - true angle) (n, 3), ``master_error`` (planned - artificial) (n, 3), ``torque``
         (n, 6), ``action`` (n, A), ``icr`` (n, 2), ``loop_error``, ``damper_force`` (n,), ``grid`` (the
         row indices of the 0.02 s grid), and the scalars ``rms_deg`` (E_RMS, bionic knee),

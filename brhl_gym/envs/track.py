@@ -34,6 +34,12 @@ ACTUATION_MODES = ("bionic", "all")
 """Allowed values of the ``actuated`` argument."""
 PREVIEW_STEPS = (2, 5, 10)
 """Steps ahead at which the observation previews the bionic reference."""
+OBS_INDEX = {
+    "bionic_q": slice(0, 3), "bionic_qd": slice(3, 6), "reference_q": slice(6, 9), "reference_qd": slice(9, 12),
+    "preview_q": slice(12, 21), "artificial_q": slice(21, 24), "artificial_qd": slice(24, 27),
+    "planned_q": slice(27, 30), "phase": slice(30, 32),
+}
+"""Where each part of the observation sits (see the class docstring's table)."""
 RESET_OPTIONS = ("new_experiment",)
 """Keys allowed in ``reset(options=...)``."""
 RMS_GRID = 0.02
@@ -134,8 +140,9 @@ class BRHLTrackEnv(gym.Env):
     then bionic), ``knee_angle`` (rad), ``icr`` (2, m, x anterior and z proximal in the thigh frame from
     the knee centre), ``loop_error`` (m), ``d_icr`` (m) and ``damper_force`` (N) = T2 / d_icr, the
     equivalent MR-damper force, ``action_clipped`` (count), ``reward_tracking``, ``reward_effort``. The
-    last step adds ``trial``: the whole trial's arrays and ``rms_deg``, the bionic knee's RMS error in
-    degrees on the 0.02 s grid (the paper's E_RMS), see :class:`~brhl_gym.trial.TrialRecorder`.
+    last step adds ``trial``: the whole trial's arrays (with ``reference_velocity``) and ``rms_deg``, the
+    bionic knee's RMS error in degrees on the 0.02 s grid (the paper's E_RMS), see
+    :class:`~brhl_gym.trial.TrialRecorder`.
 
     ## Arguments
 
@@ -330,7 +337,8 @@ class BRHLTrackEnv(gym.Env):
             info["termination_reason"] = reason
             self._n = self.n_steps  # no further step in this trial
         if terminated or truncated:
-            info["trial"] = self._recorder.finish(reason)
+            info["trial"] = trial = self._recorder.finish(reason)
+            trial["reference_velocity"] = np.array(self.slave.qd[1:n + 1])
         return obs, reward_tracking + reward_effort, terminated, truncated, info
 
     def _measure(self, n: int) -> None:

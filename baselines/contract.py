@@ -1,0 +1,135 @@
+"""The controller contract and the one evaluator that runs any controller for K iterations.
+
+A controller has stable-baselines3's ``predict(obs, state=None, episode_start=None, deterministic=True)
+-> (action, state)``; learning controllers add ``begin_trial()``, called before each trial, and
+``end_trial(trial)``, called with the environment's ``info["trial"]`` after it. An SB3 model is a
+controller as it is.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import gymnasium as gym
+import numpy as np
+
+from brhl_gym.errors import expect
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What the evaluator needs of a controller (SB3 policies and models have it)."""
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """The action for ``observation`` and the controller's recurrent state (None if it has none)."""
+        ...
+
+
+class TrialController:
+    """Base of the controllers of this package: a step counter reset by :meth:`begin_trial`.
+
+    Subclasses implement :meth:`act`; :meth:`predict` adapts it to the contract.
+    """
+
+    def begin_trial(self) -> None:
+        """Called before each trial (episode)."""
+        self.step = 0
+
+    def end_trial(self, trial: dict) -> None:
+        """Called with ``info["trial"]`` after each trial; learning controllers update here."""
+
+    def act(self, observation: np.ndarray, step: int) -> np.ndarray:
+        """The normalized action at control step ``step`` of the trial."""
+        raise NotImplementedError
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """SB3-style prediction: the action for this step of the trial, and no recurrent state."""
+        if not hasattr(self, "step"):
+            self.begin_trial()
+        action = self.act(np.asarray(observation, dtype=np.float64), self.step)
+        self.step += 1
+        return action.astype(np.float32), None
+
+
+@dataclass
+class IterationRecord:
+    """One iteration (trial) of an evaluation.
+
+    Attributes:
+        iteration: k, from 1.
+        rms_deg: E_RMS, the bionic knee's RMS error on the 0.02 s grid (deg).
+        rms_joints_deg: the same for bionic hip, knee, ankle (deg).
+        rms_all_deg: RMS over the three bionic joints together (deg).
+        peak_err_deg: the largest absolute error of the bionic knee on the 0.02 s grid (deg).
+        effort_rms_nm: RMS of the bionic leg's applied torques over the trial (N m).
+        wall_s: wall time of the trial, controller included (s).
+        status: ``"ok"`` or why the trial ended early.
+        trial: the environment's trial record (arrays kept for plotting).
+    """
+
+    iteration: int
+    rms_deg: float
+    rms_joints_deg: tuple[float, float, float]
+    rms_all_deg: float
+    peak_err_deg: float
+    effort_rms_nm: float
+    wall_s: float
+    status: str
+    trial: dict = field(repr=False)
+
+
+def record_of(iteration: int, trial: dict, wall_s: float) -> IterationRecord:
+    """The metrics of one trial record."""
+    grid = trial["grid"]
+    err = np.degrees(trial["error"][grid])
+    joints = trial["rms_deg_joints"]
+    torque = trial["torque"][:, 3:]
+    return IterationRecord(
+        iteration=iteration,
+        rms_deg=float(trial["rms_deg"]),
+        rms_joints_deg=(joints["hip"], joints["knee"], joints["ankle"]),
+        rms_all_deg=float(np.sqrt(np.mean(err**2))) if err.size else float("nan"),
+        peak_err_deg=float(np.max(np.abs(err[:, 1]))) if err.size else float("nan"),
+        effort_rms_nm=float(np.sqrt(np.mean(torque**2))),
+        wall_s=wall_s,
+        status="ok" if trial["completed"] else f"terminated: {trial['termination_reason']}",
+        trial=trial,
+    )
+
+
+def evaluate(controller: Controller, env: gym.Env, iterations: int, seed: int | None = None) -> list[IterationRecord]:
+    """Run ``controller`` for ``iterations`` trials of one experiment and return one record per trial.
+
+    ``reset(seed=seed)`` starts the experiment; each further trial follows a plain ``reset()``, so the
+    environment counts the iterations. ``begin_trial`` / ``end_trial`` are called where the controller
+    has them. A trial that terminates early is recorded with its status and the evaluation goes on.
+    """
+    expect(isinstance(iterations, int) and iterations >= 1, "iterations", iterations, "a positive integer")
+    begin = getattr(controller, "begin_trial", None)
+    end = getattr(controller, "end_trial", None)
+    records = []
+    obs, _ = env.reset(seed=seed)
+    for k in range(1, iterations + 1):
+        if k > 1:
+            obs, _ = env.reset()
+        if begin is not None:
+            begin()
+        start = time.perf_counter()
+        state, episode_start = None, np.ones(1, dtype=bool)
+        while True:
+            action, state = controller.predict(obs, state=state, episode_start=episode_start, deterministic=True)
+            episode_start = np.zeros(1, dtype=bool)
+            obs, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+        trial = info.get("trial")
+        if trial is None:
+            raise RuntimeError("the episode ended without info['trial']: is the TimeLimit shorter than the trial?")
+        if end is not None:
+            end(trial)
+        records.append(record_of(k, trial, time.perf_counter() - start))
+    return records

@@ -1,0 +1,85 @@
+"""Feedback baselines without learning: PD, and computed torque from the nominal model.
+
+They show what learning adds: every trial is the same (up to noise), whatever the iteration.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from baselines.contract import TrialController
+from brhl_gym.envs.track import OBS_INDEX
+from brhl_gym.master import MasterGains
+from brhl_gym.robot import fourbar
+from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics
+from brhl_gym.robot.params import LegParams
+
+PD_KP = (600.0, 300.0, 60.0)
+"""Default PD position gains of the bionic hip, knee (on T2) and ankle (N m/rad)."""
+PD_KD = (30.0, 10.0, 3.0)
+"""Default PD velocity gains (N m s/rad)."""
+
+
+class PDController(TrialController):
+    """tau = Kp e + Kd de on the bionic leg, e = reference - measured angle (SI gains).
+
+    Args:
+        torque_limits: the bionic leg's torque limits (N m), which normalize the action.
+        kp: position gains (N m/rad), hip, knee, ankle.
+        kd: velocity gains (N m s/rad).
+    """
+
+    def __init__(self, torque_limits, kp=PD_KP, kd=PD_KD) -> None:
+        self.limits = np.asarray(torque_limits, dtype=float)
+        self.kp, self.kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
+
+    @classmethod
+    def for_env(cls, env, kp=PD_KP, kd=PD_KD) -> PDController:
+        """The controller sized for a ``BRHL/Track-v0`` environment."""
+        return cls(env.unwrapped.params.bionic.torque_limits, kp, kd)
+
+    def act(self, observation: np.ndarray, step: int) -> np.ndarray:
+        """The PD torques, normalized and clipped."""
+        e = observation[OBS_INDEX["reference_q"]] - observation[OBS_INDEX["bionic_q"]]
+        de = observation[OBS_INDEX["reference_qd"]] - observation[OBS_INDEX["bionic_qd"]]
+        return np.clip((self.kp * e + self.kd * de) / self.limits, -1.0, 1.0)
+
+
+class ComputedTorqueController(TrialController):
+    """Computed torque on the bionic leg from its nominal model (the four-bar lumped, see dynamics).
+
+    tau = M(q) (qdd_ref + Kd de + Kp e) + h(q, qd) on the hip, knee and ankle; the knee torque becomes the
+    four-bar's drive torque through the linkage's kinematics, T2 = tau_knee / (d alpha_A / d phi). The
+    reference acceleration is the planned gait's, shifted by the master-slave delay (the measured master
+    trajectory has no acceleration to offer).
+
+    Args:
+        leg: the nominal bionic leg.
+        planned_acceleration: (n_steps + 1, 3) the reference acceleration at every step (rad/s^2).
+        gains: the error dynamics.
+    """
+
+    def __init__(self, leg: LegParams, planned_acceleration: np.ndarray, gains: MasterGains | None = None) -> None:
+        self.leg, self.chain = leg, PlanarChain.from_leg(leg)
+        self.qdd_ref = np.asarray(planned_acceleration, dtype=float)
+        self.gains = gains or MasterGains()
+        self.limits = np.asarray(leg.torque_limits, dtype=float)
+
+    @classmethod
+    def for_env(cls, env, gains: MasterGains | None = None) -> ComputedTorqueController:
+        """The controller for a ``BRHL/Track-v0`` environment, from its nominal parameters and gait."""
+        raw = env.unwrapped
+        t = np.arange(raw.n_steps + 1) * raw.control_dt - raw.delay
+        return cls(raw.params.bionic, raw.gait.accelerations(t), gains)
+
+    def act(self, observation: np.ndarray, step: int) -> np.ndarray:
+        """The computed torques, normalized and clipped."""
+        q, qd = observation[OBS_INDEX["bionic_q"]], observation[OBS_INDEX["bionic_qd"]]
+        e = observation[OBS_INDEX["reference_q"]] - q
+        de = observation[OBS_INDEX["reference_qd"]] - qd
+        v = self.qdd_ref[min(step, len(self.qdd_ref) - 1)] + self.gains.kd * de + self.gains.kp * e
+        tau = inverse_dynamics(self.chain, q, qd, v)
+        if self.leg.fourbar is not None:
+            ratio = -fourbar.joint_rates(self.leg.fourbar, float(q[1]), 1.0).anterior
+            tau[1] = tau[1] / ratio
+        return np.clip(tau / self.limits, -1.0, 1.0)

@@ -1,0 +1,205 @@
+"""The paper's P-type open-closed-loop ILC (Eq. 2), its open-loop and closed-loop special cases.
+
+With the robust options ILC practitioners expect. The law, per bionic joint vector, at control step n of iteration k::
+
+    u_k[n] = f_k[n] + G e_k[n] + Gd de_k[n]                       (current cycle: the closed-loop part)
+    f_k    = Q( b_{k-1} + G' e_{k-1}[n + m] + G'd de_{k-1}[n + m] )  (previous cycle: the open-loop part)
+
+with e = theta_ref - theta the measured tracking error (rad) and de its rate, b_{k-1} = u_{k-1} (the whole
+input applied in the previous trial: ``accumulate_feedback=True``) or f_{k-1} (``False``, the parallel
+architecture), m the lead (steps), Q a zero-phase low-pass (``q_filter_hz``) and f clipped to
+``saturation`` times the torque limits. With the options off (m = 0, Gd = G'd = 0, no Q, accumulate)
+this is exactly the paper's Eq. 2: u_k = u_{k-1} + G e_k + G' e_{k-1}. G = 0 gives open-loop ILC, G' = 0
+closed-loop ILC.
+
+Units: G and G' in N m per degree of error (the paper's Gamma = 1 and Gamma' = 25 read in these units),
+Gd and G'd in N m s per degree. Each gain is a scalar, three diagonal values (hip, knee, ankle) or a
+symmetric positive definite 3 x 3 matrix; a zero gain switches its term off.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.signal import butter, filtfilt
+
+from baselines.analysis import paper_condition
+from baselines.contract import TrialController
+from brhl_gym.envs.track import OBS_INDEX
+from brhl_gym.errors import ArgumentError, expect
+
+_DEG = 180.0 / math.pi  # degrees per radian: gains per degree times this are gains per radian
+
+
+def gain_matrix(name: str, value) -> np.ndarray:
+    """A gain as a 3 x 3 matrix: zero, or symmetric positive definite (else ArgumentError naming ``name``)."""
+    try:
+        g = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ArgumentError(f"{name} must be a number, 3 numbers or a 3 x 3 matrix; got {value!r}") from exc
+    if g.ndim == 0:
+        g = g * np.eye(3)
+    elif g.shape == (3,):
+        g = np.diag(g)
+    if g.shape != (3, 3):
+        raise ArgumentError(f"{name} must be a number, 3 numbers or a 3 x 3 matrix; got shape {g.shape}")
+    if not np.all(np.isfinite(g)):
+        raise ArgumentError(f"{name} must be finite; got {g.tolist()}")
+    if not np.allclose(g, g.T, rtol=1e-10, atol=1e-12):
+        raise ArgumentError(f"{name} must be symmetric; got {g.tolist()}")
+    if np.any(g != 0) and np.linalg.eigvalsh(g).min() <= 0:
+        raise ArgumentError(f"{name} must be positive definite (or zero); got eigenvalues "
+                            f"{np.linalg.eigvalsh(g).round(6).tolist()}")
+    return g
+
+
+@dataclass(frozen=True)
+class ILCConfig:
+    """The gains and options of :class:`OpenClosedILC`; see the module docstring for the law.
+
+    Attributes:
+        gamma: G, current-cycle P gain (N m/deg).
+        gamma_prime: G', previous-cycle P gain (N m/deg).
+        gamma_d: Gd, current-cycle D gain (N m s/deg).
+        gamma_prime_d: G'd, previous-cycle D gain: PD-type learning (N m s/deg).
+        lead: m, steps by which the previous trial's error leads the input.
+        q_filter_hz: cutoff of the zero-phase Butterworth Q-filter (Hz), or None for Q = I.
+        q_filter_order: order of that filter (applied forwards and backwards).
+        accumulate_feedback: learn from the whole applied input (Eq. 2, current-cycle architecture) or from
+            the learned part only (parallel architecture).
+        saturation: bound of the learned input as a fraction of the torque limits, or None.
+    """
+
+    gamma: float | tuple = 0.0
+    gamma_prime: float | tuple = 0.0
+    gamma_d: float | tuple = 0.0
+    gamma_prime_d: float | tuple = 0.0
+    lead: int = 0
+    q_filter_hz: float | None = None
+    q_filter_order: int = 2
+    accumulate_feedback: bool = True
+    saturation: float | None = None
+
+    def __post_init__(self) -> None:
+        """Validate every field."""
+        for name in ("gamma", "gamma_prime", "gamma_d", "gamma_prime_d"):
+            gain_matrix(name, getattr(self, name))
+        expect(isinstance(self.lead, int) and self.lead >= 0, "lead", self.lead, "a non-negative number of steps")
+        expect(self.q_filter_hz is None or (math.isfinite(self.q_filter_hz) and self.q_filter_hz > 0),
+               "q_filter_hz", self.q_filter_hz, "None or a positive cutoff in Hz")
+        expect(isinstance(self.q_filter_order, int) and self.q_filter_order >= 1, "q_filter_order",
+               self.q_filter_order, "a positive integer")
+        expect(self.saturation is None or (math.isfinite(self.saturation) and self.saturation > 0),
+               "saturation", self.saturation, "None or a positive fraction of the torque limits")
+
+
+class OpenClosedILC(TrialController):
+    """P-type open-closed-loop ILC (the paper's Eq. 2).
+
+    With optional lead, PD learning, Q-filter, feedback architecture and saturation.
+
+    Args:
+        config: gains and options.
+        torque_limits: the bionic leg's torque limits (N m), which also normalize the action.
+        control_dt: control period (s), for the Q-filter.
+        n_steps: steps per trial.
+        feedthrough: optional 3 x 3 direct feedthrough D (deg per N m) for the paper's convergence
+            condition; when given, a configuration that violates it warns.
+    """
+
+    def __init__(self, config: ILCConfig, torque_limits, control_dt: float = 0.005, n_steps: int = 160,
+                 feedthrough: np.ndarray | None = None) -> None:
+        self.config = config
+        self.limits = np.asarray(torque_limits, dtype=float)
+        expect(self.limits.shape == (3,) and bool(np.all(self.limits > 0)), "torque_limits", torque_limits,
+               "three positive torques in N m")
+        self.n_steps, self.control_dt = n_steps, control_dt
+        self._g = gain_matrix("gamma", config.gamma) * _DEG
+        self._gd = gain_matrix("gamma_d", config.gamma_d) * _DEG
+        self._gp = gain_matrix("gamma_prime", config.gamma_prime) * _DEG
+        self._gpd = gain_matrix("gamma_prime_d", config.gamma_prime_d) * _DEG
+        if config.q_filter_hz is not None:
+            nyquist = 0.5 / control_dt
+            expect(config.q_filter_hz < nyquist, "q_filter_hz", config.q_filter_hz, f"below Nyquist ({nyquist} Hz)")
+            self._q = butter(config.q_filter_order, config.q_filter_hz / nyquist)
+        else:
+            self._q = None
+        if feedthrough is not None:
+            rho = paper_condition(gain_matrix("gamma", config.gamma), gain_matrix("gamma_prime", config.gamma_prime),
+                                  np.asarray(feedthrough, dtype=float))
+            if rho >= 1.0:
+                warnings.warn(f"the paper's sufficient condition fails: rho[(I + G D)^-1 (I - G' D)] = {rho:.3f} >= 1",
+                              stacklevel=2)
+        self.forget()
+
+    @classmethod
+    def for_env(cls, env, config: ILCConfig, feedthrough: np.ndarray | None = None) -> OpenClosedILC:
+        """The controller sized for a ``BRHL/Track-v0`` environment (wrapped or not)."""
+        raw = env.unwrapped
+        return cls(config, raw.params.bionic.torque_limits, raw.control_dt, raw.n_steps, feedthrough)
+
+    def forget(self) -> None:
+        """Start a new experiment: no learned input (u_0 = 0, e_0 = 0)."""
+        self.feedforward = np.zeros((self.n_steps, 3))
+        self.iteration = 0
+        self.begin_trial()
+
+    def begin_trial(self) -> None:
+        """Prepare the arrays of the coming trial."""
+        super().begin_trial()
+        self._u = np.zeros((self.n_steps, 3))
+        self._e = np.zeros((self.n_steps + 1, 3))
+        self._de = np.zeros((self.n_steps + 1, 3))
+
+    def act(self, observation: np.ndarray, step: int) -> np.ndarray:
+        """u_k[n] = f_k[n] + G e_k[n] + Gd de_k[n], clipped to the torque limits, normalized."""
+        if step >= self.n_steps:
+            raise ArgumentError(f"step {step} is past the trial's {self.n_steps} steps; call begin_trial()")
+        e = observation[OBS_INDEX["reference_q"]] - observation[OBS_INDEX["bionic_q"]]
+        de = observation[OBS_INDEX["reference_qd"]] - observation[OBS_INDEX["bionic_qd"]]
+        u = self.feedforward[step] + self._g @ e + self._gd @ de
+        u = np.clip(u, -self.limits, self.limits)
+        self._u[step], self._e[step], self._de[step] = u, e, de
+        return u / self.limits
+
+    def end_trial(self, trial: dict) -> None:
+        """Learn the next trial's feed-forward f_{k+1} from this trial's error and input."""
+        n = trial["steps"]
+        # the error after the last step completes e over t_0 .. t_N (measured angles, as the controller sees)
+        self._e[n] = trial["reference"][-1] - trial["q_measured"][-1, 3:]
+        self._de[n] = trial["reference_velocity"][-1] - trial["qd"][-1, 3:]
+        self._e[n + 1:] = self._e[n]
+        self._de[n + 1:] = self._de[n]
+        cfg = self.config
+        idx = np.minimum(np.arange(self.n_steps) + cfg.lead, self.n_steps)
+        learn = self._e[idx] @ self._gp.T + self._de[idx] @ self._gpd.T
+        base = self._u if cfg.accumulate_feedback else self.feedforward
+        f = base + learn
+        if self._q is not None:
+            f = filtfilt(*self._q, f, axis=0)
+        if cfg.saturation is not None:
+            bound = cfg.saturation * self.limits
+            f = np.clip(f, -bound, bound)
+        self.feedforward = f
+        self.iteration += 1
+
+
+class OpenLoopILC(OpenClosedILC):
+    """Open-loop (previous-cycle) ILC: :class:`OpenClosedILC` with G = Gd = 0."""
+
+    def __init__(self, config: ILCConfig, *args, **kwargs) -> None:
+        super().__init__(replace(config, gamma=0.0, gamma_d=0.0), *args, **kwargs)
+
+
+class ClosedLoopILC(OpenClosedILC):
+    """Closed-loop (current-cycle) ILC: :class:`OpenClosedILC` with G' = G'd = 0."""
+
+    def __init__(self, config: ILCConfig, *args, **kwargs) -> None:
+        super().__init__(replace(config, gamma_prime=0.0, gamma_prime_d=0.0), *args, **kwargs)
+
+
+PAPER = ILCConfig(gamma=1.0, gamma_prime=25.0)
+"""The paper's gains (Section 4): Gamma = 1, Gamma' = 25, every robust option off."""

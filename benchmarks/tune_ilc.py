@@ -1,0 +1,131 @@
+"""Search the ``tuned`` presets of the three ILC schemes on tuning seeds, reproducibly.
+
+For each scheme the same procedure: every configuration of a fixed grid runs K = 30 iterations on the
+nominal environment (seed 1000) and under the white-noise scenario (seeds 1001 and 1002, never used by
+the leaderboard). Selection, the same for every scheme: among the configurations whose mean E_RMS at
+iteration K is at most 0.5 deg (the issue's bar for a converged ILC; all configurations if none is), the
+fewest mean iterations to E_RMS < 2 deg (K + 1 when not reached), ties broken by the lower mean E_RMS at
+K. The best configuration of each scheme is written to ``baselines/ilc_tuned.json``, which
+:mod:`baselines.presets` reads; every score and curve to ``benchmarks/results/tune_ilc.json``.
+
+Grids (gains as multiples of the PD base gains G0 = (10.5, 5.2, 1.05) N m/deg and D0 = (0.52, 0.17,
+0.052) N m s/deg, the demo PD's 600, 300, 60 N m/rad and 30, 10, 3 N m s/rad):
+
+- open-closed: feedback a in {0.5, 1, 2}, learning b in {0.25, 0.5, 1, 2}, lead in {1, 2, 3}, Q-filter in
+  {4, 8, 12, 20 Hz}, architecture in {accumulated (Eq. 2), parallel}: 288 configurations;
+- open-loop (a = 0): learning b in {0.01, 0.02, 0.05, 0.1, 0.25, 0.5}, lead in {1, 3, 5}, Q in {2, 4, 8,
+  12 Hz}: 72;
+- closed-loop (b = 0, feedback accumulated): a in {0.5, 1, 2, 4}, Q in {2, 4, 8, 12, 20 Hz, none}: 24.
+
+    python -m benchmarks.tune_ilc [--workers 2] [--iterations 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import brhl_gym  # noqa: F401
+from baselines.contract import evaluate
+from baselines.ilc import ILCConfig, OpenClosedILC
+from baselines.presets import TUNED_PATH
+from benchmarks.scenarios import SCENARIOS
+
+G0 = np.array([10.5, 5.2, 1.05])
+D0 = np.array([0.52, 0.17, 0.052])
+TUNING_RUNS = (("nominal", 1000), ("white_noise", 1001), ("white_noise", 1002))
+"""(scenario, seed) of every tuning run; the leaderboard's seeds are 0-4."""
+THRESHOLD_DEG = 2.0
+CONVERGED_DEG = 0.5
+"""A configuration counts as converged when its mean E_RMS at iteration K is at most this."""
+
+
+def _config(a: float, b: float, lead: int, q: float | None, accumulate: bool) -> ILCConfig:
+    return ILCConfig(gamma=tuple(a * G0), gamma_d=tuple(a * D0), gamma_prime=tuple(b * G0),
+                     gamma_prime_d=tuple(b * D0), lead=lead, q_filter_hz=q, accumulate_feedback=accumulate)
+
+
+def grid(scheme: str) -> list[ILCConfig]:
+    """The configurations searched for ``scheme``."""
+    if scheme == "open_closed":
+        return [_config(a, b, m, q, acc) for a, b, m, q, acc in
+                itertools.product((0.5, 1, 2), (0.25, 0.5, 1, 2), (1, 2, 3), (4.0, 8.0, 12.0, 20.0), (True, False))]
+    if scheme == "open_loop":
+        return [_config(0.0, b, m, q, True) for b, m, q in
+                itertools.product((0.01, 0.02, 0.05, 0.1, 0.25, 0.5), (1, 3, 5), (2.0, 4.0, 8.0, 12.0))]
+    if scheme == "closed_loop":
+        return [_config(a, 0.0, 0, q, True)
+                for a, q in itertools.product((0.5, 1, 2, 4), (2.0, 4.0, 8.0, 12.0, 20.0, None))]
+    raise ValueError(f"scheme must be one of open_closed, open_loop, closed_loop; got {scheme!r}")
+
+
+def iterations_to(curve: list[float], threshold: float = THRESHOLD_DEG) -> int | None:
+    """The first iteration (1-based) whose E_RMS is below ``threshold``, or None."""
+    return next((k for k, v in enumerate(curve, start=1) if v < threshold), None)
+
+
+def score(config: ILCConfig, iterations: int) -> dict:
+    """Run ``config`` on every tuning run; its score and curves."""
+    curves = []
+    for scenario, seed in TUNING_RUNS:
+        env = gym.make("BRHL/Track-v0", disturbances=SCENARIOS[scenario])
+        records = evaluate(OpenClosedILC.for_env(env, config), env, iterations, seed=seed)
+        env.close()
+        curve = [r.rms_deg if r.status == "ok" else float("inf") for r in records]
+        curves.append(curve)
+    reached = [iterations_to(c) or iterations + 1 for c in curves]
+    final = [c[-1] for c in curves]
+    return {"config": asdict(config), "iterations_to_2deg": float(np.mean(reached)),
+            "final_rms_deg": float(np.mean(final)), "curves": curves}
+
+
+def select(scores: list[dict]) -> list[dict]:
+    """``scores`` ordered best first by the selection rule of the module docstring."""
+    converged = [s for s in scores if s["final_rms_deg"] <= CONVERGED_DEG] or scores
+    rest = [s for s in scores if s not in converged]
+    key = lambda s: (s["iterations_to_2deg"], s["final_rms_deg"])  # noqa: E731
+    return sorted(converged, key=key) + sorted(rest, key=key)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description="search the tuned ILC presets")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--iterations", type=int, default=30)
+    parser.add_argument("--out", type=Path, default=TUNED_PATH)
+    parser.add_argument("--all-out", type=Path, default=Path("benchmarks/results/tune_ilc.json"))
+    args = parser.parse_args(argv)
+    result = {"procedure": __doc__.split("\n\n")[1].replace("\n", " "), "runs": TUNING_RUNS,
+              "iterations": args.iterations, "schemes": {}}
+    everything = {}
+    start = time.perf_counter()
+    with ProcessPoolExecutor(args.workers) as pool:
+        for scheme in ("open_closed", "open_loop", "closed_loop"):
+            configs = grid(scheme)
+            scores = list(pool.map(score, configs, [args.iterations] * len(configs)))
+            scores = select(scores)
+            everything[scheme] = scores
+            best = scores[0]
+            result["schemes"][scheme] = {"best": best["config"], "iterations_to_2deg": best["iterations_to_2deg"],
+                                         "final_rms_deg": best["final_rms_deg"], "searched": len(configs),
+                                         "top5": [{k: s[k] for k in ("config", "iterations_to_2deg", "final_rms_deg")}
+                                                  for s in scores[:5]]}
+            print(f"{scheme:12s} best: {best['iterations_to_2deg']:.2f} iterations to < 2 deg, "
+                  f"final {best['final_rms_deg']:.3f} deg ({len(configs)} configurations, "
+                  f"{time.perf_counter() - start:.0f} s)")
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    args.all_out.parent.mkdir(parents=True, exist_ok=True)
+    args.all_out.write_text(json.dumps(everything) + "\n")
+    print(f"saved {args.out} and {args.all_out}")
+    return result
+
+
+if __name__ == "__main__":
+    main()
