@@ -85,7 +85,8 @@ def identify(env, u0: np.ndarray, delta: float = 0.05) -> LiftedModel:
     raw = env.unwrapped
     sim = raw.sim
     n = raw.n_steps
-    u0 = np.asarray(u0, dtype=float)
+    limits = np.asarray(raw.params.bionic.torque_limits, dtype=float)
+    u0 = np.clip(np.asarray(u0, dtype=float), -limits, limits)
     first = evaluate_reference(env)
     raw.reset(seed=0)
     cid = sim.client
@@ -101,14 +102,16 @@ def identify(env, u0: np.ndarray, delta: float = 0.05) -> LiftedModel:
     for j in range(n):
         for i in range(3):
             pb.restoreState(saved[j], physicsClientId=cid)
+            # a saturated input is perturbed inwards, as the environment would clip it
+            step = delta if u0[j, i] + delta <= limits[i] else -delta
             for t in range(j, n):
                 u = u0[t].copy()
                 if t == j:
-                    u[i] += delta
+                    u[i] += step
                 sim.step(zeros + u.tolist())
                 s = sim.read()
-                p[3 * t:3 * t + 3, 3 * j + i] = (s.q[3:] - y0[t]) / delta
-                pv[3 * t:3 * t + 3, 3 * j + i] = (s.qd[3:] - v0[t]) / delta
+                p[3 * t:3 * t + 3, 3 * j + i] = (s.q[3:] - y0[t]) / step
+                pv[3 * t:3 * t + 3, 3 * j + i] = (s.qd[3:] - v0[t]) / step
     for state in saved:
         pb.removeState(state, physicsClientId=cid)
     raw.reset(seed=0)
@@ -148,7 +151,7 @@ def q_filter_matrix(config, n: int, control_dt: float) -> np.ndarray:
     if config.q_filter_hz is None:
         return np.eye(n)
     b, a = butter(config.q_filter_order, config.q_filter_hz / (0.5 / control_dt))
-    return filtfilt(b, a, np.eye(n), axis=0)
+    return filtfilt(b, a, np.eye(n), axis=0, padtype="even")
 
 
 @dataclass(frozen=True)

@@ -105,12 +105,17 @@ def evaluate(controller: Controller, env: gym.Env, iterations: int, seed: int | 
     """Run ``controller`` for ``iterations`` trials of one experiment and return one record per trial.
 
     ``reset(seed=seed)`` starts the experiment; each further trial follows a plain ``reset()``, so the
-    environment counts the iterations. ``begin_trial`` / ``end_trial`` are called where the controller
-    has them. A trial that terminates early is recorded with its status and the evaluation goes on.
+    environment counts the iterations. A new experiment starts without memory: a controller's
+    ``forget()``, where it has one, is called first. ``begin_trial`` / ``end_trial`` are called where the
+    controller has them. A trial that terminates early is recorded with its status and the evaluation
+    goes on.
     """
     expect(isinstance(iterations, int) and iterations >= 1, "iterations", iterations, "a positive integer")
     begin = getattr(controller, "begin_trial", None)
     end = getattr(controller, "end_trial", None)
+    forget = getattr(controller, "forget", None)
+    if forget is not None:
+        forget()
     records = []
     obs, _ = env.reset(seed=seed)
     for k in range(1, iterations + 1):

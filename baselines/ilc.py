@@ -40,6 +40,8 @@ def gain_matrix(name: str, value) -> np.ndarray:
         g = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ArgumentError(f"{name} must be a number, 3 numbers or a 3 x 3 matrix; got {value!r}") from exc
+    if not np.all(np.isfinite(g)):
+        raise ArgumentError(f"{name} must be finite; got {np.asarray(value).tolist()}")
     if g.ndim == 0:
         g = g * np.eye(3)
     elif g.shape == (3,):
@@ -66,7 +68,9 @@ class ILCConfig:
         gamma_d: Gd, current-cycle D gain (N m s/deg).
         gamma_prime_d: G'd, previous-cycle D gain: PD-type learning (N m s/deg).
         lead: m, steps by which the previous trial's error leads the input.
-        q_filter_hz: cutoff of the zero-phase Butterworth Q-filter (Hz), or None for Q = I.
+        q_filter_hz: cutoff of the zero-phase Butterworth Q-filter (Hz), or None for Q = I. The filter runs
+            forwards and backwards over the trial with even (mirror) padding, so that it does not amplify
+            near the trial's ends (odd padding gives |Q| up to 2.2 at 4 Hz).
         q_filter_order: order of that filter (applied forwards and backwards).
         accumulate_feedback: learn from the whole applied input (Eq. 2, current-cycle architecture) or from
             the learned part only (parallel architecture).
@@ -179,7 +183,7 @@ class OpenClosedILC(TrialController):
         base = self._u if cfg.accumulate_feedback else self.feedforward
         f = base + learn
         if self._q is not None:
-            f = filtfilt(*self._q, f, axis=0)
+            f = filtfilt(*self._q, f, axis=0, padtype="even")
         if cfg.saturation is not None:
             bound = cfg.saturation * self.limits
             f = np.clip(f, -bound, bound)

@@ -6,7 +6,8 @@ import warnings
 
 import numpy as np
 import pytest
-from toy import DT, GAIN, LIMITS, ToyLiftedEnv, per_degree, q_matrix, run_exact
+from scipy.signal import butter, freqz
+from toy import DT, GAIN, LIMITS, ToyLiftedEnv, per_degree, run_exact
 
 from baselines.analysis import LiftedILC, LiftedModel, paper_condition, q_filter_matrix
 from baselines.contract import evaluate
@@ -64,10 +65,33 @@ def test_toy_model_shape_and_feedthrough() -> None:
     np.testing.assert_allclose(m.feedthrough_deg(), np.degrees(np.diag(GAIN)))
 
 
-def test_q_filter_matrix_is_the_filter() -> None:
-    np.testing.assert_array_equal(q_filter_matrix(ILCConfig(), 40, DT), np.eye(40))
-    cfg = ILCConfig(q_filter_hz=20.0, q_filter_order=2)
-    np.testing.assert_allclose(q_filter_matrix(cfg, 40, DT), q_matrix(20.0), rtol=0, atol=1e-15)
+@pytest.mark.parametrize("hz, order", [(20.0, 2), (12.0, 3), (8.0, 2)])
+def test_q_filter_matrix_is_a_zero_phase_butterworth(hz: float, order: int) -> None:
+    """Away from the trial's edges Q multiplies a sinusoid by |H(f)|^2 with no phase shift; DC passes."""
+    n = 160
+    np.testing.assert_array_equal(q_filter_matrix(ILCConfig(), n, DT), np.eye(n))
+    q = q_filter_matrix(ILCConfig(q_filter_hz=hz, q_filter_order=order), n, DT)
+    np.testing.assert_allclose(q @ np.ones(n), np.ones(n), rtol=0, atol=1e-9)
+    b, a = butter(order, hz / (0.5 / DT))
+    t = np.arange(n) * DT
+    inner = slice(50, 110)
+    for f in (2.5, 10.0, 25.0, 50.0):
+        x = np.cos(2 * np.pi * f * t + 0.3)
+        gain2 = np.abs(freqz(b, a, worN=[f], fs=1 / DT)[1][0]) ** 2
+        np.testing.assert_allclose((q @ x)[inner], gain2 * x[inner], rtol=0, atol=2e-3)
+
+
+def test_q_filter_does_not_amplify() -> None:
+    cfg = ILCConfig(gamma_prime=per_degree(0.01), lead=1, q_filter_hz=12.0)  # b gamma'_r = 0.01
+    for n in (40, 160):
+        q = q_filter_matrix(cfg, n, DT)
+        assert np.max(np.abs(np.linalg.eigvals(q))) <= 1.0 + 1e-9
+    # the consequence: open-loop ILC with a small gain converges without Q (rho = 0.99) ...
+    env = ToyLiftedEnv()
+    no_q = LiftedILC(toy_model(env), ILCConfig(gamma_prime=cfg.gamma_prime, lead=1)).error_map()
+    assert no_q.spectral_radius == pytest.approx(0.99)
+    # ... and should with it
+    assert LiftedILC(toy_model(env), cfg).error_map().spectral_radius < 1.0
 
 
 X_LEARN = (0.5, 1.5, 2.5)  # per joint: converging, oscillating, diverging

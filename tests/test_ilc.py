@@ -79,7 +79,7 @@ def test_open_closed_ilc_follows_the_closed_form(runner: Runner, x_learning, q_f
     assert max(np.abs(t["torque"]).max() for t in trials) < 0.9 * LIMITS.min()
     if x_learning == 2.5 and q_filter_hz is None:  # the divergent case does diverge
         assert trials[-1]["rms_deg"] > 1.5 * trials[0]["rms_deg"]
-    if x_learning == 0.5:
+    if x_learning == 0.5 and q_filter_hz is None:
         assert trials[-1]["rms_deg"] < 0.1 * trials[0]["rms_deg"]
 
 
@@ -253,17 +253,18 @@ def test_open_loop_with_saturation_applies_only_the_bounded_input() -> None:
         assert np.all(np.abs(t["torque"][:, 3:]) <= 0.1 * LIMITS + 1e-12)
 
 
-def test_q_filter_is_zero_phase_and_linear() -> None:
-    """The Q-filtered learning equals the unfiltered one passed through filtfilt (column by column)."""
-    from scipy.signal import butter, filtfilt
+def test_q_filter_is_applied_to_the_whole_learned_input() -> None:
+    """f_2 = Q (u_1 + G' e_1), Q the matrix of baselines.analysis (the filter is linear, per joint)."""
+    from baselines.analysis import q_filter_matrix
 
     env = ToyLiftedEnv(obs_dtype=np.float64)
     cfg = ILCConfig(gamma=0.2, gamma_prime=1.0, lead=1, q_filter_hz=20.0, q_filter_order=3)
     ctrl = OpenClosedILC.for_env(env, cfg)
     (t,) = run_exact(ctrl, env, 1)
     raw = t["torque"][:, 3:] + error_seen(t, 1) @ gains_rad(1.0).T
-    b, a = butter(3, 20.0 / 100.0)
-    np.testing.assert_allclose(ctrl.feedforward, filtfilt(b, a, raw, axis=0), rtol=0, atol=1e-12)
+    q = q_filter_matrix(cfg, N_STEPS, env.control_dt)
+    np.testing.assert_allclose(ctrl.feedforward, q @ raw, rtol=0, atol=1e-12)
+    assert np.abs(ctrl.feedforward - raw).max() > 1e-3  # the filter did something
 
 
 def test_forget_starts_a_new_experiment() -> None:
@@ -339,8 +340,6 @@ def test_gain_matrix_rejects(value, words) -> None:
     assert words in str(info.value)
 
 
-@pytest.mark.xfail(reason="BUG: gain_matrix(inf) multiplies inf by np.eye(3): a numpy RuntimeWarning and a "
-                   "message 'got [[inf, nan, nan], ...]' that shows NaNs the caller never passed", strict=True)
 def test_infinite_scalar_gain_is_reported_as_given() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")

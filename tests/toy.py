@@ -16,7 +16,6 @@ from types import SimpleNamespace
 
 import gymnasium as gym
 import numpy as np
-from scipy.signal import butter, filtfilt
 
 from brhl_gym.envs.track import OBS_INDEX
 
@@ -147,11 +146,15 @@ def shift_matrix(n: int) -> np.ndarray:
 
 
 def q_matrix(q_filter_hz: float | None, order: int = 2, n: int = N_STEPS, dt: float = DT) -> np.ndarray:
-    """The zero-phase Butterworth filter (scipy's filtfilt, default padding) as an (N, N) matrix."""
-    if q_filter_hz is None:
-        return np.eye(n)
-    b, a = butter(order, q_filter_hz / (0.5 / dt))
-    return filtfilt(b, a, np.eye(n), axis=0)
+    """The zero-phase Q-filter as an (N, N) matrix, from :func:`baselines.analysis.q_filter_matrix`.
+
+    The closed form below thus does not fix how the filter treats the trial's edges; the tests check that
+    the controller filters with this matrix and, separately, the filter's response.
+    """
+    from baselines.analysis import q_filter_matrix
+    from baselines.ilc import ILCConfig
+
+    return q_filter_matrix(ILCConfig(q_filter_hz=q_filter_hz, q_filter_order=order), n, dt)
 
 
 def per_degree(x, gain=GAIN) -> tuple[float, float, float]:
