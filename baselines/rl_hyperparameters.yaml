@@ -1,0 +1,71 @@
+# Hyperparameters of the RL baselines on BRHL/Track-v0, keyed by algorithm and variant.
+# Plain values only: nothing here is evaluated. Keys are stable-baselines3 constructor arguments;
+# `policy_kwargs.net_arch` is a list of layer sizes, `action_noise_std` (TD3 only) the std of Gaussian
+# exploration noise on the normalized action.
+# Variants: `torque` (the agent's action is the bionic torque) and `residual` (the action is added,
+# scaled by 0.3, to the PD baseline's; see baselines/rl.py).
+ppo:
+  torque:
+    learning_rate: 0.0003
+    n_steps: 1600          # 10 trials per rollout
+    batch_size: 160
+    n_epochs: 10
+    gamma: 0.98
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    policy_kwargs: {net_arch: [64, 64]}
+  residual:
+    learning_rate: 0.0003
+    n_steps: 1600
+    batch_size: 160
+    n_epochs: 10
+    gamma: 0.98
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    policy_kwargs: {net_arch: [64, 64]}
+sac:
+  torque:
+    learning_rate: 0.0003
+    buffer_size: 100000
+    learning_starts: 800
+    batch_size: 256
+    tau: 0.005
+    gamma: 0.98
+    train_freq: 1
+    gradient_steps: 1
+    policy_kwargs: {net_arch: [64, 64]}
+  residual:
+    learning_rate: 0.0003
+    buffer_size: 100000
+    learning_starts: 800
+    batch_size: 256
+    tau: 0.005
+    gamma: 0.98
+    train_freq: 1
+    gradient_steps: 1
+    policy_kwargs: {net_arch: [64, 64]}
+td3:
+  torque:
+    learning_rate: 0.001
+    buffer_size: 100000
+    learning_starts: 800
+    batch_size: 256
+    tau: 0.005
+    gamma: 0.98
+    train_freq: 1
+    gradient_steps: 1
+    action_noise_std: 0.1
+    policy_kwargs: {net_arch: [64, 64]}
+  residual:
+    learning_rate: 0.001
+    buffer_size: 100000
+    learning_starts: 800
+    batch_size: 256
+    tau: 0.005
+    gamma: 0.98
+    train_freq: 1
+    gradient_steps: 1
+    action_noise_std: 0.1
+    policy_kwargs: {net_arch: [64, 64]}

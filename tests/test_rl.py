@@ -1,0 +1,96 @@
+"""RL baselines: tiny-budget training, save/load round trip, the common evaluator, the YAML table."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("yaml")
+
+from baselines.contract import Controller, evaluate  # noqa: E402
+from baselines.feedback import PDController  # noqa: E402
+from baselines.rl import (  # noqa: E402
+    ALGORITHMS,
+    RESIDUAL_SCALE,
+    ResidualPD,
+    RLController,
+    hyperparameters,
+    make_training_env,
+)
+from baselines.train_rl import Settings, budget_steps, main  # noqa: E402
+from brhl_gym.errors import ArgumentError  # noqa: E402
+
+TINY = {"ppo": {"n_steps": 160, "batch_size": 80, "n_epochs": 1}, "sac": {"learning_starts": 80},
+        "td3": {"learning_starts": 80}}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ALGORITHMS)
+def test_tiny_training_saves_loads_and_predicts_identically(tmp_path: Path, algo: str) -> None:
+    save = tmp_path / f"{algo}_torque.zip"
+    record = main(Settings(algo=algo, variant="torque", steps=160, eval_every=1, eval_seeds=(0,), out=tmp_path,
+                           save=save, progress=False, extra=TINY[algo]))
+    assert save.is_file() and save.with_suffix(".json").is_file()
+    assert record["total_steps"] == 160 and record["episodes"] == 1
+    # the untrained policy (episode 0) and the policy after the one training episode were evaluated
+    assert [c["episode"] for c in record["curve"]] == [0, 1]
+    assert all(np.isfinite(c["rms_deg"]) for c in record["curve"])
+
+    env = gym.make("BRHL/Track-v0")
+    loaded = RLController.load(save, "torque", env)
+    assert isinstance(loaded, Controller)
+    obs = np.random.default_rng(0).normal(size=(8, 32)).astype(np.float32) * 0.3
+    again = RLController.load(save, "torque", env)
+    for o in obs:
+        np.testing.assert_array_equal(loaded.predict(o)[0], again.predict(o)[0])
+    # the evaluator scores the loaded model like any controller; the last curve point is that policy
+    rec = evaluate(loaded, env, 1, seed=0)[0]
+    assert rec.rms_deg == pytest.approx(record["curve"][-1]["rms_deg"], rel=1e-6)
+    env.close()
+
+
+def test_residual_variant_adds_a_scaled_residual_to_pd() -> None:
+    env = gym.make("BRHL/Track-v0")
+    limits = env.unwrapped.params.bionic.torque_limits
+    obs, _ = env.reset(seed=0)
+    pd = PDController(limits).act(obs.astype(np.float64), 0)
+    combined = ResidualPD(limits)(obs, np.array([0.5, -0.5, 0.0]))
+    np.testing.assert_allclose(combined, np.clip(pd + RESIDUAL_SCALE * np.array([0.5, -0.5, 0.0]), -1, 1), atol=1e-6)
+    env.close()
+
+
+def test_residual_training_env_with_zero_residual_is_the_pd_controller() -> None:
+    wrapped = make_training_env("residual")
+    obs, _ = wrapped.reset(seed=0)
+    while True:
+        obs, _, terminated, truncated, info = wrapped.step(np.zeros(3, np.float32))
+        if terminated or truncated:
+            break
+    env = gym.make("BRHL/Track-v0")
+    pd = evaluate(PDController.for_env(env), env, 1, seed=0)[0]
+    assert info["trial"]["rms_deg"] == pytest.approx(pd.rms_deg, rel=1e-6)
+    wrapped.close()
+    env.close()
+
+
+def test_hyperparameter_table_has_every_algorithm_and_variant() -> None:
+    for algo in ALGORITHMS:
+        for variant in ("torque", "residual"):
+            params = hyperparameters(algo, variant)
+            assert params["gamma"] == pytest.approx(0.98)
+            assert all(isinstance(v, (int, float, dict, list, str)) for v in params.values())
+
+
+def test_bad_names_are_refused() -> None:
+    with pytest.raises(ArgumentError, match="algo"):
+        hyperparameters("dqn", "torque")
+    with pytest.raises(ArgumentError, match="variant"):
+        make_training_env("bang-bang")
+    with pytest.raises(ArgumentError, match="episodes"):
+        budget_steps(Settings(episodes=0), 160)
+    assert budget_steps(Settings(episodes=3), 160) == 480
+    assert budget_steps(Settings(steps=100), 160) == 100
