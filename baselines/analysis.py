@@ -211,6 +211,15 @@ class LiftedILC:
         # constant parts: errors of the nominal input, and the feedback/learning they drive
         self._g, self._gd, self._gp, self._gpd, self._now, self._lead = g, gd, gp, gpd, now, lead
 
+    def inner_loop_stable(self) -> bool:
+        """Whether the current-cycle feedback loop is stable on the lifted model.
+
+        Stable means the loop attenuates the plant's response to the feed-forward, ||P H^-1||_2 <= ||P||_2;
+        an unstable inner loop makes P H^-1 grow by orders of magnitude over a trial (it stays bounded on
+        the robot only through torque saturation and joint stops).
+        """
+        return bool(np.linalg.norm(self.model.p @ self.h_inv, 2) <= np.linalg.norm(self.model.p, 2))
+
     def error_map(self) -> ErrorMap:
         """Spectral radius and 2-norm of the trial-to-trial error map."""
         m = self.model.p @ self.h_inv

@@ -55,6 +55,8 @@ class Settings:
     """show a progress bar (needs tqdm and rich)"""
     extra: dict = field(default_factory=dict)
     """hyperparameters overriding the YAML table (for tests)"""
+    command: str | None = None
+    """the command to record beside the model (default: this script's command line)"""
 
 
 def budget_steps(settings: Settings, steps_per_episode: int) -> int:
@@ -149,8 +151,8 @@ def main(args: Settings | list[str] | None = None) -> dict:
     below = [c["episode"] for c in curve if c["rms_deg"] < 2.0]
     record = {
         "run": run_name,
-        "command": " ".join(["python -m baselines.train_rl", *sys.argv[1:]]) if args is None or isinstance(args, list)
-        else "baselines.train_rl.main(Settings(...))",
+        "command": settings.command or " ".join(["python -m baselines.train_rl", *(args if isinstance(args, list)
+                                                                                   else sys.argv[1:])]),
         "settings": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(settings).items()},
         "hyperparameters": hyperparameters(settings.algo, settings.variant) | settings.extra,
         "total_steps": int(model.num_timesteps),

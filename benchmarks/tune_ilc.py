@@ -2,11 +2,14 @@
 
 For each scheme the same procedure: every configuration of a fixed grid runs K = 30 iterations on the
 nominal environment (seed 1000) and under the white-noise scenario (seeds 1001 and 1002, never used by
-the leaderboard). Selection, the same for every scheme: among the configurations whose mean E_RMS at
-iteration K is at most 0.5 deg (the issue's bar for a converged ILC; all configurations if none is), the
-fewest mean iterations to E_RMS < 2 deg (K + 1 when not reached), ties broken by the lower mean E_RMS at
-K. The best configuration of each scheme is written to ``baselines/ilc_tuned.json``, which
-:mod:`baselines.presets` reads; every score and curve to ``benchmarks/results/tune_ilc.json``.
+the leaderboard). Selection, the same for every scheme: among the configurations whose inner feedback
+loop is stable on the identified lifted model of the nominal environment (a preset must not rely on
+torque saturation to stay bounded; see :meth:`baselines.analysis.LiftedILC.inner_loop_stable`), the
+paper's own measure decides: the fewest mean iterations to E_RMS < 2 deg (K + 1 when not reached), ties
+broken by the lower mean E_RMS at iteration K. The best configuration of each scheme is written to
+``baselines/ilc_tuned.json``, which :mod:`baselines.presets` reads; every score and curve to
+``benchmarks/results/tune_ilc.json`` (``--from-scores`` re-applies the selection to that file without
+running anything).
 
 Grids (gains as multiples of the PD base gains G0 = (10.5, 5.2, 1.05) N m/deg and D0 = (0.52, 0.17,
 0.052) N m s/deg, the demo PD's 600, 300, 60 N m/rad and 30, 10, 3 N m s/rad):
@@ -17,7 +20,7 @@ Grids (gains as multiples of the PD base gains G0 = (10.5, 5.2, 1.05) N m/deg an
   12 Hz}: 72;
 - closed-loop (b = 0, feedback accumulated): a in {0.5, 1, 2, 4}, Q in {2, 4, 8, 12, 20 Hz, none}: 24.
 
-    python -m benchmarks.tune_ilc [--workers 2] [--iterations 30]
+    python -m benchmarks.tune_ilc [--workers 2] [--iterations 30] [--from-scores benchmarks/results/tune_ilc.json]
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ import gymnasium as gym
 import numpy as np
 
 import brhl_gym  # noqa: F401
+from baselines.analysis import LiftedILC, identify, nominal_input
 from baselines.contract import evaluate
 from baselines.ilc import ILCConfig, OpenClosedILC
 from baselines.presets import TUNED_PATH
@@ -44,8 +48,6 @@ D0 = np.array([0.52, 0.17, 0.052])
 TUNING_RUNS = (("nominal", 1000), ("white_noise", 1001), ("white_noise", 1002))
 """(scenario, seed) of every tuning run; the leaderboard's seeds are 0-4."""
 THRESHOLD_DEG = 2.0
-CONVERGED_DEG = 0.5
-"""A configuration counts as converged when its mean E_RMS at iteration K is at most this."""
 
 
 def _config(a: float, b: float, lead: int, q: float | None, accumulate: bool) -> ILCConfig:
@@ -89,10 +91,14 @@ def score(config: ILCConfig, iterations: int) -> dict:
 
 def select(scores: list[dict]) -> list[dict]:
     """``scores`` ordered best first by the selection rule of the module docstring."""
-    converged = [s for s in scores if s["final_rms_deg"] <= CONVERGED_DEG] or scores
-    rest = [s for s in scores if s not in converged]
-    key = lambda s: (s["iterations_to_2deg"], s["final_rms_deg"])  # noqa: E731
-    return sorted(converged, key=key) + sorted(rest, key=key)
+    return sorted(scores, key=lambda s: (not s["inner_loop_stable"], s["iterations_to_2deg"], s["final_rms_deg"]))
+
+
+def mark_stability(scores: list[dict], model) -> None:
+    """Add ``inner_loop_stable`` to every score, from the lifted model."""
+    for s in scores:
+        cfg = ILCConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in s["config"].items()})
+        s["inner_loop_stable"] = LiftedILC(model, cfg).inner_loop_stable()
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -101,22 +107,32 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--iterations", type=int, default=30)
     parser.add_argument("--out", type=Path, default=TUNED_PATH)
     parser.add_argument("--all-out", type=Path, default=Path("benchmarks/results/tune_ilc.json"))
+    parser.add_argument("--from-scores", type=Path, default=None, help="select from a saved --all-out file")
     args = parser.parse_args(argv)
     result = {"procedure": __doc__.split("\n\n")[1].replace("\n", " "), "runs": TUNING_RUNS,
               "iterations": args.iterations, "schemes": {}}
+    saved = json.loads(args.from_scores.read_text()) if args.from_scores else None
+    env = gym.make("BRHL/Track-v0")
+    model = identify(env, nominal_input(env))
+    env.close()
     everything = {}
     start = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as pool:
         for scheme in ("open_closed", "open_loop", "closed_loop"):
             configs = grid(scheme)
-            scores = list(pool.map(score, configs, [args.iterations] * len(configs)))
+            if saved is not None:
+                scores = saved[scheme]
+            else:
+                scores = list(pool.map(score, configs, [args.iterations] * len(configs)))
+            mark_stability(scores, model)
             scores = select(scores)
             everything[scheme] = scores
             best = scores[0]
+            keys = ("config", "inner_loop_stable", "iterations_to_2deg", "final_rms_deg")
             result["schemes"][scheme] = {"best": best["config"], "iterations_to_2deg": best["iterations_to_2deg"],
                                          "final_rms_deg": best["final_rms_deg"], "searched": len(configs),
-                                         "top5": [{k: s[k] for k in ("config", "iterations_to_2deg", "final_rms_deg")}
-                                                  for s in scores[:5]]}
+                                         "stable": sum(s["inner_loop_stable"] for s in scores),
+                                         "top5": [{k: s[k] for k in keys} for s in scores[:5]]}
             print(f"{scheme:12s} best: {best['iterations_to_2deg']:.2f} iterations to < 2 deg, "
                   f"final {best['final_rms_deg']:.3f} deg ({len(configs)} configurations, "
                   f"{time.perf_counter() - start:.0f} s)")

@@ -1,0 +1,54 @@
+"""Retrain the RL models shipped in ``baselines/models/`` with their recorded budgets: one command.
+
+    python -m baselines.ship_models [--only ppo_residual,sac_torque] [--workers 2]
+
+Each model is trained by :func:`baselines.train_rl.main` with seed 0 and the budget below, saved as
+``baselines/models/<algo>_<variant>.zip`` with its record (command, budget, learning curve on the ILC
+axis, throughput) in the ``.json`` beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from baselines.rl import MODELS
+from baselines.train_rl import Settings, main
+
+BUDGETS = {
+    ("ppo", "torque"): 1000, ("ppo", "residual"): 1000,
+    ("sac", "torque"): 150, ("sac", "residual"): 150,
+    ("td3", "torque"): 150, ("td3", "residual"): 150,
+}
+"""Training episodes (trials of 160 steps) of each shipped model."""
+
+
+def train_one(key: tuple[str, str]) -> dict:
+    """Train and save one shipped model."""
+    import torch
+
+    torch.set_num_threads(1)  # one model per core
+    algo, variant = key
+    return main(Settings(algo=algo, variant=variant, seed=0, episodes=BUDGETS[key], eval_every=10,
+                         out=Path("runs"), save=MODELS / f"{algo}_{variant}.zip", progress=False,
+                         command=f"python -m baselines.ship_models --only {algo}_{variant}"))
+
+
+def run(argv: list[str] | None = None) -> list[dict]:
+    """Train the selected shipped models, ``workers`` at a time."""
+    parser = argparse.ArgumentParser(description="retrain the shipped RL models")
+    parser.add_argument("--only", type=lambda s: [tuple(x.split("_")) for x in s.split(",")], default=None,
+                        help="comma-separated algo_variant names (default: all)")
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args(argv)
+    keys = args.only or list(BUDGETS)
+    unknown = [k for k in keys if k not in BUDGETS]
+    if unknown:
+        parser.error(f"unknown models {unknown}; known: {['_'.join(k) for k in BUDGETS]}")
+    with ProcessPoolExecutor(args.workers) as pool:
+        return list(pool.map(train_one, keys))
+
+
+if __name__ == "__main__":
+    run()
