@@ -25,6 +25,7 @@ import numpy as np
 import brhl_gym  # noqa: F401
 from baselines.analysis import LiftedILC, identify, nominal_input, paper_condition
 from baselines.contract import evaluate
+from baselines.feedback import ComputedTorqueController, PDController
 from baselines.ilc import gain_matrix
 from baselines.presets import make_ilc, paper_config, tuned_config
 from benchmarks.scenarios import SCENARIOS
@@ -84,8 +85,13 @@ def main(argv: list[str] | None = None) -> dict:
                       f"{row['reached']:>3d}/{len(mine):<4d} {at[1]:8.2f} {at[min(10, k)]:7.2f} {at[k]:7.2f}")
             print()
 
-    # the lifted analysis of the nominal environment
+    # the feedback baselines, for scale (no learning: every iteration is the same)
     env = gym.make("BRHL/Track-v0")
+    feedback = {name: evaluate(cls.for_env(env), env, 1, seed=args.seeds[0])[0].rms_deg
+                for name, cls in (("pd", PDController), ("computed_torque", ComputedTorqueController))}
+    print("Feedback baselines, nominal: " + ", ".join(f"{k} {v:.2f} deg" for k, v in feedback.items()) + "\n")
+
+    # the lifted analysis of the nominal environment
     model = identify(env, nominal_input(env))
     d = model.feedthrough_deg()
     analysis = []
@@ -113,6 +119,7 @@ def main(argv: list[str] | None = None) -> dict:
     env.close()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"iterations": k, "seeds": list(args.seeds), "rows": rows, "runs": runs,
+                                    "feedback_rms_deg": feedback,
                                     "analysis": analysis, "feedthrough_deg_per_nm": d.tolist()}, indent=1) + "\n")
     print(f"\nsaved {args.out}")
     return {"rows": rows, "analysis": analysis}

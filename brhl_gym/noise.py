@@ -37,12 +37,19 @@ class Disturbance:
     """
 
     kind: ClassVar[str] = "disturbance"
+    levels: ClassVar[tuple[tuple[str, str], ...]] = ()
+    """The level fields and their units, validated as finite and non-negative."""
     repetitive: bool = False
+
+    def __post_init__(self) -> None:
+        """Validate the levels."""
+        for name, unit in self.levels:
+            _check_level(name, getattr(self, name), unit)
 
     @property
     def active(self) -> bool:
         """Whether the disturbance changes anything (a non-zero level)."""
-        raise NotImplementedError
+        return any(getattr(self, name) > 0 for name, _ in self.levels)
 
     def sample(self, rng: np.random.Generator, n_steps: int) -> np.ndarray:
         """One iteration's realization, drawn from ``rng``."""
@@ -61,15 +68,8 @@ class TorqueNoise(Disturbance):
     """
 
     kind: ClassVar[str] = "torque_noise"
+    levels: ClassVar[tuple[tuple[str, str], ...]] = (("std_nm", "N m"),)
     std_nm: float = 0.0
-
-    def __post_init__(self) -> None:
-        """Validate the level."""
-        _check_level("std_nm", self.std_nm, "N m")
-
-    @property
-    def active(self) -> bool:  # noqa: D102
-        return self.std_nm > 0
 
     def sample(self, rng: np.random.Generator, n_steps: int) -> np.ndarray:
         """Torques (n_steps, 3) N m for the bionic hip, knee (T2) and ankle."""
@@ -85,15 +85,8 @@ class SensorNoise(Disturbance):
     """
 
     kind: ClassVar[str] = "sensor_noise"
+    levels: ClassVar[tuple[tuple[str, str], ...]] = (("std_rad", "rad"),)
     std_rad: float = 0.0
-
-    def __post_init__(self) -> None:
-        """Validate the level."""
-        _check_level("std_rad", self.std_rad, "rad")
-
-    @property
-    def active(self) -> bool:  # noqa: D102
-        return self.std_rad > 0
 
     def sample(self, rng: np.random.Generator, n_steps: int) -> np.ndarray:
         """Angle errors (n_steps + 1, 6) rad: the initial reading, then one after each step."""
@@ -109,15 +102,8 @@ class InitialStateError(Disturbance):
     """
 
     kind: ClassVar[str] = "initial_error"
+    levels: ClassVar[tuple[tuple[str, str], ...]] = (("std_rad", "rad"),)
     std_rad: float = 0.0
-
-    def __post_init__(self) -> None:
-        """Validate the level."""
-        _check_level("std_rad", self.std_rad, "rad")
-
-    @property
-    def active(self) -> bool:  # noqa: D102
-        return self.std_rad > 0
 
     def sample(self, rng: np.random.Generator, n_steps: int) -> np.ndarray:
         """Angle offsets (6,) rad, artificial hip, knee, ankle then bionic hip, knee, ankle."""
@@ -137,18 +123,10 @@ class ParameterMismatch(Disturbance):
     """
 
     kind: ClassVar[str] = "mismatch"
+    levels: ClassVar[tuple[tuple[str, str], ...]] = (("mass_std", "relative units"), ("length_std", "relative units"))
     mass_std: float = 0.0
     length_std: float = 0.0
     repetitive: bool = field(default=True, kw_only=True)
-
-    def __post_init__(self) -> None:
-        """Validate the levels."""
-        _check_level("mass_std", self.mass_std, "relative units")
-        _check_level("length_std", self.length_std, "relative units")
-
-    @property
-    def active(self) -> bool:  # noqa: D102
-        return self.mass_std > 0 or self.length_std > 0
 
     def sample(self, rng: np.random.Generator, n_steps: int) -> np.ndarray:
         """Factors (2, 2, 3): [mass, length] x [artificial, bionic] x [thigh, shank, foot]."""

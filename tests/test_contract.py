@@ -141,8 +141,7 @@ def test_pd_controller_law() -> None:
 def test_tuned_open_closed_ilc_learns(make_env) -> None:
     """The tuned preset more than halves E_RMS within five iterations, decreasing at every one of them.
 
-    (Measured with the ilc_tuned.json of the tuning run: 3.24, 1.26, 1.15, 0.90, 0.84 deg; later iterations
-    are not monotonic, so nothing is asserted beyond the fifth.)
+    (Measured with the shipped ilc_tuned.json: 5.37, 2.32, 1.51, 1.28, 1.10 deg.)
     """
     if not TUNED_PATH.is_file():
         pytest.skip(f"{TUNED_PATH.name} is missing: run `python -m benchmarks.tune_ilc`")
