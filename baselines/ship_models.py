@@ -18,8 +18,8 @@ from baselines.train_rl import Settings, main
 
 BUDGETS = {
     ("ppo", "torque"): 1000, ("ppo", "residual"): 1000,
-    ("sac", "torque"): 150, ("sac", "residual"): 150,
-    ("td3", "torque"): 150, ("td3", "residual"): 150,
+    ("sac", "torque"): 400, ("sac", "residual"): 400,
+    ("td3", "torque"): 400, ("td3", "residual"): 400,
 }
 """Training episodes (trials of 160 steps) of each shipped model."""
 
