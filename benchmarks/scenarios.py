@@ -1,19 +1,43 @@
-"""Named disturbance scenarios of the benchmark (more follow with the leaderboard).
+"""Named disturbance scenarios of the benchmark: the level of each disturbance and whether it repeats.
 
 The paper (Fig. 4) adds white noise to the bionic leg's state equation without giving its level; we
 use a torque noise of 5 N m standard deviation per joint, held over each 5 ms control step (about 15 %
-of the bionic knee's RMS drive torque along the gait), non-repetitive.
+of the bionic knee's RMS drive torque along the gait), new in every iteration.
+
+| scenario | disturbances | repetitive |
+|---|---|---|
+| ``nominal`` | none | - |
+| ``white_noise`` | torque noise 5 N m per bionic joint | no |
+| ``white_noise_high`` | torque noise 15 N m per bionic joint | no |
+| ``sensor_noise`` | angle noise 0.5 deg on every measured joint angle | no |
+| ``initial_error`` | initial angles off by 2 deg (std) on every joint, new each iteration | no |
+| ``mismatch`` | plant masses +-10 %, lengths +-3 % (std) against the nominal model | yes (per experiment) |
+| ``combined`` | white_noise + sensor_noise + initial_error + mismatch | as above |
 """
 
 from __future__ import annotations
 
-from brhl_gym.noise import Disturbance, TorqueNoise
+import math
+
+from brhl_gym.noise import Disturbance, InitialStateError, ParameterMismatch, SensorNoise, TorqueNoise
 
 WHITE_NOISE_STD_NM = 5.0
 """The paper's Fig. 4 disturbance, as we set it (N m per joint)."""
+WHITE_NOISE_HIGH_STD_NM = 15.0
+"""The harsher white-noise level (N m per joint)."""
+SENSOR_NOISE_STD_RAD = math.radians(0.5)
+INITIAL_ERROR_STD_RAD = math.radians(2.0)
+MASS_MISMATCH_STD = 0.10
+LENGTH_MISMATCH_STD = 0.03
 
 SCENARIOS: dict[str, tuple[Disturbance, ...]] = {
     "nominal": (),
     "white_noise": (TorqueNoise(WHITE_NOISE_STD_NM),),
+    "white_noise_high": (TorqueNoise(WHITE_NOISE_HIGH_STD_NM),),
+    "sensor_noise": (SensorNoise(SENSOR_NOISE_STD_RAD),),
+    "initial_error": (InitialStateError(INITIAL_ERROR_STD_RAD),),
+    "mismatch": (ParameterMismatch(MASS_MISMATCH_STD, LENGTH_MISMATCH_STD),),
+    "combined": (TorqueNoise(WHITE_NOISE_STD_NM), SensorNoise(SENSOR_NOISE_STD_RAD),
+                 InitialStateError(INITIAL_ERROR_STD_RAD), ParameterMismatch(MASS_MISMATCH_STD, LENGTH_MISMATCH_STD)),
 }
-"""Scenario name -> the disturbances of the environment."""
+"""Scenario name -> the disturbances of the environment (see the table above)."""

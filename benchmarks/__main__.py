@@ -1,0 +1,5 @@
+"""``python -m benchmarks``: the same as ``brhl-bench``."""
+
+from benchmarks.run import main
+
+main()

@@ -1,0 +1,280 @@
+"""The leaderboard from raw per-iteration rows: metrics, aggregation over seeds, tables and figures.
+
+Per entry and scenario, over seeds: iterations to E_RMS < 2 deg (the paper's stopping rule; a seed that
+never gets there counts as K + 1 and the count of seeds that did is reported), E_RMS after iterations 1,
+10 and K, peak knee error and effort at K, the largest rise of E_RMS from one iteration to the next
+(monotonicity), and wall time per iteration. Each as mean +- std and as IQM (the mean of the middle 50 %,
+``scipy.stats.trim_mean``) with a 95 % percentile bootstrap interval (``scipy.stats.bootstrap``).
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import math
+import platform
+import subprocess
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+THRESHOLD_DEG = 2.0
+"""The paper's stopping rule: E_RMS < 2 deg."""
+PAPER_TABLE1 = {"open_loop_ilc": 15, "closed_loop_ilc": 17, "open_closed_ilc": 9}
+"""The paper's Table 1: iterations to E_RMS < 2."""
+
+
+def iterations_to(curve, threshold: float = THRESHOLD_DEG) -> int | None:
+    """The first iteration (1-based) whose E_RMS is below ``threshold``, or None (not reached)."""
+    return next((k for k, v in enumerate(curve, start=1) if v < threshold), None)
+
+
+def max_rise(curve) -> float:
+    """The largest increase of E_RMS from one iteration to the next (0 for a non-increasing curve)."""
+    diffs = np.diff(np.asarray(curve, dtype=float))
+    return float(max(0.0, np.max(diffs))) if diffs.size else 0.0
+
+
+def iqm(values, axis: int = -1):
+    """Interquartile mean: the mean of the middle 50 % of the values (along ``axis``)."""
+    out = stats.trim_mean(np.asarray(values, dtype=float), 0.25, axis=axis)
+    return float(out) if np.ndim(out) == 0 else out
+
+
+def summary(values, seed: int = 0) -> dict:
+    """mean, std, IQM and the IQM's 95 % bootstrap interval of per-seed values (NaN-free)."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return {"mean": math.nan, "std": math.nan, "iqm": math.nan, "ci95": [math.nan, math.nan], "n": 0}
+    out = {"mean": float(np.mean(x)), "std": float(np.std(x)), "iqm": iqm(x), "n": int(x.size)}
+    if x.size < 2 or np.ptp(x) == 0.0:
+        out["ci95"] = [out["iqm"], out["iqm"]]
+    else:
+        res = stats.bootstrap((x,), iqm, confidence_level=0.95, n_resamples=2000, method="percentile",
+                              random_state=np.random.default_rng(seed), vectorized=True)
+        out["ci95"] = [float(res.confidence_interval.low), float(res.confidence_interval.high)]
+    return out
+
+
+def aggregate(rows: list[dict], iterations: int) -> list[dict]:
+    """One record per (entry, scenario) in the order the rows come, from the raw rows."""
+    groups: dict[tuple[str, str], dict[int, list[dict]]] = {}
+    for r in rows:
+        groups.setdefault((r["entry"], r["scenario"]), {}).setdefault(r["seed"], []).append(r)
+    out = []
+    at = sorted({1, min(10, iterations), iterations})
+    for (entry, scenario), seeds in groups.items():
+        # a cell that raised is a failure; a trial that terminated (a physics blow-up) is a result
+        failed = [s for s, rs in seeds.items() if any(r["status"].startswith("failed") for r in rs)]
+        ok = {s: sorted(rs, key=lambda r: r["iteration"]) for s, rs in seeds.items() if s not in failed}
+        curves = {s: [r["rms_deg"] for r in rs] for s, rs in ok.items()}
+        reached = {s: iterations_to(c) for s, c in curves.items()}
+        rec = {
+            "entry": entry, "scenario": scenario, "seeds": sorted(seeds), "failed_seeds": sorted(failed),
+            "failures": {s: next(r["status"] for r in seeds[s] if r["status"].startswith("failed")) for s in failed},
+            "terminated_trials": sum(r["status"].startswith("terminated") for rs in ok.values() for r in rs),
+            "iterations_to_2deg": summary([reached[s] or iterations + 1 for s in ok]),
+            "reached": sum(v is not None for v in reached.values()),
+            "rms_deg_at": {k: summary([c[k - 1] for c in curves.values() if len(c) >= k]) for k in at},
+            "peak_err_deg": summary([rs[-1]["peak_err_deg"] for rs in ok.values()]),
+            "effort_rms_nm": summary([rs[-1]["effort_rms_nm"] for rs in ok.values()]),
+            "max_rise_deg": summary([max_rise(c) for c in curves.values()]),
+            "wall_s_per_iteration": summary([np.mean([r["wall_s"] for r in rs]) for rs in ok.values()]),
+            "mean_curve": np.mean([c for c in curves.values()], axis=0).tolist() if curves else [],
+        }
+        out.append(rec)
+    return out
+
+
+def _git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              check=True, cwd=Path(__file__).parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _cpu() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def header(command: str, wall_s: float) -> dict:
+    """Version, commit, date, CPU and the exact command of a run."""
+    import os
+
+    import brhl_gym
+
+    return {"brhl_gym": brhl_gym.__version__, "commit": _git_commit(),
+            "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+            "cpu": f"{_cpu()} ({os.cpu_count()} cores)", "python": platform.python_version(), "command": command,
+            "wall_s": round(wall_s, 1)}
+
+
+def _fmt(s: dict, digits: int = 2) -> str:
+    if not s["n"]:
+        return "-"
+    return f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}"
+
+
+def _iters(rec: dict, k: int) -> str:
+    n = len(rec["seeds"]) - len(rec["failed_seeds"])
+    if rec["reached"] == 0:
+        return f"not reached (0/{n})"
+    return f"{_fmt(rec['iterations_to_2deg'], 1)} ({rec['reached']}/{n})"
+
+
+def markdown(aggregates: list[dict], protocol, head: dict) -> str:
+    """The leaderboard page."""
+    k = protocol.iterations
+    ten = min(10, k)
+    mid = f" @{ten} |" if 1 < ten < k else ""
+    lines = ["# BRHL/Track-v0 leaderboard", "",
+             f"brhl-gym {head['brhl_gym']}, commit {head['commit']}, {head['date']}, {head['cpu']}, "
+             f"Python {head['python']}; {head['wall_s']} s.", "", f"Command: `{head['command']}`", "",
+             f"Seeds {list(protocol.seeds)}, K = {k} iterations. E_RMS: the bionic knee's RMS error on the 0.02 s "
+             f"grid (deg). Values: mean ± std over seeds; iterations to E_RMS < {THRESHOLD_DEG:g}° count a seed "
+             f"that never gets there as K + 1 (seeds that did in brackets). A trial that blew up (terminated by "
+             "the environment) counts with the error of its partial record. IQM and 95 % bootstrap intervals in "
+             "leaderboard.json.", ""]
+    if "report_regenerated" in head:
+        lines[4:4] = [f"Report regenerated from these results: {head['report_regenerated']}", ""]
+    for scenario in protocol.scenarios:
+        recs = [r for r in aggregates if r["scenario"] == scenario]
+        recs.sort(key=lambda r: (r["rms_deg_at"][k]["iqm"] if r["rms_deg_at"][k]["n"] else math.inf))
+        lines += [f"## {scenario}", "",
+                  f"| entry | iterations to < 2° | E_RMS @1 |{mid} @{k} | IQM @{k} [95 % CI] | peak @{k} | "
+                  f"effort @{k} (N·m) | max rise | s/iteration |",
+                  "|---|---|---|" + ("---|" if mid else "") + "---|---|---|---|---|---|"]
+        for r in recs:
+            q = r["rms_deg_at"][k]
+            ci = f"{q['iqm']:.2f} [{q['ci95'][0]:.2f}, {q['ci95'][1]:.2f}]" if q["n"] else "-"
+            failed = f" ({len(r['failed_seeds'])} failed)" if r["failed_seeds"] else ""
+            if r["terminated_trials"]:
+                failed += f" ({r['terminated_trials']} trials blew up)"
+            middle = f" {_fmt(r['rms_deg_at'][ten])} |" if mid else ""
+            lines.append(f"| `{r['entry']}`{failed} | {_iters(r, k)} | {_fmt(r['rms_deg_at'][1])} |{middle} "
+                         f"{_fmt(q)} | {ci} | {_fmt(r['peak_err_deg'])} | "
+                         f"{_fmt(r['effort_rms_nm'], 1)} | {_fmt(r['max_rise_deg'])} | "
+                         f"{_fmt(r['wall_s_per_iteration'], 3)} |")
+        lines.append("")
+    table1 = [r for r in aggregates if r["entry"] in PAPER_TABLE1 and r["scenario"] in ("nominal", "white_noise")]
+    if table1:
+        lines += ["## The paper's Table 1 from these runs", "",
+                  "| scheme | paper | " + " | ".join(s for s in ("nominal", "white_noise") if s in protocol.scenarios)
+                  + " |", "|---|---|" + "---|" * len({r["scenario"] for r in table1})]
+        for entry in PAPER_TABLE1:
+            cells = [_iters(r, k) for s in ("nominal", "white_noise") for r in table1
+                     if r["entry"] == entry and r["scenario"] == s]
+            if cells:
+                lines.append(f"| `{entry}` | {PAPER_TABLE1[entry]} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def figures(aggregates: list[dict], protocol, out: Path) -> list[Path]:
+    """The paper's Fig. 2 (knee tracking, first and last iteration), Fig. 3 and Fig. 4 (E_RMS curves)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from benchmarks.entries import rl_training_curve
+
+    folder = out / "figures"
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    k = protocol.iterations
+    for scenario, fig_name, title in (("nominal", "fig3_rms_nominal.png", "Fig. 3: E_RMS, nominal"),
+                                      ("white_noise", "fig4_rms_white_noise.png", "Fig. 4: E_RMS, white noise")):
+        recs = [r for r in aggregates if r["scenario"] == scenario and r["mean_curve"]]
+        if not recs:
+            continue
+        fig, ax = plt.subplots(figsize=(8, 5))
+        has_rl = False
+        colours = plt.cm.tab20(np.linspace(0, 1, 20))
+        for i, r in enumerate(recs):
+            line, = ax.plot(np.arange(1, len(r["mean_curve"]) + 1), r["mean_curve"], marker=".", label=r["entry"],
+                            color=colours[(2 * i) % 20 if i < 10 else (2 * i + 1) % 20])
+            curve = rl_training_curve(r["entry"])
+            if curve:  # the RL agent's training curve on the same axis (episode = iteration)
+                has_rl = True
+                ax.plot([max(c["episode"], 1) for c in curve], [c["rms_deg"] for c in curve], ls="--",
+                        color=line.get_color(), alpha=0.6)
+        ax.axhline(THRESHOLD_DEG, color="grey", lw=0.8, ls=":")
+        ax.set_yscale("log")
+        if has_rl:
+            ax.set_xscale("log")
+        ax.set_xlabel("iteration (RL, dashed: training episode)" if has_rl else "iteration")
+        ax.set_ylabel("E_RMS of the bionic knee (deg)")
+        ax.set_title(f"{title}, mean over seeds {list(protocol.seeds)}, K = {k}")
+        ax.legend(fontsize=7, ncol=2)
+        fig.tight_layout()
+        fig.savefig(folder / fig_name, dpi=110)
+        plt.close(fig)
+        written.append(folder / fig_name)
+    # Fig. 2 from the saved arrays of the first open-closed (else any) nominal cell
+    entry = next((e for e in ("open_closed_ilc", *protocol.entries) if e in protocol.entries), None)
+    npz = out / "cells" / f"{entry}__nominal__{protocol.seeds[0]}.npz"
+    if entry is not None and npz.is_file():
+        data = np.load(npz)
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+        for ax, which, label in zip(axes, ("first", "last"), ("iteration 1", f"iteration {k}"), strict=True):
+            ax.plot(data[f"{which}_time"], np.degrees(data[f"{which}_reference"]), label="reference (master, delayed)")
+            ax.plot(data[f"{which}_time"], np.degrees(data[f"{which}_knee"]), ls="--", label="bionic knee")
+            ax.set_title(f"{entry}, {label}")
+            ax.set_xlabel("t (s)")
+        axes[0].set_ylabel("relative knee angle (deg)")
+        axes[0].legend(fontsize=8)
+        fig.suptitle("Fig. 2: tracking of the relative knee angle, nominal")
+        fig.tight_layout()
+        fig.savefig(folder / "fig2_knee_tracking.png", dpi=110)
+        plt.close(fig)
+        written.append(folder / "fig2_knee_tracking.png")
+    return written
+
+
+def write_report(rows: list[dict], protocol, out: Path, command: str, wall_s: float) -> dict:
+    """``leaderboard.md``, ``leaderboard.json`` and the figures in ``out``; returns them."""
+    aggregates = aggregate(rows, protocol.iterations)
+    head = header(command, wall_s)
+    md = markdown(aggregates, protocol, head)
+    (out / "leaderboard.md").write_text(md + "\n")
+    data = {"header": head, "protocol": {"entries": list(protocol.entries), "scenarios": list(protocol.scenarios),
+                                         "seeds": list(protocol.seeds), "iterations": protocol.iterations},
+            "aggregates": aggregates}
+    (out / "leaderboard.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
+    figs = figures(aggregates, protocol, out)
+    return {"markdown": md, "data": data, "figures": [str(f) for f in figs]}
+
+
+def regenerate(out: Path) -> dict:
+    """Rewrite the report of ``out`` from its ``results.csv``, keeping the run's header."""
+    from benchmarks.run import Protocol, parse_rows
+
+    old = json.loads((out / "leaderboard.json").read_text())
+    p = old["protocol"]
+    protocol = Protocol(tuple(p["entries"]), tuple(p["scenarios"]), tuple(p["seeds"]), p["iterations"])
+    rows = parse_rows((out / "results.csv").read_text())
+    head = old["header"] | {"report_regenerated": f"`python -m benchmarks.report {out}` at commit {_git_commit()}, "
+                            f"{datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}"}
+    aggregates = aggregate(rows, protocol.iterations)
+    md = markdown(aggregates, protocol, head)
+    (out / "leaderboard.md").write_text(md + "\n")
+    data = {"header": head, "protocol": p, "aggregates": aggregates}
+    (out / "leaderboard.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
+    figures(aggregates, protocol, out)
+    return {"markdown": md, "data": data}
+
+
+if __name__ == "__main__":  # python -m benchmarks.report OUT: the report again, from OUT/results.csv
+    import sys
+
+    print(regenerate(Path(sys.argv[1]))["markdown"])

@@ -1,0 +1,328 @@
+"""``brhl-bench``: the leaderboard runner. Entries x scenarios x seeds x iterations, resumable and parallel.
+
+Each cell (entry, scenario, seed) is one experiment of K iterations through the common evaluator. A
+finished cell is written at once and atomically to ``OUT/cells/`` (a temporary file renamed into
+place), so an interrupt or a killed process loses at most the cells in flight and ``--resume`` skips
+what is done; a cell file that is truncated or corrupted is detected and the cell recomputed. A cell
+that raises is recorded with ``status = "failed: ..."`` and the others go on. At the end the cells are
+merged into ``OUT/results.csv`` and the report is written (:mod:`benchmarks.report`).
+
+    brhl-bench                       # the default protocol (every entry and scenario, 5 seeds, K = 30)
+    brhl-bench --entries pd,open_closed_ilc --scenarios nominal --seeds 0,1 --iterations 5 --out runs/x
+    brhl-bench --full                # 10 seeds, K = 50
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+import os
+import shlex
+import sys
+import time
+from collections.abc import Iterable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from brhl_gym.errors import ArgumentError
+
+COLUMNS = ("entry", "scenario", "seed", "iteration", "rms_deg", "rms_all_deg", "peak_err_deg", "effort_rms_nm",
+           "wall_s", "status")
+"""Columns of ``results.csv`` and of every cell file."""
+DEFAULT_SEEDS = (0, 1, 2, 3, 4)
+FULL_SEEDS = tuple(range(10))
+DEFAULT_ITERATIONS = 30
+FULL_ITERATIONS = 50
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One experiment: an entry in a scenario with a seed, for ``iterations`` trials."""
+
+    entry: str
+    scenario: str
+    seed: int
+    iterations: int
+
+    @property
+    def name(self) -> str:
+        """The cell's file stem."""
+        return f"{self.entry}__{self.scenario}__{self.seed}"
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """Entries x scenarios x seeds x iterations."""
+
+    entries: tuple[str, ...]
+    scenarios: tuple[str, ...]
+    seeds: tuple[int, ...]
+    iterations: int
+
+    def cells(self) -> list[Cell]:
+        """Every cell, in report order."""
+        return [Cell(e, s, seed, self.iterations) for e in self.entries for s in self.scenarios for seed in self.seeds]
+
+
+def run_cell(cell: Cell) -> tuple[list[dict], dict]:
+    """Run one cell; its rows and the arrays of its first and last trial (for the figures).
+
+    Never raises: an error becomes one row with ``status = "failed: <type>: <message>"``.
+    """
+    import gymnasium as gym
+
+    import brhl_gym  # noqa: F401
+    from baselines.contract import evaluate
+    from benchmarks.entries import ENTRIES, RL_AGENTS
+    from benchmarks.scenarios import SCENARIOS
+
+    if cell.entry in RL_AGENTS:
+        import torch
+
+        torch.set_num_threads(1)  # one cell per core, and the same arithmetic in every executor
+    base = {"entry": cell.entry, "scenario": cell.scenario, "seed": cell.seed}
+    try:
+        env = gym.make("BRHL/Track-v0", disturbances=SCENARIOS[cell.scenario])
+        try:
+            records = evaluate(ENTRIES[cell.entry](env), env, cell.iterations, seed=cell.seed)
+        finally:
+            env.close()
+    except Exception as exc:  # recorded, so that the other cells go on
+        row = {**base, "iteration": 0, **{c: math.nan for c in COLUMNS[4:9]},
+               "status": f"failed: {type(exc).__name__}: {exc}".replace("\n", " ")}
+        return [row], {}
+    rows = [{**base, "iteration": r.iteration, "rms_deg": r.rms_deg, "rms_all_deg": r.rms_all_deg,
+             "peak_err_deg": r.peak_err_deg, "effort_rms_nm": r.effort_rms_nm, "wall_s": r.wall_s,
+             "status": r.status} for r in records]
+    arrays = {}
+    for which, r in (("first", records[0]), ("last", records[-1])):
+        dt = 0.005
+        arrays[f"{which}_time"] = (np.arange(r.trial["steps"]) + 1) * dt
+        arrays[f"{which}_knee"] = r.trial["q"][:, 4]
+        arrays[f"{which}_reference"] = r.trial["reference"][:, 1]
+    return rows, arrays
+
+
+def _csv_text(rows: Iterable[dict]) -> str:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+    return buf.getvalue()
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def write_cell(out: Path, cell: Cell, rows: list[dict], arrays: dict) -> None:
+    """Write a finished cell atomically: the arrays first, then the rows (whose file marks it done)."""
+    cells = out / "cells"
+    cells.mkdir(parents=True, exist_ok=True)
+    if arrays:
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        _atomic_write(cells / f"{cell.name}.npz", buf.getvalue())
+    _atomic_write(cells / f"{cell.name}.csv", _csv_text(rows).encode())
+
+
+def parse_rows(text: str) -> list[dict]:
+    """Rows of a results CSV, typed."""
+    rows = []
+    for raw in csv.DictReader(io.StringIO(text)):
+        row = {"entry": raw["entry"], "scenario": raw["scenario"], "seed": int(raw["seed"]),
+               "iteration": int(raw["iteration"]), "status": raw["status"]}
+        for c in COLUMNS[4:9]:
+            row[c] = float(raw[c])
+        rows.append(row)
+    return rows
+
+
+def read_cell(out: Path, cell: Cell) -> list[dict] | None:
+    """A finished cell's rows, or None if it is missing, truncated or corrupted (then it is recomputed)."""
+    path = out / "cells" / f"{cell.name}.csv"
+    try:
+        text = path.read_text()
+        if not text.startswith(",".join(COLUMNS) + "\n") or not text.endswith("\n"):
+            return None
+        rows = parse_rows(text)
+    except (OSError, ValueError, KeyError, TypeError, UnicodeDecodeError):
+        return None
+    ident = {(r["entry"], r["scenario"], r["seed"]) for r in rows}
+    if ident != {(cell.entry, cell.scenario, cell.seed)}:
+        return None
+    failed = len(rows) == 1 and rows[0]["status"].startswith("failed")
+    if not failed and [r["iteration"] for r in rows] != list(range(1, cell.iterations + 1)):
+        return None
+    return rows
+
+
+def _progress(total: int, initial: int):
+    try:
+        from tqdm import tqdm
+
+        return tqdm(total=total, initial=initial, unit="trial", desc="brhl-bench", smoothing=0.05)
+    except ImportError:  # tqdm is optional: a plain counter instead
+        class Plain:
+            n = initial
+
+            def update(self, k: int) -> None:
+                self.n += k
+                print(f"brhl-bench: {self.n}/{total} trials", file=sys.stderr)
+
+            def close(self) -> None:
+                pass
+
+        return Plain()
+
+
+def run_cells(cells: list[Cell], out: Path, workers: int, executor: str = "process",
+              ray_address: str | None = None, resume: bool = False, progress: bool = True) -> dict[str, int]:
+    """Run every cell not already done (with ``resume``), writing each as soon as it finishes."""
+    done = {c for c in cells if resume and read_cell(out, c) is not None}
+    todo = [c for c in cells if c not in done]
+    bar = _progress(sum(c.iterations for c in cells), sum(c.iterations for c in done)) if progress else None
+
+    def finished(cell: Cell, result: tuple[list[dict], dict]) -> None:
+        write_cell(out, cell, *result)
+        if bar is not None:
+            bar.update(cell.iterations)
+
+    try:
+        if executor == "ray":
+            _run_ray(todo, finished, ray_address)
+        elif workers <= 1:
+            for cell in todo:
+                finished(cell, run_cell(cell))
+        else:
+            with ProcessPoolExecutor(workers) as pool:
+                pending = {pool.submit(run_cell, c): c for c in todo}
+                try:
+                    while pending:
+                        complete, _ = wait(pending, return_when=FIRST_COMPLETED)
+                        for future in complete:
+                            finished(pending.pop(future), future.result())
+                except BaseException:
+                    for future in pending:
+                        future.cancel()
+                    raise
+    finally:
+        if bar is not None:
+            bar.close()
+    return {"skipped": len(done), "run": len(todo)}
+
+
+def _run_ray(cells: list[Cell], finished, address: str | None) -> None:
+    try:
+        import ray
+    except ImportError as exc:
+        raise ArgumentError("--executor ray needs Ray: pip install 'brhl-gym[ray]'") from exc
+    ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+    remote = ray.remote(run_cell)
+    pending = {remote.remote(c): c for c in cells}
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        for ref in ready:
+            finished(pending.pop(ref), ray.get(ref))
+
+
+def merge(out: Path, cells: list[Cell]) -> list[dict]:
+    """All rows of the protocol's cells, in report order, written to ``OUT/results.csv``."""
+    rows = []
+    for cell in cells:
+        cell_rows = read_cell(out, cell)
+        if cell_rows is None:
+            raise RuntimeError(f"cell {cell.name} is missing from {out / 'cells'}")
+        rows.extend(cell_rows)
+    _atomic_write(out / "results.csv", _csv_text(rows).encode())
+    return rows
+
+
+def _names(kind: str, allowed: Iterable[str]):
+    allowed = list(allowed)
+
+    def parse(text: str) -> tuple[str, ...]:
+        names = tuple(n.strip() for n in text.split(",") if n.strip())
+        unknown = [n for n in names if n not in allowed]
+        if unknown or not names:
+            raise argparse.ArgumentTypeError(f"unknown {kind} {unknown or text!r}; valid {kind}: {', '.join(allowed)}")
+        return names
+    return parse
+
+
+def _seeds(text: str) -> tuple[int, ...]:
+    try:
+        seeds = tuple(int(s) for s in text.split(","))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"seeds must be comma-separated integers; got {text!r}") from exc
+    if any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"seeds must be distinct non-negative integers; got {text!r}")
+    return seeds
+
+
+def parser() -> argparse.ArgumentParser:
+    """The command line of ``brhl-bench``."""
+    from benchmarks.entries import ENTRIES
+    from benchmarks.scenarios import SCENARIOS
+
+    p = argparse.ArgumentParser(
+        prog="brhl-bench", description="Run the BRHL leaderboard: entries x scenarios x seeds x iterations.",
+        epilog=f"entries: {', '.join(ENTRIES)}\nscenarios: {', '.join(SCENARIOS)}",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--entries", type=_names("entries", ENTRIES), default=tuple(ENTRIES),
+                   help="comma-separated entry names (default: all)")
+    p.add_argument("--scenarios", type=_names("scenarios", SCENARIOS), default=tuple(SCENARIOS),
+                   help="comma-separated scenario names (default: all)")
+    p.add_argument("--seeds", type=_seeds, default=None, help=f"comma-separated seeds (default {DEFAULT_SEEDS})")
+    p.add_argument("--iterations", type=int, default=None, help=f"iterations K per cell (default {DEFAULT_ITERATIONS})")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (default: the cores)")
+    p.add_argument("--executor", choices=("process", "ray"), default="process")
+    p.add_argument("--ray-address", default=None, help="Ray cluster address (default: a local Ray)")
+    p.add_argument("--out", type=Path, default=Path("runs/leaderboard"), help="output folder")
+    p.add_argument("--resume", action="store_true", help="skip the cells already finished in OUT")
+    p.add_argument("--full", action="store_true",
+                   help=f"the full protocol: seeds {FULL_SEEDS[0]}-{FULL_SEEDS[-1]}, K = {FULL_ITERATIONS}")
+    p.add_argument("--no-progress", dest="progress", action="store_false")
+    return p
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Run the protocol and write the results and the report; returns the report's data."""
+    from benchmarks.report import write_report
+
+    argv = sys.argv[1:] if argv is None else argv
+    p = parser()
+    args = p.parse_args(argv)
+    seeds = args.seeds or (FULL_SEEDS if args.full else DEFAULT_SEEDS)
+    iterations = args.iterations or (FULL_ITERATIONS if args.full else DEFAULT_ITERATIONS)
+    if iterations < 1:
+        p.error(f"--iterations must be a positive integer; got {iterations}")
+    if args.workers < 1:
+        p.error(f"--workers must be a positive integer; got {args.workers}")
+    protocol = Protocol(args.entries, args.scenarios, seeds, iterations)
+    cells = protocol.cells()
+    args.out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    counts = run_cells(cells, args.out, args.workers, args.executor, args.ray_address, args.resume, args.progress)
+    rows = merge(args.out, cells)
+    command = "brhl-bench " + " ".join(shlex.quote(a) for a in argv)
+    report = write_report(rows, protocol, args.out, command.strip(), time.perf_counter() - start)
+    print(f"{len(cells)} cells ({counts['skipped']} resumed, {counts['run']} run) in "
+          f"{time.perf_counter() - start:.0f} s; results in {args.out}")
+    print(report["markdown"])
+    return report
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,154 @@
+"""The leaderboard runner and report: a tiny protocol end to end, resume, executors, aggregation."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from benchmarks import entries as entries_module
+from benchmarks.report import aggregate, iqm, iterations_to, max_rise, summary
+from benchmarks.run import COLUMNS, Cell, Protocol, main, read_cell, run_cells
+
+TINY = ["--entries", "pd,open_closed_ilc", "--scenarios", "nominal,white_noise", "--seeds", "0,1",
+        "--iterations", "3", "--no-progress"]
+
+
+def _rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def _without_wall(rows):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "serial"
+    report = main([*TINY, "--workers", "1", "--out", str(out)])
+    return out, report
+
+
+def test_tiny_protocol_end_to_end(tiny_run):
+    out, report = tiny_run
+    rows = _rows(out / "results.csv")
+    assert tuple(rows[0]) == COLUMNS
+    assert len(rows) == 2 * 2 * 2 * 3
+    assert {(r["entry"], r["scenario"], r["seed"]) for r in rows} == {
+        (e, s, str(seed)) for e in ("pd", "open_closed_ilc") for s in ("nominal", "white_noise") for seed in (0, 1)}
+    assert all(r["status"] == "ok" for r in rows)
+    for name in ("leaderboard.md", "leaderboard.json", "figures/fig2_knee_tracking.png",
+                 "figures/fig3_rms_nominal.png", "figures/fig4_rms_white_noise.png"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0
+    md = (out / "leaderboard.md").read_text()
+    assert "## nominal" in md and "## white_noise" in md and "`open_closed_ilc`" in md and "Command: `brhl-bench" in md
+    # the PD controller does not learn: the same E_RMS in every nominal iteration
+    pd = [float(r["rms_deg"]) for r in rows if r["entry"] == "pd" and r["scenario"] == "nominal" and r["seed"] == "0"]
+    assert pd[0] == pd[1] == pd[2]
+    ilc = [float(r["rms_deg"]) for r in rows if r["entry"] == "open_closed_ilc" and r["scenario"] == "nominal"
+           and r["seed"] == "0"]
+    assert ilc[2] < ilc[0]
+
+
+def test_resume_after_an_interrupted_run_gives_the_same_results(tiny_run, tmp_path):
+    out, _ = tiny_run
+    protocol = Protocol(("pd", "open_closed_ilc"), ("nominal", "white_noise"), (0, 1), 3)
+    cells = protocol.cells()
+    # an "interrupted" run: only some cells finished, one file truncated mid-write, one corrupted
+    partial = tmp_path / "partial"
+    run_cells(cells[:5], partial, workers=1, progress=False)
+    truncated = partial / "cells" / f"{cells[1].name}.csv"
+    truncated.write_text(truncated.read_text()[:-20])
+    corrupted = partial / "cells" / f"{cells[2].name}.csv"
+    corrupted.write_text(corrupted.read_text().replace("ok", "??").replace(",3,", ",7,"))
+    assert read_cell(partial, cells[1]) is None and read_cell(partial, cells[3]) is not None
+    counts = run_cells(cells, partial, workers=1, resume=True, progress=False)
+    assert counts["skipped"] == 3 and counts["run"] == 5
+    main([*TINY, "--workers", "1", "--out", str(partial), "--resume"])
+    assert _without_wall(_rows(partial / "results.csv")) == _without_wall(_rows(out / "results.csv"))
+
+
+def test_process_pool_and_serial_give_identical_results(tiny_run, tmp_path):
+    out, _ = tiny_run
+    main([*TINY, "--workers", "2", "--out", str(tmp_path)])
+    assert _without_wall(_rows(tmp_path / "results.csv")) == _without_wall(_rows(out / "results.csv"))
+
+
+def test_ray_executor_gives_identical_results(tiny_run, tmp_path):
+    pytest.importorskip("ray")
+    out, _ = tiny_run
+    main([*TINY, "--executor", "ray", "--out", str(tmp_path)])
+    assert _without_wall(_rows(tmp_path / "results.csv")) == _without_wall(_rows(out / "results.csv"))
+
+
+def test_a_failing_cell_is_recorded_and_the_others_go_on(tmp_path, monkeypatch):
+    def broken(env):
+        raise RuntimeError("controller exploded")
+
+    monkeypatch.setitem(entries_module.ENTRIES, "pd", broken)
+    main(["--entries", "pd,computed_torque", "--scenarios", "nominal", "--seeds", "0", "--iterations", "2",
+          "--workers", "1", "--no-progress", "--out", str(tmp_path)])
+    rows = _rows(tmp_path / "results.csv")
+    failed = [r for r in rows if r["entry"] == "pd"]
+    assert len(failed) == 1 and failed[0]["status"].startswith("failed: RuntimeError: controller exploded")
+    assert [r["status"] for r in rows if r["entry"] == "computed_torque"] == ["ok", "ok"]
+    assert "(1 failed)" in (tmp_path / "leaderboard.md").read_text()
+
+
+def test_unknown_names_are_errors_that_list_the_valid_ones(capsys):
+    with pytest.raises(SystemExit):
+        main(["--entries", "pd,nonsense", "--no-progress"])
+    err = capsys.readouterr().err
+    assert "nonsense" in err and "open_closed_ilc" in err and "computed_torque" in err
+    with pytest.raises(SystemExit):
+        main(["--scenarios", "stormy"])
+    assert "white_noise_high" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["--seeds", "1,x"])
+    assert "integers" in capsys.readouterr().err
+
+
+def test_help_lists_entries_and_scenarios(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = capsys.readouterr().out
+    for name in ("open_closed_ilc_paper", "td3_residual", "combined", "mismatch", "--executor", "--resume"):
+        assert name in out
+
+
+def test_metrics_against_hand_values():
+    assert iterations_to([5.0, 3.0, 1.9, 2.5]) == 3
+    assert iterations_to([5.0, 3.0]) is None
+    assert max_rise([5.0, 3.0, 3.5, 1.0, 1.2]) == pytest.approx(0.5)
+    assert max_rise([3.0, 2.0, 1.0]) == 0.0
+    assert iqm([1.0, 2.0, 3.0, 4.0, 100.0]) == pytest.approx(3.0)  # trims one value at each end
+    s = summary([2.0, 2.0, 2.0])
+    assert s["mean"] == s["iqm"] == 2.0 and s["std"] == 0.0 and s["ci95"] == [2.0, 2.0]
+    s = summary([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0])
+    assert s["ci95"][0] <= s["iqm"] <= s["ci95"][1] and s["ci95"][0] < s["ci95"][1]
+
+
+def test_aggregate_counts_not_reached_as_k_plus_one():
+    k = 3
+    curves = {0: [3.0, 1.5, 1.0], 1: [3.0, 2.5, 2.2], 2: [1.0, 0.9, 0.8]}
+    rows = [{"entry": "e", "scenario": "s", "seed": seed, "iteration": i + 1, "rms_deg": v, "rms_all_deg": v,
+             "peak_err_deg": 2 * v, "effort_rms_nm": 10.0, "wall_s": 0.1, "status": "ok"}
+            for seed, c in curves.items() for i, v in enumerate(c)]
+    (rec,) = aggregate(rows, k)
+    assert rec["reached"] == 2
+    assert rec["iterations_to_2deg"]["mean"] == pytest.approx((2 + 4 + 1) / 3)
+    assert rec["rms_deg_at"][3]["mean"] == pytest.approx((1.0 + 2.2 + 0.8) / 3)
+    assert rec["rms_deg_at"][1]["mean"] == pytest.approx(7.0 / 3)
+    assert rec["peak_err_deg"]["mean"] == pytest.approx(2 * 4.0 / 3)
+    assert rec["max_rise_deg"]["mean"] == 0.0
+    assert np.allclose(rec["mean_curve"], np.mean(list(curves.values()), axis=0))
+    assert math.isfinite(rec["wall_s_per_iteration"]["mean"])
+
+
+def test_cells_are_named_and_ordered():
+    p = Protocol(("a", "b"), ("x",), (0, 1), 2)
+    assert [c.name for c in p.cells()] == ["a__x__0", "a__x__1", "b__x__0", "b__x__1"]
+    assert p.cells()[0] == Cell("a", "x", 0, 2)
