@@ -99,7 +99,8 @@ def _git_commit() -> str:
     return "unknown"
 
 
-def _cpu() -> str:
+def cpu_name() -> str:
+    """The CPU's model name (Linux), else what ``platform`` knows."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
@@ -117,7 +118,7 @@ def header(command: str, wall_s: float) -> dict:
 
     return {"brhl_gym": brhl_gym.__version__, "commit": _git_commit(),
             "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-            "cpu": f"{_cpu()} ({os.cpu_count()} cores)", "python": platform.python_version(), "command": command,
+            "cpu": f"{cpu_name()} ({os.cpu_count()} cores)", "python": platform.python_version(), "command": command,
             "wall_s": round(wall_s, 1)}
 
 

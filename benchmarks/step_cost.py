@@ -23,17 +23,7 @@ import numpy as np
 import pybullet as pb
 
 import brhl_gym
-
-
-def cpu_name() -> str:
-    """The CPU's model name (Linux), else what ``platform`` knows."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
+from benchmarks.report import cpu_name
 
 
 def raw_trial(sim, torques: np.ndarray) -> float:

@@ -28,8 +28,8 @@ from baselines.contract import evaluate
 from baselines.feedback import ComputedTorqueController, PDController
 from baselines.ilc import gain_matrix
 from baselines.presets import make_ilc, paper_config, tuned_config
+from benchmarks.report import THRESHOLD_DEG, iterations_to
 from benchmarks.scenarios import SCENARIOS
-from benchmarks.tune_ilc import THRESHOLD_DEG, iterations_to
 
 SCHEMES = ("open_loop", "closed_loop", "open_closed")
 PAPER_TABLE1 = {"open_loop": 15, "closed_loop": 17, "open_closed": 9}

@@ -41,13 +41,13 @@ from baselines.analysis import LiftedILC, identify, nominal_input
 from baselines.contract import evaluate
 from baselines.ilc import ILCConfig, OpenClosedILC
 from baselines.presets import TUNED_PATH
+from benchmarks.report import iterations_to
 from benchmarks.scenarios import SCENARIOS
 
 G0 = np.array([10.5, 5.2, 1.05])
 D0 = np.array([0.52, 0.17, 0.052])
 TUNING_RUNS = (("nominal", 1000), ("white_noise", 1001), ("white_noise", 1002))
 """(scenario, seed) of every tuning run; the leaderboard's seeds are 0-4."""
-THRESHOLD_DEG = 2.0
 
 
 def _config(a: float, b: float, lead: int, q: float | None, accumulate: bool) -> ILCConfig:
@@ -67,11 +67,6 @@ def grid(scheme: str) -> list[ILCConfig]:
         return [_config(a, 0.0, 0, q, True)
                 for a, q in itertools.product((0.5, 1, 2, 4), (2.0, 4.0, 8.0, 12.0, 20.0, None))]
     raise ValueError(f"scheme must be one of open_closed, open_loop, closed_loop; got {scheme!r}")
-
-
-def iterations_to(curve: list[float], threshold: float = THRESHOLD_DEG) -> int | None:
-    """The first iteration (1-based) whose E_RMS is below ``threshold``, or None."""
-    return next((k for k, v in enumerate(curve, start=1) if v < threshold), None)
 
 
 def score(config: ILCConfig, iterations: int) -> dict:
