@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -152,3 +153,29 @@ def test_cells_are_named_and_ordered():
     p = Protocol(("a", "b"), ("x",), (0, 1), 2)
     assert [c.name for c in p.cells()] == ["a__x__0", "a__x__1", "b__x__0", "b__x__1"]
     assert p.cells()[0] == Cell("a", "x", 0, 2)
+
+
+def test_a_killed_run_resumes_to_the_same_results(tiny_run, tmp_path):
+    """SIGKILL mid-run loses at most the cells in flight; --resume completes the identical results."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out, _ = tiny_run
+    target = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "benchmarks", *TINY, "--workers", "1", "--out", str(target)]
+    env = dict(os.environ)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+                            cwd=Path(__file__).resolve().parents[1])
+    deadline = time.time() + 60
+    while time.time() < deadline and len(list((target / "cells").glob("*.csv"))) < 2:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    finished = list((target / "cells").glob("*.csv"))
+    assert 2 <= len(finished) < 8, "the kill should land mid-run"
+    assert not (target / "results.csv").exists()
+    main([*TINY, "--workers", "1", "--out", str(target), "--resume"])
+    assert _without_wall(_rows(target / "results.csv")) == _without_wall(_rows(out / "results.csv"))
