@@ -117,7 +117,7 @@ def evaluate(controller: Controller, env: gym.Env, iterations: int, seed: int | 
     if forget is not None:
         forget()
     records = []
-    obs, _ = env.reset(seed=seed)
+    obs, _ = env.reset(seed=seed, options={"new_experiment": True})
     for k in range(1, iterations + 1):
         if k > 1:
             obs, _ = env.reset()

@@ -48,8 +48,6 @@ def gain_matrix(name: str, value) -> np.ndarray:
         g = np.diag(g)
     if g.shape != (3, 3):
         raise ArgumentError(f"{name} must be a number, 3 numbers or a 3 x 3 matrix; got shape {g.shape}")
-    if not np.all(np.isfinite(g)):
-        raise ArgumentError(f"{name} must be finite; got {g.tolist()}")
     if not np.allclose(g, g.T, rtol=1e-10, atol=1e-12):
         raise ArgumentError(f"{name} must be symmetric; got {g.tolist()}")
     if np.any(g != 0) and np.linalg.eigvalsh(g).min() <= 0:
@@ -92,7 +90,8 @@ class ILCConfig:
         for name in ("gamma", "gamma_prime", "gamma_d", "gamma_prime_d"):
             gain_matrix(name, getattr(self, name))
         expect(isinstance(self.lead, int) and self.lead >= 0, "lead", self.lead, "a non-negative number of steps")
-        expect(self.q_filter_hz is None or (math.isfinite(self.q_filter_hz) and self.q_filter_hz > 0),
+        q = self.q_filter_hz
+        expect(q is None or (isinstance(q, int | float) and math.isfinite(q) and q > 0),
                "q_filter_hz", self.q_filter_hz, "None or a positive cutoff in Hz")
         expect(isinstance(self.q_filter_order, int) and self.q_filter_order >= 1, "q_filter_order",
                self.q_filter_order, "a positive integer")
@@ -161,7 +160,9 @@ class OpenClosedILC(TrialController):
     def act(self, observation: np.ndarray, step: int) -> np.ndarray:
         """u_k[n] = f_k[n] + G e_k[n] + Gd de_k[n], clipped to the torque limits, normalized."""
         if step >= self.n_steps:
-            raise ArgumentError(f"step {step} is past the trial's {self.n_steps} steps; call begin_trial()")
+            raise ArgumentError(f"step {step} is past this controller's {self.n_steps} steps per trial: build it "
+                                "with OpenClosedILC.for_env(env, config) for the env's trial length, and call "
+                                "begin_trial() before each trial")
         e = observation[OBS_INDEX["reference_q"]] - observation[OBS_INDEX["bionic_q"]]
         de = observation[OBS_INDEX["reference_qd"]] - observation[OBS_INDEX["bionic_qd"]]
         u = self.feedforward[step] + self._g @ e + self._gd @ de

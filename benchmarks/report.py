@@ -70,7 +70,9 @@ def aggregate(rows: list[dict], iterations: int) -> list[dict]:
         failed = [s for s, rs in seeds.items() if any(r["status"].startswith("failed") for r in rs)]
         ok = {s: sorted(rs, key=lambda r: r["iteration"]) for s, rs in seeds.items() if s not in failed}
         curves = {s: [r["rms_deg"] for r in rs] for s, rs in ok.items()}
-        reached = {s: iterations_to(c) for s, c in curves.items()}
+        # a trial that blew up never counts as below the threshold, whatever its partial error
+        reached = {s: iterations_to([r["rms_deg"] if r["status"] == "ok" else math.inf for r in rs])
+                   for s, rs in ok.items()}
         rec = {
             "entry": entry, "scenario": scenario, "seeds": sorted(seeds), "failed_seeds": sorted(failed),
             "failures": {s: next(r["status"] for r in seeds[s] if r["status"].startswith("failed")) for s in failed},
@@ -92,7 +94,7 @@ def _git_commit() -> str:
     """The checkout's commit: of the working directory, else of this file's folder, else "unknown"."""
     for where in (Path.cwd(), Path(__file__).parent):
         try:
-            return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+            return subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True,
                                   check=True, cwd=where).stdout.strip()
         except (OSError, subprocess.CalledProcessError):
             continue

@@ -101,8 +101,7 @@ def run_cell(cell: Cell) -> tuple[list[dict], dict]:
              "status": r.status} for r in records]
     arrays = {}
     for which, r in (("first", records[0]), ("last", records[-1])):
-        dt = 0.005
-        arrays[f"{which}_time"] = (np.arange(r.trial["steps"]) + 1) * dt
+        arrays[f"{which}_time"] = (np.arange(r.trial["steps"]) + 1) * env.unwrapped.control_dt
         arrays[f"{which}_knee"] = r.trial["q"][:, 4]
         arrays[f"{which}_reference"] = r.trial["reference"][:, 1]
     return rows, arrays
@@ -190,7 +189,11 @@ def _progress(total: int, initial: int):
 def run_cells(cells: list[Cell], out: Path, workers: int, executor: str = "process",
               ray_address: str | None = None, resume: bool = False, progress: bool = True) -> dict[str, int]:
     """Run every cell not already done (with ``resume``), writing each as soon as it finishes."""
-    done = {c for c in cells if resume and read_cell(out, c) is not None}
+    def finished_ok(cell: Cell) -> bool:  # a failed cell is tried again
+        rows = read_cell(out, cell)
+        return rows is not None and not rows[0]["status"].startswith("failed")
+
+    done = {c for c in cells if resume and finished_ok(c)}
     todo = [c for c in cells if c not in done]
     bar = _progress(sum(c.iterations for c in cells), sum(c.iterations for c in done)) if progress else None
 
@@ -305,7 +308,9 @@ def main(argv: list[str] | None = None) -> dict:
     p = parser()
     args = p.parse_args(argv)
     seeds = args.seeds or (FULL_SEEDS if args.full else DEFAULT_SEEDS)
-    iterations = args.iterations or (FULL_ITERATIONS if args.full else DEFAULT_ITERATIONS)
+    iterations = args.iterations
+    if iterations is None:
+        iterations = FULL_ITERATIONS if args.full else DEFAULT_ITERATIONS
     if iterations < 1:
         p.error(f"--iterations must be a positive integer; got {iterations}")
     if args.workers < 1:

@@ -110,6 +110,9 @@ def test_unknown_names_are_errors_that_list_the_valid_ones(capsys):
     with pytest.raises(SystemExit):
         main(["--seeds", "1,x"])
     assert "integers" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["--iterations", "0", "--no-progress"])
+    assert "--iterations" in capsys.readouterr().err
 
 
 def test_help_lists_entries_and_scenarios(capsys):

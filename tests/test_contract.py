@@ -151,3 +151,13 @@ def test_tuned_open_closed_ilc_learns(make_env) -> None:
     rms = [r.rms_deg for r in records]
     assert rms[4] < rms[0] / 2, rms
     assert all(b < a for a, b in zip(rms, rms[1:], strict=False)), rms
+
+
+def test_evaluate_without_a_seed_starts_a_new_experiment(make_env) -> None:
+    from baselines.feedback import PDController
+
+    env = make_env()
+    ctrl = PDController.for_env(env)
+    evaluate(ctrl, env, 2, seed=0)
+    again = evaluate(ctrl, env, 2)  # no seed: a new experiment all the same, counted from 1
+    assert [r.iteration for r in again] == [r.trial["iteration"] for r in again] == [1, 2]

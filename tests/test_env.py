@@ -453,11 +453,11 @@ def test_zero_level_disturbances_are_bit_identical_to_none(make_env) -> None:
 @pytest.mark.parametrize("cls, field", [(TorqueNoise, "std_nm"), (SensorNoise, "std_rad"),
                                         (InitialStateError, "std_rad"), (ParameterMismatch, "mass_std")])
 def test_positional_level_is_the_level_or_refused(cls, field: str) -> None:
-    try:
-        d = cls(0.5)
-    except (TypeError, ValueError):
-        return  # refusing a positional level is fine too
-    assert getattr(d, field) == 0.5 and d.active
+    # the scenarios of the benchmark write TorqueNoise(5.0): the first positional argument is the level
+    d = cls(0.5)
+    assert getattr(d, field) == 0.5 and d.active and d.repetitive == (cls is ParameterMismatch)
+    with pytest.raises(TypeError):
+        cls(*[0.5] * len(cls.levels), True)  # repetitive is keyword-only
 
 
 def test_repetitive_torque_noise(make_env) -> None:

@@ -21,7 +21,7 @@ ROCKER = FourBarGeometry(a=(0.005, 0.030), b=(-0.020, 0.010), c=(0.010, -0.025),
 GEOMETRIES = [DEFAULT, ILLUSTRATIVE, ROCKER]
 PHIS = np.linspace(-5.0, 100.0, 43) * DEG
 
-# data/README.md section 3: the illustrative geometry's ICR (mm) by flexion (deg).
+# shared/data/README.md section 3: the illustrative geometry's ICR (mm) by flexion (deg).
 README_TABLE = {0: (-7.5, 161.7), 5: (22.7, 132.3), 10: (32.3, 98.2), 20: (22.5, 54.1),
                 30: (7.9, 36.3), 50: (-9.5, 28.1), 70: (-17.0, 29.3), 90: (-19.9, 32.7)}
 

@@ -7,12 +7,15 @@ PyBullet build may differ in the last bits.
 from __future__ import annotations
 
 import numpy as np
-from trajectory import PATH, record
+import pytest
+from trajectory import PATH, record, versions
 
 
 def test_recorded_trajectory_is_bit_identical():
     expected = np.load(PATH)
+    if not np.array_equal(expected["versions"], versions()):
+        pytest.skip(f"recorded with {expected['versions'].tolist()}, this is {versions().tolist()}")
     got = record()
-    assert set(got) == set(expected.files)
-    for key in expected.files:
+    assert set(got) == set(expected.files) - {"versions"}
+    for key in got:
         assert np.array_equal(got[key], expected[key]), key

@@ -42,7 +42,16 @@ def record() -> dict[str, np.ndarray]:
     return {k: np.asarray(v) for k, v in out.items()}
 
 
+def versions() -> np.ndarray:
+    """What the recording depends on: PyBullet's API version and the CPU architecture."""
+    import platform
+
+    import pybullet
+
+    return np.array([str(pybullet.getAPIVersion()), platform.machine()])
+
+
 if __name__ == "__main__":
     PATH.parent.mkdir(exist_ok=True)
-    np.savez_compressed(PATH, **record())
+    np.savez_compressed(PATH, versions=versions(), **record())
     print(f"wrote {PATH}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 import os
 import sys
 import warnings
@@ -25,7 +26,6 @@ from brhl_gym.noise import (
     SensorNoise,
     TorqueNoise,
 )
-from brhl_gym.robot.fourbar import icr as fourbar_icr
 from brhl_gym.robot.params import JOINTS, BRHLParams
 from brhl_gym.sim import BRHLSim
 from brhl_gym.trial import TrialRecorder
@@ -211,6 +211,10 @@ class BRHLTrackEnv(gym.Env):
         if render_mode == "human" and not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
             raise ArgumentError("render_mode='human' opens PyBullet's GUI and needs a display, but DISPLAY is not "
                                 "set; use render_mode='rgb_array' on a headless machine")
+        if isinstance(disturbances, Disturbance):
+            disturbances = (disturbances,)
+        expect(isinstance(disturbances, tuple | list), "disturbances", disturbances,
+               "a tuple or list of brhl_gym.noise.Disturbance")
         disturbances = tuple(disturbances)
         for d in disturbances:
             expect(isinstance(d, Disturbance), "disturbances", d, "a sequence of brhl_gym.noise.Disturbance")
@@ -426,9 +430,10 @@ class BRHLTrackEnv(gym.Env):
 
     def _blow_up(self, state) -> str | None:
         speed = max(map(abs, state.qd_list))
-        if speed <= MAX_JOINT_SPEED and state.loop_error <= MAX_LOOP_ERROR and math.isfinite(sum(state.q_list)):
+        if (speed <= MAX_JOINT_SPEED and state.loop_error <= MAX_LOOP_ERROR
+                and math.isfinite(sum(state.q_list) + sum(state.qd_list))):
             return None
-        if not (np.isfinite(state.q).all() and math.isfinite(speed) and math.isfinite(state.loop_error)):
+        if not (np.isfinite(state.q).all() and np.isfinite(state.qd).all() and math.isfinite(state.loop_error)):
             return "non-finite state"
         if speed > MAX_JOINT_SPEED:
             return f"joint speed above {MAX_JOINT_SPEED} rad/s"
@@ -438,8 +443,8 @@ class BRHLTrackEnv(gym.Env):
 
 
 def _positive(name: str, value: float, unit: str) -> None:
-    expect(isinstance(value, int | float) and math.isfinite(value) and value > 0, name, value,
-           f"a positive number of {unit}")
+    expect(isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value) and value > 0,
+           name, value, f"a positive number of {unit}")
 
 
 def _ratio(name: str, value: float, step: float, step_name: str) -> int:
@@ -450,4 +455,4 @@ def _ratio(name: str, value: float, step: float, step_name: str) -> int:
     return int(k)
 
 
-__all__ = ["BRHLTrackEnv", "JOINTS", "fourbar_icr"]
+__all__ = ["BRHLTrackEnv", "JOINTS"]

@@ -10,7 +10,8 @@ The loop is solved on the assembly branch of the extension configuration, contin
 to the toggles where the bars are parallel (instant centre of rotation, ICR, at infinity) and phi is
 extreme (:func:`flexion_limits`); beyond them :class:`LinkageError` is raised. The ICR is the
 intersection of the lines through the bars; a "stability" knee puts it high and posterior at extension
-and its centrode is J-shaped (Radcliffe 1994, *Prosthet Orthot Int* 18:159-173; data/README.md, sec. 3).
+and its centrode is J-shaped (Radcliffe 1994, *Prosthet Orthot Int* 18:159-173; see also the project's
+reference notes, shared/data/README.md, sec. 3).
 """
 
 from __future__ import annotations
@@ -138,7 +139,7 @@ class FourBarGeometry:
 
     @classmethod
     def illustrative(cls) -> FourBarGeometry:
-        """The illustrative crossed geometry of data/README.md section 3, whose ICR table it tabulates."""
+        """The illustrative crossed geometry of shared/data/README.md, section 3, with its ICR table."""
         return cls(a=(0.012, 0.040), b=(-0.018, 0.030), c=(0.020, -0.010), d=(-0.022, -0.020))
 
     def points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

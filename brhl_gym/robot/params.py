@@ -89,8 +89,8 @@ class LegParams:
             extension (m, x anterior, z proximal, origin at the knee centre). Its piston axis is the line
             through them; D_icr, the ICR's distance from that line, gives the equivalent damper force
             F_d = T2 / D_icr (the paper's T2 = F_d D_icr). The axis is taken as fixed in the thigh frame;
-            the default, a vertical line 110 mm behind the knee centre, keeps D_icr between about 30 mm
-            (ICR at -5 deg) and 95 mm over the knee's range. Used only by the four-bar leg.
+            the default, a vertical line 110 mm behind the knee centre, keeps D_icr between 31 mm (ICR at
+            -5 deg) and 135 mm (at 9 deg) over the knee's range. Used only by the four-bar leg.
     """
 
     name: str
