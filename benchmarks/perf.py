@@ -14,7 +14,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import tempfile
 import time
 from pathlib import Path
@@ -25,7 +24,7 @@ import numpy as np
 import brhl_gym
 from baselines.presets import make_ilc
 from benchmarks import step_cost
-from benchmarks.report import cpu_name
+from benchmarks.report import cpu_name, save_json
 from benchmarks.run import Protocol, run_cells
 
 
@@ -138,9 +137,7 @@ def main(argv: list[str] | None = None) -> dict:
           f"speed-up {runner['speedup']:.2f} (target >= 1.8)")
     print(f"memory: {mem['rss_before_mb']:.1f} MB -> {mem['rss_after_mb']:.1f} MB over {mem['episodes']} episodes "
           f"(growth {mem['growth_mb']:.1f} MB, target < 20 MB)")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=2) + "\n")
-    print(f"saved {args.out}")
+    save_json(args.out, result)
     return result
 
 

@@ -247,6 +247,13 @@ def figures(aggregates: list[dict], protocol, out: Path) -> list[Path]:
     return written
 
 
+def save_json(path: Path, data) -> None:
+    """Write ``data`` as indented JSON to ``path`` (folders created) and say so."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=2) + "\n")
+    print(f"saved {path}")
+
+
 def write_report(rows: list[dict], protocol, out: Path, command: str, wall_s: float) -> dict:
     """``leaderboard.md``, ``leaderboard.json`` and the figures in ``out``; returns them."""
     aggregates = aggregate(rows, protocol.iterations)

@@ -12,7 +12,6 @@ medians over blocks. Target (issue 2): unwrapped at most 1.25x the raw cost.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -23,7 +22,7 @@ import numpy as np
 import pybullet as pb
 
 import brhl_gym
-from benchmarks.report import cpu_name
+from benchmarks.report import cpu_name, save_json
 
 
 def raw_trial(sim, torques: np.ndarray) -> float:
@@ -92,9 +91,7 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"raw PyBullet    {result['us_per_step']['raw']:8.1f} us/step")
     print(f"env (unwrapped) {result['us_per_step']['unwrapped']:8.1f} us/step  ratio {result['ratio_unwrapped']:.3f}")
     print(f"env (gym.make)  {result['us_per_step']['wrapped']:8.1f} us/step  ratio {result['ratio_wrapped']:.3f}")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=2) + "\n")
-    print(f"saved {args.out}")
+    save_json(args.out, result)
     return result
 
 
