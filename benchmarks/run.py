@@ -24,6 +24,7 @@ import sys
 import time
 from collections.abc import Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -209,21 +210,46 @@ def run_cells(cells: list[Cell], out: Path, workers: int, executor: str = "proce
             for cell in todo:
                 finished(cell, run_cell(cell))
         else:
-            with ProcessPoolExecutor(workers) as pool:
-                pending = {pool.submit(run_cell, c): c for c in todo}
-                try:
-                    while pending:
-                        complete, _ = wait(pending, return_when=FIRST_COMPLETED)
-                        for future in complete:
-                            finished(pending.pop(future), future.result())
-                except BaseException:
-                    for future in pending:
-                        future.cancel()
-                    raise
+            _run_pool(todo, finished, workers)
     finally:
         if bar is not None:
             bar.close()
     return {"skipped": len(done), "run": len(todo)}
+
+
+def _run_pool(cells: list[Cell], finished, workers: int) -> None:
+    """Run cells in a process pool; a worker that dies is recorded as a failed cell and the others go on.
+
+    When a worker dies the pool breaks and every cell in flight fails with it; each of those is run
+    again alone, in a pool of its own, and recorded as failed only if its worker dies again.
+    """
+    broken = []
+    with ProcessPoolExecutor(workers) as pool:
+        pending = {pool.submit(run_cell, c): c for c in cells}
+        try:
+            while pending:
+                complete, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in complete:
+                    cell = pending.pop(future)
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool:
+                        broken.append(cell)
+                        continue
+                    finished(cell, result)
+        except BaseException:
+            for future in pending:
+                future.cancel()
+            raise
+    for cell in broken:
+        with ProcessPoolExecutor(1) as alone:
+            try:
+                result = alone.submit(run_cell, cell).result()
+            except BrokenProcessPool:
+                row = {"entry": cell.entry, "scenario": cell.scenario, "seed": cell.seed, "iteration": 0,
+                       **{c: math.nan for c in COLUMNS[4:9]}, "status": "failed: the worker process died"}
+                result = ([row], {})
+        finished(cell, result)
 
 
 def _run_ray(cells: list[Cell], finished, address: str | None) -> None:

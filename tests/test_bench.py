@@ -182,3 +182,21 @@ def test_a_killed_run_resumes_to_the_same_results(tiny_run, tmp_path):
     assert not (target / "results.csv").exists()
     main([*TINY, "--workers", "1", "--out", str(target), "--resume"])
     assert _without_wall(_rows(target / "results.csv")) == _without_wall(_rows(out / "results.csv"))
+
+
+def test_a_worker_that_dies_is_recorded_and_the_others_go_on(tmp_path, monkeypatch):
+    import multiprocessing
+    import os
+
+    if multiprocessing.get_start_method() != "fork":
+        pytest.skip("the patched entry reaches the workers only when they are forked")
+
+    def die(env):
+        os._exit(3)
+
+    monkeypatch.setitem(entries_module.ENTRIES, "pd", die)
+    main(["--entries", "pd,computed_torque", "--scenarios", "nominal", "--seeds", "0,1", "--iterations", "2",
+          "--workers", "2", "--no-progress", "--out", str(tmp_path)])
+    rows = _rows(tmp_path / "results.csv")
+    assert [r["status"] for r in rows if r["entry"] == "pd"] == ["failed: the worker process died"] * 2
+    assert [r["status"] for r in rows if r["entry"] == "computed_torque"] == ["ok"] * 4
