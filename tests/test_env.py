@@ -775,3 +775,26 @@ def test_make_close_cycles_leave_no_connection() -> None:
         env.close()  # twice is fine
     assert not any(pb.isConnected(c) for c in set(clients))
     assert _connections() == before
+
+
+@pytest.mark.slow
+def test_a_thousand_make_close_cycles_leak_neither_clients_nor_memory() -> None:
+    def rss_mb() -> float:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+        pytest.skip("no /proc/self/status")
+
+    env = gym.make("BRHL/Track-v0")
+    env.reset(seed=0)
+    env.close()
+    before, clients = rss_mb(), set()
+    for i in range(1000):
+        env = gym.make("BRHL/Track-v0")
+        env.reset(seed=i)
+        env.step(np.zeros(3, np.float32))
+        clients.add(env.unwrapped.sim.client)
+        env.close()
+    assert not any(pb.isConnected(physicsClientId=c) for c in clients)
+    assert max(clients) < 2  # ids are reused: none of the 1000 clients was left connected
+    assert rss_mb() - before < 50.0
