@@ -91,11 +91,18 @@ def aggregate(rows: list[dict], iterations: int) -> list[dict]:
 
 
 def _git_commit() -> str:
-    """The checkout's commit: of the working directory, else of this file's folder, else "unknown"."""
+    """The checkout's commit, with "-dirty" when the code differs from it (results folders aside).
+
+    Of the working directory's checkout, else of this file's folder's; "unknown" outside git.
+    """
     for where in (Path.cwd(), Path(__file__).parent):
         try:
-            return subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True,
+            head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                                   check=True, cwd=where).stdout.strip()
+            changed = subprocess.run(["git", "status", "--porcelain", "--", ".", ":(exclude)benchmarks/results",
+                                      ":(exclude)runs"], capture_output=True, text=True, check=True,
+                                     cwd=where).stdout.strip()
+            return head + ("-dirty" if changed else "")
         except (OSError, subprocess.CalledProcessError):
             continue
     return "unknown"
