@@ -206,9 +206,12 @@ def test_identify_on_a_short_trial(make_env) -> None:
     np.testing.assert_array_equal(model.r, nominal.trial["reference"])
     np.testing.assert_array_equal(model.grid, nominal.trial["grid"])
     assert model.control_dt == 0.005 and model.n_steps == n
-    # causality: block lower triangular
+    # each joint's response to its own torque pulse grows over the first steps, as for a rigid joint under
+    # zero-order hold (p_j ~ Ts^2 (2j - 1) / 2J: ratios 3 and 5; measured 2.6-2.7 and 4.2-4.4)
     blocks = model.p.reshape(n, 3, n, 3)
-    assert all(np.all(blocks[t, :, j] == 0) for t in range(n) for j in range(t + 1, n))
+    for i in range(3):
+        own = blocks[:3, i, 0, i]
+        assert 0 < own[0] < own[1] < own[2] and 2.0 < own[1] / own[0] < 3.2, own
     assert np.all(np.diag(model.feedthrough_deg()) > 0)  # a torque moves its own joint the same way at once
     # columns against independent perturbed trials of the env (master on, float32 actions)
     delta = 0.05

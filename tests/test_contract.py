@@ -62,7 +62,10 @@ def test_record_of_a_terminated_trial() -> None:
     assert [r.status for r in records] == ["terminated: toy stop"] * 2
     assert all(r.trial["steps"] == 10 for r in records)
     rec = record_of(7, records[0].trial, 0.5)
-    assert rec.iteration == 7 and rec.wall_s == 0.5
+    assert rec.iteration == 7 and rec.wall_s == 0.5 and rec.status == "terminated: toy stop"
+    grid = records[0].trial["grid"]
+    assert grid.size == 2  # the grid points reached before the stop
+    assert rec.rms_deg == pytest.approx(float(np.degrees(np.sqrt(np.mean(records[0].trial["error"][grid, 1] ** 2)))))
 
 
 @pytest.mark.parametrize("iterations", [0, -1, 2.0, None])

@@ -256,6 +256,12 @@ def test_docstring_argument_defaults_match_the_signature() -> None:
     assert [r[0].strip("`") for r in rows] == [p for p in sig if p != "self"]
     numeric = {r[0].strip("`"): float(r[1]) for r in rows if re.fullmatch(r"[\d.]+", r[1])}
     assert numeric and all(sig[name].default == value for name, value in numeric.items())
+    import ast
+
+    literal = {r[0].strip("`"): ast.literal_eval(r[1].strip("`")) for r in rows
+               if re.fullmatch(r'``(".*"|None|\(\))``', r[1])}
+    assert {"gait", "reference", "actuated", "disturbances", "render_mode"} <= set(literal)
+    assert all(sig[name].default == value for name, value in literal.items())
 
 
 # -- observation contents -------------------------------------------------------------------------------
@@ -291,9 +297,13 @@ def test_observation_during_the_trial(make_env) -> None:
         np.testing.assert_allclose(obs[27:30], u.gait.angles(t), atol=1e-6)
         np.testing.assert_allclose(obs[30:32], [math.sin(2 * math.pi * t / PERIOD), math.cos(2 * math.pi * t / PERIOD)],
                                    atol=1e-6)
-        np.testing.assert_allclose(obs[6:9], info["reference"], atol=1e-6)
         assert obs[1] == pytest.approx(info["knee_angle"], abs=1e-6)
     trial = trial_of(run)
+    # the bionic reference in the observation: the plan shifted by half a period until the master's own
+    # measurement half a period earlier exists (steps 81..160: the state after step n - 80)
+    for n, obs in enumerate(run["obs"], start=1):
+        expected = u.gait.angles(n * DT - PERIOD / 2) if n <= 80 else trial["q_measured"][n - 81, :3]
+        np.testing.assert_allclose(obs[6:9], expected, atol=1e-6)
     np.testing.assert_allclose(run["obs"][:, 0:3], trial["q_measured"][:, 3:], atol=1e-6)
     np.testing.assert_allclose(run["obs"][:, 21:24], trial["q_measured"][:, :3], atol=1e-6)
     np.testing.assert_allclose(run["obs"][:, 3:6], trial["qd"][:, 3:], atol=1e-5)

@@ -18,6 +18,7 @@ from baselines.rl import (  # noqa: E402
     RESIDUAL_SCALE,
     ResidualPD,
     RLController,
+    algorithm_class,
     hyperparameters,
     make_training_env,
 )
@@ -44,9 +45,9 @@ def test_tiny_training_saves_loads_and_predicts_identically(tmp_path: Path, algo
     loaded = RLController.load(save, "torque", env)
     assert isinstance(loaded, Controller)
     obs = np.random.default_rng(0).normal(size=(8, 32)).astype(np.float32) * 0.3
-    again = RLController.load(save, "torque", env)
+    raw = algorithm_class(algo).load(save, device="cpu")
     for o in obs:
-        np.testing.assert_array_equal(loaded.predict(o)[0], again.predict(o)[0])
+        np.testing.assert_array_equal(loaded.predict(o)[0], raw.predict(o, deterministic=True)[0])
     # the evaluator scores the loaded model like any controller; the last curve point is that policy
     rec = evaluate(loaded, env, 1, seed=0)[0]
     assert rec.rms_deg == pytest.approx(record["curve"][-1]["rms_deg"], rel=1e-6)
