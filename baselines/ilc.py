@@ -85,6 +85,11 @@ class ILCConfig:
     accumulate_feedback: bool = True
     saturation: float | None = None
 
+    @classmethod
+    def from_dict(cls, data: dict) -> ILCConfig:
+        """The configuration of a JSON dict (lists become tuples)."""
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+
     def __post_init__(self) -> None:
         """Validate every field."""
         for name in ("gamma", "gamma_prime", "gamma_d", "gamma_prime_d"):

@@ -22,10 +22,6 @@ SCHEMES = {"open_closed": OpenClosedILC, "open_loop": OpenLoopILC, "closed_loop"
 """Scheme name -> controller class."""
 
 
-def _tuple(value):
-    return tuple(value) if isinstance(value, list) else value
-
-
 def tuned_config(scheme: str) -> ILCConfig:
     """The tuned configuration of ``scheme`` from ``ilc_tuned.json``."""
     if scheme not in SCHEMES:
@@ -33,7 +29,7 @@ def tuned_config(scheme: str) -> ILCConfig:
     if not TUNED_PATH.is_file():
         raise FileNotFoundError(f"{TUNED_PATH} is missing: run `python -m benchmarks.tune_ilc` to create it")
     data = json.loads(TUNED_PATH.read_text())["schemes"][scheme]["best"]
-    return ILCConfig(**{k: _tuple(v) for k, v in data.items()})
+    return ILCConfig.from_dict(data)
 
 
 def paper_config(scheme: str) -> ILCConfig:

@@ -19,8 +19,8 @@ import numpy as np
 import brhl_gym  # noqa: F401
 from baselines.contract import evaluate
 from baselines.rl import MODELS, RLController
+from benchmarks.run import DEFAULT_SEEDS as LEADERBOARD_SEEDS
 from benchmarks.scenarios import SCENARIOS
-from benchmarks.table1 import LEADERBOARD_SEEDS
 
 
 def main(out: Path = Path("benchmarks/results/rl_models.json")) -> list[dict]:

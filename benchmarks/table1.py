@@ -28,13 +28,14 @@ from baselines.contract import evaluate
 from baselines.feedback import ComputedTorqueController, PDController
 from baselines.ilc import gain_matrix
 from baselines.presets import make_ilc, paper_config, tuned_config
+from benchmarks.report import PAPER_TABLE1 as REPORT_TABLE1
 from benchmarks.report import THRESHOLD_DEG, iterations_to
+from benchmarks.run import DEFAULT_SEEDS
 from benchmarks.scenarios import SCENARIOS
 
 SCHEMES = ("open_loop", "closed_loop", "open_closed")
-PAPER_TABLE1 = {"open_loop": 15, "closed_loop": 17, "open_closed": 9}
-"""The paper's Table 1: iterations to E_RMS < 2."""
-LEADERBOARD_SEEDS = (0, 1, 2, 3, 4)
+PAPER_TABLE1 = {scheme: REPORT_TABLE1[f"{scheme}_ilc"] for scheme in SCHEMES}
+"""The paper's Table 1 (iterations to E_RMS < 2) by scheme."""
 
 
 def run(cell: tuple[str, str, str, int, int]) -> dict:
@@ -55,7 +56,7 @@ def _mean_std(values: list[float]) -> str:
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description="the paper's Table 1 from our runs")
     parser.add_argument("--iterations", type=int, default=30)
-    parser.add_argument("--seeds", type=lambda s: tuple(int(x) for x in s.split(",")), default=LEADERBOARD_SEEDS)
+    parser.add_argument("--seeds", type=lambda s: tuple(int(x) for x in s.split(",")), default=DEFAULT_SEEDS)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/table1.json"))
     args = parser.parse_args(argv)

@@ -92,8 +92,7 @@ def select(scores: list[dict]) -> list[dict]:
 def mark_stability(scores: list[dict], model) -> None:
     """Add ``inner_loop_stable`` to every score, from the lifted model."""
     for s in scores:
-        cfg = ILCConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in s["config"].items()})
-        s["inner_loop_stable"] = LiftedILC(model, cfg).inner_loop_stable()
+        s["inner_loop_stable"] = LiftedILC(model, ILCConfig.from_dict(s["config"])).inner_loop_stable()
 
 
 def main(argv: list[str] | None = None) -> dict:
