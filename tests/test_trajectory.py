@@ -1,4 +1,4 @@
-"""A recorded trajectory stays bit-identical: optimisations of the hot path must not change results.
+"""Recorded trajectories stay bit-identical: optimisations of the hot path must not change results.
 
 The reference was recorded on this project's CI machine (x86-64, PyBullet 3.2.7); another CPU or
 PyBullet build may differ in the last bits.
@@ -11,11 +11,26 @@ import pytest
 from trajectory import PATH, record, versions
 
 
-def test_recorded_trajectory_is_bit_identical():
+@pytest.fixture(scope="module")
+def recorded():
     expected = np.load(PATH)
     if not np.array_equal(expected["versions"], versions()):
         pytest.skip(f"recorded with {expected['versions'].tolist()}, this is {versions().tolist()}")
-    got = record()
+    return expected, record()
+
+
+def test_recorded_trajectory_is_bit_identical(recorded):
+    expected, got = recorded
     assert set(got) == set(expected.files) - {"versions"}
     for key in got:
+        assert got[key].dtype == expected[key].dtype, key
         assert np.array_equal(got[key], expected[key]), key
+
+
+def test_recording_exercises_clipping_and_both_actuation_modes(recorded):
+    expected, _ = recorded
+    for run in ("noise", "all"):
+        assert expected[f"{run}/action_clipped"].sum() > 0, run
+        assert expected[f"{run}/trial_completed"].all(), run
+    assert expected["noise/obs"].shape[1] == expected["all/obs"].shape[1] == 32
+    assert expected["all/trial_action"].shape[-1] == 6 and expected["noise/trial_action"].shape[-1] == 3
