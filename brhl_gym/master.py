@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from brhl_gym.errors import expect
-from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics
+from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics_list
 from brhl_gym.robot.params import LegParams
 
 
@@ -60,6 +60,7 @@ class MasterController:
         self.gains = gains or MasterGains()
         self.chain = PlanarChain.from_leg(leg)
         self.limits = tuple(float(t) for t in leg.torque_limits)
+        self._kp, self._kd = self.gains.kp, self.gains.kd
 
     def torque(self, q: Sequence[float], qd: Sequence[float], q_ref: Sequence[float], qd_ref: Sequence[float],
                qdd_ref: Sequence[float]) -> list[float]:
@@ -67,7 +68,10 @@ class MasterController:
 
         Sequences of floats in, a list out: this runs every control step, where lists beat small arrays.
         """
-        kp, kd = self.gains.kp, self.gains.kd
-        v = [a + kd * (b - c) + kp * (d - e) for a, b, c, d, e in zip(qdd_ref, qd_ref, qd, q_ref, q, strict=True)]
-        tau = inverse_dynamics(self.chain, q, qd, v)
-        return [min(max(t, -lim), lim) for t, lim in zip(tau.tolist(), self.limits, strict=True)]
+        kp, kd = self._kp, self._kd
+        v = [qdd_ref[0] + kd * (qd_ref[0] - qd[0]) + kp * (q_ref[0] - q[0]),
+             qdd_ref[1] + kd * (qd_ref[1] - qd[1]) + kp * (q_ref[1] - q[1]),
+             qdd_ref[2] + kd * (qd_ref[2] - qd[2]) + kp * (q_ref[2] - q[2])]
+        t0, t1, t2 = inverse_dynamics_list(self.chain, q, qd, v)
+        l0, l1, l2 = self.limits
+        return [min(max(t0, -l0), l0), min(max(t1, -l1), l1), min(max(t2, -l2), l2)]

@@ -35,28 +35,22 @@ PASSIVE = ("b_knee_coupler", "b_knee_posterior")
 class SimState(NamedTuple):
     """What one read of the simulator gives, in leg coordinates (flexion/dorsiflexion positive).
 
+    Plain lists of floats, not arrays: the state is read every control step, where building small
+    arrays would cost more than the arithmetic done with them (``np.asarray`` them where needed).
+
     Attributes:
-        q: joint angles (6,) rad: artificial hip, knee, ankle, bionic hip, knee, ankle. The bionic knee is
+        q: joint angles (6) rad: artificial hip, knee, ankle, bionic hip, knee, ankle. The bionic knee is
             the relative thigh-to-shank angle computed from the link poses.
-        qd: joint velocities (6,) rad/s, in the same order.
+        qd: joint velocities (6) rad/s, in the same order.
         icr: the four-bar's instant centre of rotation (x anterior, z along the thigh) in m, in the thigh
             frame with origin at the knee centre.
         loop_error: distance between the two halves of the closing pivot D (m).
-        q_list, qd_list, icr_list: the same values as lists of floats, for arithmetic on the hot path.
     """
 
-    q: np.ndarray
-    qd: np.ndarray
-    icr: np.ndarray
+    q: list[float]
+    qd: list[float]
+    icr: list[float]
     loop_error: float
-    q_list: list[float]
-    qd_list: list[float]
-    icr_list: list[float]
-
-
-def _pitch(quaternion: tuple[float, float, float, float]) -> float:
-    """Rotation about world +y (rad) of an orientation that turns about y only."""
-    return 2.0 * math.atan2(quaternion[1], quaternion[3])
 
 
 class BRHLSim:
@@ -118,6 +112,8 @@ class BRHLSim:
         shank_com = np.array([0.0, -sh.com * sh.length]) - np.asarray(g.c)
         shank_d = np.subtract(g.d, g.c) - shank_com
         self._shank_d = np.array([shank_d[0], 0.0, shank_d[1]])
+        self._shank_d_xz = (float(shank_d[0]), float(shank_d[1]))
+        self._thigh_length = leg.thigh.length
         self.constraint = pb.createConstraint(
             self.body, self.link[f"{b}posterior_bar"], self.body, self.link[f"{b}shank"], pb.JOINT_POINT2POINT,
             (0, 1, 0), (bar_d[0], 0.0, bar_d[1]), tuple(self._shank_d), physicsClientId=cid)
@@ -174,33 +170,36 @@ class BRHLSim:
         would cost more than the maths.
         """
         cid, body = self.client, self.body
-        js = pb.getJointStates(body, self._read_joints, physicsClientId=cid)
+        (h, hd, *_), (k, kd, *_), (a, ad, *_), (bh, bhd, *_), (ba, bad, *_) = pb.getJointStates(
+            body, self._read_joints, physicsClientId=cid)
         thigh, ant, post, shank = pb.getLinkStates(body, self._links, computeLinkVelocity=1,
                                                    computeForwardKinematics=1, physicsClientId=cid)
-        pitch_thigh, pitch_shank = _pitch(thigh[5]), _pitch(shank[5])
-        q = [js[0][0], js[1][0], js[2][0], js[3][0], pitch_shank - pitch_thigh, js[4][0]]
-        qd = [js[0][1], js[1][1], js[2][1], js[3][1], shank[7][1] - thigh[7][1], js[4][1]]
+        atan2, sin, cos = math.atan2, math.sin, math.cos
+        # pitch about world +y of an orientation that turns about y only (quaternion x, y, z, w)
+        tq, sq = thigh[5], shank[5]
+        pitch_thigh, pitch_shank = 2.0 * atan2(tq[1], tq[3]), 2.0 * atan2(sq[1], sq[3])
+        q = [h, k, a, bh, pitch_shank - pitch_thigh, ba]
+        qd = [hd, kd, ad, bhd, shank[7][1] - thigh[7][1], bad]
         # pivots in the world's x-z plane: A, B are bar frame origins; C is the shank frame origin;
         # each bar's centre of mass is its midpoint, so its distal pivot D is 2 COM - B
-        ax, az = ant[4][0], ant[4][2]
-        cx, cz = shank[4][0], shank[4][2]
-        bx, bz = post[4][0], post[4][2]
-        dx, dz = 2.0 * post[0][0] - bx, 2.0 * post[0][2] - bz
-        sn, co = math.sin(pitch_shank), math.cos(pitch_shank)
-        sdx, sdz = self._shank_d[0], self._shank_d[2]
-        ex = shank[0][0] + co * sdx + sn * sdz - dx
-        ez = shank[0][2] - sn * sdx + co * sdz - dz
-        loop_error = math.hypot(ex, ez)
+        (ax, _, az), (cx, _, cz), (bx, _, bz) = ant[4], shank[4], post[4]
+        post_com, shank_com = post[0], shank[0]
+        dx, dz = 2.0 * post_com[0] - bx, 2.0 * post_com[2] - bz
+        sn, co = sin(pitch_shank), cos(pitch_shank)
+        sdx, sdz = self._shank_d_xz
+        ex = shank_com[0] + co * sdx + sn * sdz - dx
+        ez = shank_com[2] - sn * sdx + co * sdz - dz
         # ICR: lines A-C and B-D; then world -> thigh frame (turned by pitch_thigh about +y, origin at knee)
         ux, uz, vx, vz = cx - ax, cz - az, dx - bx, dz - bz
         den = ux * vz - uz * vx
-        st, ct = math.sin(pitch_thigh), math.cos(pitch_thigh)
-        length = self.params.bionic.thigh.length
-        kx, kz = thigh[4][0] - length * st, thigh[4][2] - length * ct
+        st, ct = sin(pitch_thigh), cos(pitch_thigh)
+        length = self._thigh_length
+        thigh_origin = thigh[4]
+        kx, kz = thigh_origin[0] - length * st, thigh_origin[2] - length * ct
         if abs(den) < 1e-12:
             icr = [math.nan, math.nan]
         else:
             t = ((bx - ax) * vz - (bz - az) * vx) / den
             rx, rz = ax + t * ux - kx, az + t * uz - kz
             icr = [ct * rx - st * rz, st * rx + ct * rz]
-        return SimState(np.array(q), np.array(qd), np.array(icr), loop_error, q, qd, icr)
+        return SimState(q, qd, icr, math.hypot(ex, ez))

@@ -265,6 +265,25 @@ def test_docstring_argument_defaults_match_the_signature() -> None:
 
 
 # -- observation contents -------------------------------------------------------------------------------
+def test_observation_is_clipped_to_its_bounds(make_env) -> None:
+    env = make_env()
+    u = env.unwrapped
+    env.reset(seed=0)
+    sim = u.sim
+    # the artificial hip and the bionic ankle beyond +-pi (and beyond their joint limits, which hold them there)
+    pb.resetJointState(sim.body, sim.joint["a_hip"], 4.0, 0.0, physicsClientId=sim.client)
+    pb.resetJointState(sim.body, sim.joint["b_ankle"], -4.0, 0.0, physicsClientId=sim.client)
+    obs, *_ = env.step(np.zeros(3, np.float32))
+    s = sim.read()
+    assert s.q[0] > math.pi and s.q[5] < -math.pi
+    assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+    assert obs[21] == env.observation_space.high[21] == np.float32(math.pi)
+    assert obs[2] == env.observation_space.low[2] == -np.float32(math.pi)
+    # everything within bounds is the float32 of the value read back
+    np.testing.assert_array_equal(obs[[0, 1, 3, 4, 22, 23, 25, 26]],
+                                  np.float32([s.q[3], s.q[4], s.qd[3], s.qd[4], s.q[1], s.q[2], s.qd[1], s.qd[2]]))
+
+
 def test_initial_observation(make_env) -> None:
     env = make_env()
     u = env.unwrapped

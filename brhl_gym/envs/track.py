@@ -51,6 +51,8 @@ MAX_LOOP_ERROR = 0.010
 _PI3, _V3 = [math.pi] * 3, [MAX_JOINT_SPEED] * 3
 OBS_BOUNDS = np.array(_PI3 + _V3 + _PI3 + _V3 + _PI3 * 3 + _PI3 + _V3 + _PI3 + [1.0, 1.0], dtype=np.float32)
 """Symmetric bounds of the observation, see the class docstring."""
+_OBS_BOUND_LIST = OBS_BOUNDS[:-2].astype(float).tolist()  # all but the phase
+_OBS_PI = min(_OBS_BOUND_LIST)  # float32(pi), the smallest of those bounds
 
 
 class BRHLTrackEnv(gym.Env):
@@ -237,8 +239,12 @@ class BRHLTrackEnv(gym.Env):
         self._limits = list(self.params.bionic.torque_limits) + (
             list(self.params.artificial.torque_limits) if actuated == "all" else [])
 
+        (x1, z1), (x2, z2) = self.params.bionic.damper_axis
+        self._damper_axis = (x1, z1, x2 - x1, z2 - z1, math.hypot(x2 - x1, z2 - z1))
+
         n_act = 3 if actuated == "bionic" else 6
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+        self._action_shape = (n_act,)
         self.observation_space = gym.spaces.Box(-OBS_BOUNDS, OBS_BOUNDS, dtype=np.float32)
 
         self.sim = BRHLSim(self.params, physics_dt=physics_dt, substeps=substeps,
@@ -280,59 +286,58 @@ class BRHLTrackEnv(gym.Env):
         return self._get_obs(), {"iteration": self.iteration}
 
     def step(self, action):
-        """Apply one control step; see the class docstring for what comes back."""
+        """Apply one control step; see the class docstring for what comes back.
+
+        The per-step path works on lists of floats and builds arrays only for what it returns.
+        """
         n = self._n
         if n >= self.n_steps:
             raise TrialOverError(f"the trial's {self.n_steps} steps are done (or it terminated); call reset()")
         values = self._check_action(action)
         clipped = [-1.0 if v < -1.0 else 1.0 if v > 1.0 else v for v in values]
-        n_clipped = sum(c != v for c, v in zip(clipped, values, strict=True))
+        n_clipped = 0 if clipped == values else sum(c != v for c, v in zip(clipped, values, strict=True))
         limits = self._limits
         if self.actuated == "bionic":
-            state = self._state
-            tau_a = self.master.torque(self._q_meas_list[:3], state.qd_list[:3], *self._planned_lists[n])
+            tau_a = self.master.torque(self._q_meas[:3], self._state.qd[:3], *self._planned_lists[n])
             tau_b = [c * lim for c, lim in zip(clipped, limits, strict=True)]
         else:
             tau = [c * lim for c, lim in zip(clipped, limits, strict=True)]
             tau_b, tau_a = tau[:3], tau[3:]
         if self._torque_noise is not None:
             tau_b = [t + w for t, w in zip(tau_b, self._torque_noise[n], strict=True)]
-        torque_list = tau_a + tau_b
-        self.sim.step(torque_list)
+        torque = tau_a + tau_b
+        self.sim.step(torque)
         self._n = n = n + 1
         self._state = state = self.sim.read()
         self._measure(n)
-        q_meas = self._q_meas
+        q, icr, loop_error = state.q, state.icr, state.loop_error
 
-        ref_list = self.slave.q[n]
-        ref = np.array(ref_list)
-        planned = self._planned[0][n]
-        e0, e1, e2 = (r - x for r, x in zip(ref_list, state.q_list[3:], strict=True))
-        error = np.array((e0, e1, e2))
+        ref = self.slave.q[n]
+        planned = self._planned_lists[n][0]
+        error = [ref[0] - q[3], ref[1] - q[4], ref[2] - q[5]]
+        e0, e1, e2 = error
         reward_tracking = -self.tracking_weight * (e0 * e0 + e1 * e1 + e2 * e2)
-        reward_effort = -self.effort_weight * sum(c * c for c in clipped)
-        d_icr = self._damper_lever(state.icr_list)
+        reward_effort = -self.effort_weight * sum([c * c for c in clipped])
+        d_icr = self._damper_lever(icr)
         damper_force = tau_b[1] / d_icr
-        torque = np.array(torque_list)
-        action_used = np.array(clipped)
         info = {
             "iteration": self.iteration,
             "time": n * self.control_dt,
-            "tracking_error": error,
-            "reference": ref,
-            "master_error": planned - state.q[:3],
-            "torque": torque,
-            "knee_angle": state.q_list[4],
-            "icr": state.icr,
-            "loop_error": state.loop_error,
+            "tracking_error": np.array(error),
+            "reference": np.array(ref),
+            "master_error": np.array([planned[0] - q[0], planned[1] - q[1], planned[2] - q[2]]),
+            "torque": np.array(torque),
+            "knee_angle": q[4],
+            "icr": np.array(icr),
+            "loop_error": loop_error,
             "d_icr": d_icr,
             "damper_force": damper_force,
             "action_clipped": n_clipped,
             "reward_tracking": reward_tracking,
             "reward_effort": reward_effort,
         }
-        self._recorder.record(state.q, q_meas, state.qd, ref, planned, torque, action_used, state.icr,
-                              state.loop_error, damper_force, n_clipped)
+        self._recorder.record(q, self._q_meas, state.qd, ref, planned, torque, clipped, icr, loop_error,
+                              damper_force, n_clipped)
         obs = self._get_obs()
         reason = self._blow_up(state)
         terminated = reason is not None
@@ -346,14 +351,10 @@ class BRHLTrackEnv(gym.Env):
         return obs, reward_tracking + reward_effort, terminated, truncated, info
 
     def _measure(self, n: int) -> None:
-        """The measured angles after step ``n`` (sensor noise added) and the master's record of them."""
+        """The measured angles after step ``n`` (sensor noise added, a list) and the master's record of them."""
         state = self._state
-        if self._sensor is None:
-            self._q_meas, self._q_meas_list = state.q, state.q_list
-        else:
-            self._q_meas = state.q + self._sensor[n]
-            self._q_meas_list = self._q_meas.tolist()
-        self.slave.record_master(n, self._q_meas_list[:3], state.qd_list[:3])
+        self._q_meas = q = state.q if self._sensor is None else (self._sensor[n] + state.q).tolist()
+        self.slave.record_master(n, q[:3], state.qd[:3])
 
     def render(self):
         """An RGB image (H, W, 3) uint8 of the rig seen from the side (``"rgb_array"``); nothing for ``"human"``."""
@@ -374,15 +375,24 @@ class BRHLTrackEnv(gym.Env):
 
     # -- hooks ------------------------------------------------------------------------------------------
     def _get_obs(self) -> np.ndarray:
-        n, q, qd = self._n, self._q_meas_list, self._state.qd_list
-        ref_q, p1, p2, p3 = self.slave.q, *PREVIEW_STEPS
-        obs = np.array(q[3:] + qd[3:] + ref_q[n] + self.slave.qd[n] + ref_q[n + p1] + ref_q[n + p2] + ref_q[n + p3]
-                       + q[:3] + qd[:3] + self._planned_lists[n][0] + self._phase_lists[n], dtype=np.float32)
-        np.minimum(obs, OBS_BOUNDS, out=obs)
-        return np.maximum(obs, -OBS_BOUNDS, out=obs)
+        n, q, qd = self._n, self._q_meas, self._state.qd
+        ref_q, ref_qd, p1, p2, p3 = self.slave.q, self.slave.qd, *PREVIEW_STEPS
+        values = [q[3], q[4], q[5], qd[3], qd[4], qd[5], *ref_q[n], *ref_qd[n], *ref_q[n + p1], *ref_q[n + p2],
+                  *ref_q[n + p3], q[0], q[1], q[2], qd[0], qd[1], qd[2], *self._planned_lists[n][0]]
+        # Clipped in Python, before the float32 conversion: a numpy ufunc right after the physics step
+        # costs several microseconds of cold caches, Python comparisons do not. The bounds are the float32
+        # ones, so this equals clipping the float32 array. The phase (sin, cos) is within its bounds.
+        if max(values) > _OBS_PI or min(values) < -_OBS_PI:
+            values = [b if x > b else -b if x < -b else x for x, b in zip(values, _OBS_BOUND_LIST, strict=True)]
+        values += self._phase_lists[n]
+        return np.array(values, dtype=np.float32)
 
     def _check_action(self, action) -> list[float]:
         """The action as a list of floats, or an ActionError that says what is wrong with it."""
+        if type(action) is np.ndarray and action.shape == self._action_shape and action.dtype.kind == "f":
+            values = action.tolist()  # the common case; float32 -> float is exact
+            if all(map(math.isfinite, values)):
+                return values
         try:
             a = np.asarray(action, dtype=np.float64)
         except (TypeError, ValueError) as exc:
@@ -423,15 +433,14 @@ class BRHLTrackEnv(gym.Env):
 
     def _damper_lever(self, icr: list[float]) -> float:
         """D_icr (m): the ICR's distance from the damper's piston axis (thigh frame), see LegParams."""
-        (x1, z1), (x2, z2) = self.params.bionic.damper_axis
-        dx, dz = x2 - x1, z2 - z1
-        x, z = icr
-        return abs(dx * (z - z1) - dz * (x - x1)) / math.hypot(dx, dz)
+        x1, z1, dx, dz, length = self._damper_axis
+        return abs(dx * (icr[1] - z1) - dz * (icr[0] - x1)) / length
 
     def _blow_up(self, state) -> str | None:
-        speed = max(map(abs, state.qd_list))
+        qd = state.qd
+        speed = max(map(abs, qd))
         if (speed <= MAX_JOINT_SPEED and state.loop_error <= MAX_LOOP_ERROR
-                and math.isfinite(sum(state.q_list) + sum(state.qd_list))):
+                and math.isfinite(sum(state.q) + sum(qd))):
             return None
         if not (np.isfinite(state.q).all() and np.isfinite(state.qd).all() and math.isfinite(state.loop_error)):
             return "non-finite state"

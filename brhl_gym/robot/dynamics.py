@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -53,6 +54,12 @@ class PlanarChain:
             tips=((0.0, -th.length), (0.0, -sh.length), (0.0, 0.0)),
         )
 
+    @cached_property
+    def links(self) -> tuple[tuple[float, ...], ...]:
+        """Per link: axis sign, COM (x, z), tip (x, z), mass, inertia; the order the recursion reads them."""
+        return tuple((AXIS_SIGN[i], *self.coms[i], *self.tips[i], self.masses[i], self.inertias[i])
+                     for i in range(3))
+
 
 def inverse_dynamics(chain: PlanarChain, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
     """Joint torques (N m) that give accelerations ``qdd`` at state (``q``, ``qd``): M(q) qdd + h(q, qd).
@@ -66,37 +73,40 @@ def inverse_dynamics(chain: PlanarChain, q: np.ndarray, qd: np.ndarray, qdd: np.
     Returns:
         Torques (3,) about each joint's own axis (flexion / dorsiflexion positive).
     """
+    return np.array(inverse_dynamics_list(chain, q, qd, qdd))
+
+
+def inverse_dynamics_list(chain: PlanarChain, q, qd, qdd) -> list[float]:
+    """:func:`inverse_dynamics` on sequences of floats, returning a list: the per-step form.
+
+    Plain floats on purpose: the master controller runs this every control step, where numpy's per-call
+    overhead would cost more than the arithmetic.
+    """
+    cos, sin = math.cos, math.sin
     # forward pass: absolute pitch, rate and angular acceleration; joint and COM accelerations.
     # A base accelerating upwards at g stands for gravity.
     phi = omega = alpha = 0.0
     ax, az = 0.0, GRAVITY
-    rel_com, rel_tip, com_acc, rates = [], [], [], []
-    for i in range(3):
-        s = AXIS_SIGN[i]
-        phi += s * q[i]
-        omega += s * qd[i]
-        alpha += s * qdd[i]
-        c, sn = math.cos(phi), math.sin(phi)
-        cx, cz = chain.coms[i]
-        tx, tz = chain.tips[i]
+    links = []
+    for (s, cx, cz, tx, tz, m, inertia), qi, qdi, qddi in zip(chain.links, q, qd, qdd, strict=True):
+        phi += s * qi
+        omega += s * qdi
+        alpha += s * qddi
+        c, sn = cos(phi), sin(phi)
         gx, gz = c * cx + sn * cz, -sn * cx + c * cz  # COM offset in the world
         rx, rz = c * tx + sn * tz, -sn * tx + c * tz  # tip offset in the world
         w2 = omega * omega
-        com_acc.append((ax + alpha * gz - w2 * gx, az - alpha * gx - w2 * gz))
+        # mass times COM acceleration, offsets, inertia times angular acceleration
+        links.append((s, m * (ax + alpha * gz - w2 * gx), m * (az - alpha * gx - w2 * gz), gx, gz, rx, rz,
+                      inertia * alpha))
         ax, az = ax + alpha * rz - w2 * rx, az - alpha * rx - w2 * rz
-        rel_com.append((gx, gz))
-        rel_tip.append((rx, rz))
-        rates.append(alpha)
     # backward pass: force and moment (about +y) exerted on each link by its parent
     fx = fz = n = 0.0
-    tau = np.empty(3)
+    tau = [0.0, 0.0, 0.0]
     for i in (2, 1, 0):
-        m = chain.masses[i]
-        mx, mz = m * com_acc[i][0], m * com_acc[i][1]
-        gx, gz = rel_com[i]
-        rx, rz = rel_tip[i]
+        s, mx, mz, gx, gz, rx, rz, i_alpha = links[i]
         # y-component of a x b in the x-z plane is a_z b_x - a_x b_z
-        n = chain.inertias[i] * rates[i] + (gz * mx - gx * mz) + (rz * fx - rx * fz) + n
+        n = i_alpha + (gz * mx - gx * mz) + (rz * fx - rx * fz) + n
         fx, fz = mx + fx, mz + fz
-        tau[i] = AXIS_SIGN[i] * n
+        tau[i] = s * n
     return tau
