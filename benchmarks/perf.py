@@ -62,7 +62,7 @@ def ilc_overhead(iterations: int = 10) -> dict:
     return {"iteration_s": total / iterations, "controller_share": controller / total, "target": 0.10}
 
 
-def vector_throughput(num_envs: int, steps: int = 800) -> float:
+def vector_throughput(num_envs: int, steps: int = 3200) -> float:
     """Environment steps per second of ``gym.make_vec`` in async mode with ``num_envs`` workers."""
     envs = gym.make_vec("BRHL/Track-v0", num_envs=num_envs, vectorization_mode="async")
     envs.reset(seed=0)

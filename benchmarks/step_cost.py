@@ -4,7 +4,7 @@ Raw work = what one control step asks of PyBullet on the same model and client: 
 ``stepSimulation`` for each substep, then the joint and link state reads, with no Python around them
 beyond the calls. The env is timed unwrapped and through ``gym.make`` (Gymnasium's default wrappers).
 Blocks of trials alternate between the three so that machine noise hits them alike; the ratios are
-medians over blocks. Target (issue 2): unwrapped at most 1.25x the raw cost.
+medians over blocks. Targets: unwrapped at most 1.15x the raw cost, through ``gym.make`` at most 1.3x.
 
     python -m benchmarks.step_cost [--blocks 15] [--out benchmarks/results/step_cost.json]
 """
@@ -85,7 +85,8 @@ def main(argv: list[str] | None = None) -> dict:
         "us_per_step": {k: float(np.median(v) * 1e6) for k, v in times.items()},
         "ratio_unwrapped": float(np.median(np.array(times["unwrapped"]) / raw)),
         "ratio_wrapped": float(np.median(np.array(times["wrapped"]) / raw)),
-        "target_unwrapped": 1.25,
+        "target_unwrapped": 1.15,
+        "target_wrapped": 1.3,
     }
     wrapped.close()
     print(f"raw PyBullet    {result['us_per_step']['raw']:8.1f} us/step")
