@@ -7,11 +7,17 @@ what it stands in for is the lifted (supervector) error map of one trial to the 
 
 from __future__ import annotations
 
+import hashlib
+import os
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pybullet as pb
 from scipy.signal import butter, filtfilt
+
+from brhl_gym.errors import ArgumentError
 
 
 def paper_condition(gamma: np.ndarray, gamma_prime: np.ndarray, feedthrough: np.ndarray) -> float:
@@ -227,18 +233,95 @@ class LiftedILC:
         return ErrorMap(spectral_radius=float(np.max(np.abs(np.linalg.eigvals(self.map_f)))),
                         norm=float(np.linalg.norm(self.map_f, 2)), error_norm=float(np.linalg.norm(map_e, 2)))
 
-    def predict_rms(self, iterations: int) -> np.ndarray:
-        """Predicted E_RMS (deg, bionic knee, 0.02 s grid) of iterations 1..K from u_0 = 0."""
+    def predict_rms(self, iterations: int, learning: np.ndarray | None = None) -> np.ndarray:
+        """Predicted E_RMS (deg, bionic knee, 0.02 s grid) of iterations 1..K from u_0 = 0.
+
+        ``learning``: a (3N, 3N) operator L that replaces the P-type learning of the configuration, as in
+        norm-optimal ILC: f_{k+1} = Q (f_k + L e_k) (the parallel architecture, angles only).
+        """
         md = self.model
         p, pv = md.p, md.pv
         e0 = (md.r - md.y0).ravel() + p @ md.u0.ravel()  # error of zero input (linearized)
         de0 = (md.rv - md.v0).ravel() + pv @ md.u0.ravel()
+        feedback0 = self._g @ (self._now @ e0) + self._gd @ (self._now @ de0)
         f = np.zeros(3 * md.n_steps)
         out = []
         for _ in range(iterations):
-            u = self.h_inv @ (f + self._g @ self._now @ e0 + self._gd @ self._now @ de0)
+            u = self.h_inv @ (f + feedback0)
             e, de = e0 - p @ u, de0 - pv @ u
             out.append(float(np.degrees(np.sqrt(np.mean(e.reshape(-1, 3)[md.grid, 1] ** 2)))))
+            if learning is not None:
+                f = self.q @ (f + learning @ e)
+                continue
             base = u if self.config.accumulate_feedback else f
-            f = self.q @ (base + self._gp @ self._lead @ e + self._gpd @ self._lead @ de)
+            f = self.q @ (base + self._gp @ (self._lead @ e) + self._gpd @ (self._lead @ de))
         return np.array(out)
+
+    def feedforward_map(self) -> np.ndarray:
+        """T = P H^-1 (rad per N m): the angles' response to the feed-forward with the feedback closed."""
+        return self.model.p @ self.h_inv
+
+
+# -- the identified model of an environment, cached on disk ---------------------------------------------
+CACHE_ENV = "BRHL_GYM_CACHE"
+"""Environment variable naming the cache directory (default ``~/.cache/brhl_gym``)."""
+_IGNORED_KWARGS = ("disturbances", "render_mode")
+
+
+def cache_dir() -> Path:
+    """Where identified models are kept: ``$BRHL_GYM_CACHE`` or ``~/.cache/brhl_gym``."""
+    return Path(os.environ.get(CACHE_ENV) or Path.home() / ".cache" / "brhl_gym")
+
+
+def _code_digest() -> str:
+    """A digest of the simulator's code and assets: a cached model is stale when they change."""
+    import brhl_gym
+
+    root = Path(brhl_gym.__file__).parent
+    h = hashlib.sha256(pb.getAPIVersion().to_bytes(8, "little"))
+    for path in sorted(root.rglob("*")):
+        if path.suffix in (".py", ".urdf", ".csv") and path.is_file():
+            h.update(path.relative_to(root).as_posix().encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def nominal_kwargs(env) -> tuple[str, dict]:
+    """The registered id and the ``gym.make`` keyword arguments of ``env`` without its disturbances."""
+    spec = env.unwrapped.spec if env.spec is None else env.spec
+    if spec is None:
+        raise ArgumentError("env must be made with gym.make (its spec names the nominal environment to identify)")
+    return spec.id, {k: v for k, v in spec.kwargs.items() if k not in _IGNORED_KWARGS}
+
+
+def lifted_model(env, directory: Path | None = None) -> LiftedModel:
+    """The lifted model of ``env``'s nominal plant, identified about the computed-torque input, cached.
+
+    The nominal plant is ``env``'s registered environment with the same arguments but no disturbances:
+    what a controller may know. The first call identifies it (:func:`identify`, about 10 s) and saves it
+    in ``directory`` (default :func:`cache_dir`) under a key of those arguments and of the simulator's
+    code; later calls, in any process, load it.
+    """
+    env_id, kwargs = nominal_kwargs(env)
+    key = hashlib.sha256(repr((env_id, sorted(kwargs.items()), _code_digest())).encode()).hexdigest()[:20]
+    directory = Path(directory) if directory is not None else cache_dir()
+    path = directory / f"lifted_{key}.npz"
+    if path.is_file():
+        with np.load(path) as data:
+            return LiftedModel(**{k: data[k] for k in _MODEL_ARRAYS}, control_dt=float(data["control_dt"]))
+    import gymnasium as gym
+
+    nominal = gym.make(env_id, **kwargs)
+    try:
+        model = identify(nominal, nominal_input(nominal))
+    finally:
+        nominal.close()
+    directory.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=directory)
+    with os.fdopen(fd, "wb") as f:
+        np.savez(f, control_dt=model.control_dt, **{k: getattr(model, k) for k in _MODEL_ARRAYS})
+    os.replace(tmp, path)  # atomic: concurrent workers never read a partial file
+    return model
+
+
+_MODEL_ARRAYS = ("p", "pv", "u0", "y0", "v0", "r", "rv", "grid")

@@ -177,17 +177,27 @@ class OpenClosedILC(TrialController):
 
     def end_trial(self, trial: dict) -> None:
         """Learn the next trial's feed-forward f_{k+1} from this trial's error and input."""
-        n = trial["steps"]
-        # the error after the last step completes e over t_0 .. t_N (measured angles, as the controller sees)
-        self._e[n] = trial["reference"][-1] - trial["q_measured"][-1, 3:]
-        self._de[n] = trial["reference_velocity"][-1] - trial["qd"][-1, 3:]
-        self._e[n + 1:] = self._e[n]
-        self._de[n + 1:] = self._de[n]
+        self._complete_errors(trial)
         cfg = self.config
         idx = np.minimum(np.arange(self.n_steps) + cfg.lead, self.n_steps)
         learn = self._e[idx] @ self._gp.T + self._de[idx] @ self._gpd.T
         base = self._u if cfg.accumulate_feedback else self.feedforward
-        f = base + learn
+        self._learn(base + learn)
+
+    def _complete_errors(self, trial: dict) -> None:
+        """Add the error after the last step, which completes e over t_0 .. t_N; hold it after an early end.
+
+        Measured angles, as the controller sees them.
+        """
+        n = trial["steps"]
+        self._e[n] = trial["reference"][-1] - trial["q_measured"][-1, 3:]
+        self._de[n] = trial["reference_velocity"][-1] - trial["qd"][-1, 3:]
+        self._e[n + 1:] = self._e[n]
+        self._de[n + 1:] = self._de[n]
+
+    def _learn(self, f: np.ndarray) -> None:
+        """Make ``f`` (N, 3), Q-filtered and saturated, the next trial's feed-forward."""
+        cfg = self.config
         if self._q is not None:
             f = filtfilt(*self._q, f, axis=0, padtype="even")
         if cfg.saturation is not None:

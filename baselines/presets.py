@@ -13,6 +13,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from baselines.ilc import PAPER, ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC
+from baselines.norm_optimal import NormOptimalConfig, NormOptimalILC
 from brhl_gym.errors import ArgumentError
 
 TUNED_PATH = Path(__file__).with_name("ilc_tuned.json")
@@ -49,3 +50,18 @@ def make_ilc(env, scheme: str, preset: str = "tuned") -> OpenClosedILC:
         raise ArgumentError(f"preset must be 'tuned' or 'paper'; got {preset!r}")
     config = tuned_config(scheme) if preset == "tuned" else paper_config(scheme)
     return SCHEMES[scheme].for_env(env, config)
+
+
+def norm_optimal_config() -> NormOptimalConfig:
+    """The leaderboard's ``norm_optimal_ilc``: unit joint weights, Rw = 1e-7 / (N m)^2, a 30 Hz Q-filter.
+
+    Its feedback gains are the tuned open-closed ILC's, so both start from the same first trial and
+    differ only in how they learn.
+    """
+    tuned = tuned_config("open_closed")
+    return NormOptimalConfig(gamma=tuned.gamma, gamma_d=tuned.gamma_d, q_filter_hz=30.0)
+
+
+def make_norm_optimal(env) -> NormOptimalILC:
+    """Norm-optimal ILC with :func:`norm_optimal_config` on ``env``'s cached nominal model."""
+    return NormOptimalILC.for_env(env, norm_optimal_config())

@@ -7,9 +7,9 @@ import warnings
 import numpy as np
 import pytest
 from scipy.signal import butter, freqz
-from toy import DT, GAIN, LIMITS, ToyLiftedEnv, per_degree, run_exact
+from toy import DT, GAIN, LIMITS, ToyLiftedEnv, per_degree, run_exact, toy_model
 
-from baselines.analysis import LiftedILC, LiftedModel, paper_condition, q_filter_matrix
+from baselines.analysis import LiftedILC, paper_condition, q_filter_matrix
 from baselines.contract import evaluate
 from baselines.ilc import ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC
 
@@ -51,13 +51,6 @@ def test_a_violating_config_warns_when_the_feedthrough_is_given() -> None:
 
 
 # -- the lifted model of the toy plant ----------------------------------------------------------------
-def toy_model(env: ToyLiftedEnv) -> LiftedModel:
-    """y(t_{n+1}) = diag(b) u(t_n): P block diagonal in the time-major ordering 3 n + joint."""
-    n = env.n_steps
-    zeros = np.zeros((n, 3))
-    return LiftedModel(p=np.kron(np.eye(n), np.diag(env.gain)), pv=np.zeros((3 * n, 3 * n)), u0=zeros, y0=zeros,
-                       v0=zeros, r=env.reference, rv=zeros.copy(), control_dt=env.control_dt, grid=env.grid)
-
 
 def test_toy_model_shape_and_feedthrough() -> None:
     m = toy_model(ToyLiftedEnv())

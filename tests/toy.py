@@ -185,3 +185,13 @@ def closed_form_errors(x_feedback, x_learning, iterations: int, q_filter_hz: flo
             col.append(e)
         out.append(col)
     return [np.stack([out[j][k] for j in range(3)], axis=1) for k in range(iterations)]
+
+
+def toy_model(env: ToyLiftedEnv):
+    """The toy's exact lifted model: y(t_{n+1}) = diag(b) u(t_n), P block diagonal (index 3 n + joint)."""
+    from baselines.analysis import LiftedModel
+
+    n = env.n_steps
+    zeros = np.zeros((n, 3))
+    return LiftedModel(p=np.kron(np.eye(n), np.diag(env.gain)), pv=np.zeros((3 * n, 3 * n)), u0=zeros, y0=zeros,
+                       v0=zeros, r=env.reference, rv=zeros.copy(), control_dt=env.control_dt, grid=env.grid)
