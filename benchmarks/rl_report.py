@@ -13,14 +13,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 
 import brhl_gym  # noqa: F401
 from baselines.contract import evaluate
 from baselines.rl import MODELS, RLController
 from benchmarks.run import DEFAULT_SEEDS as LEADERBOARD_SEEDS
-from benchmarks.scenarios import SCENARIOS
+from benchmarks.scenarios import make_env
 
 
 def main(out: Path = Path("benchmarks/results/rl_models.json")) -> list[dict]:
@@ -33,7 +32,7 @@ def main(out: Path = Path("benchmarks/results/rl_models.json")) -> list[dict]:
                "training_episodes_to_2deg": record["episodes_to_2deg"], "training_best_rms_deg": record["best_rms_deg"],
                "command": record["command"]}
         for scenario in ("nominal", "white_noise"):
-            env = gym.make("BRHL/Track-v0", disturbances=SCENARIOS[scenario])
+            env = make_env(scenario)
             controller = RLController.load(path, variant, env)
             rms = [evaluate(controller, env, 1, seed=s)[0].rms_deg for s in LEADERBOARD_SEEDS]
             row[f"{scenario}_rms_deg"] = float(np.mean(rms))

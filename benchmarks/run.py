@@ -75,12 +75,10 @@ def run_cell(cell: Cell) -> tuple[list[dict], dict]:
 
     Never raises: an error becomes one row with ``status = "failed: <type>: <message>"``.
     """
-    import gymnasium as gym
-
     import brhl_gym  # noqa: F401
     from baselines.contract import evaluate
     from benchmarks.entries import ENTRIES, RL_AGENTS
-    from benchmarks.scenarios import SCENARIOS
+    from benchmarks.scenarios import make_env
 
     if cell.entry in RL_AGENTS:
         import torch
@@ -88,7 +86,7 @@ def run_cell(cell: Cell) -> tuple[list[dict], dict]:
         torch.set_num_threads(1)  # one cell per core, and the same arithmetic in every executor
     base = {"entry": cell.entry, "scenario": cell.scenario, "seed": cell.seed}
     try:
-        env = gym.make("BRHL/Track-v0", disturbances=SCENARIOS[cell.scenario])
+        env = make_env(cell.scenario)
         try:
             records = evaluate(ENTRIES[cell.entry](env), env, cell.iterations, seed=cell.seed)
         finally:

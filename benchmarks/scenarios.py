@@ -13,6 +13,12 @@ of the bionic knee's RMS drive torque along the gait), new in every iteration.
 | ``initial_error`` | initial angles off by 2 deg (std) on every joint, new each iteration | no |
 | ``mismatch`` | plant masses +-10 %, lengths +-3 % (std) against the nominal model | yes (per experiment) |
 | ``combined`` | white_noise + sensor_noise + initial_error + mismatch | as above |
+| ``mr_damper`` | none; the bionic knee driven by a semi-active MR damper (Bingham model) | - |
+
+``mr_damper`` changes the actuator, not the disturbances: the controllers' knee action is realized by
+the damper (``knee_actuator="mr_damper"``, :mod:`brhl_gym.knee_actuator`), which can only dissipate.
+The Bingham model keeps the scenario as fast as the others; the Bouc-Wen model costs about 1.7 times
+the simulation time (``damper_model="bouc_wen"``).
 """
 
 from __future__ import annotations
@@ -39,5 +45,17 @@ SCENARIOS: dict[str, tuple[Disturbance, ...]] = {
     "mismatch": (ParameterMismatch(MASS_MISMATCH_STD, LENGTH_MISMATCH_STD),),
     "combined": (TorqueNoise(WHITE_NOISE_STD_NM), SensorNoise(SENSOR_NOISE_STD_RAD),
                  InitialStateError(INITIAL_ERROR_STD_RAD), ParameterMismatch(MASS_MISMATCH_STD, LENGTH_MISMATCH_STD)),
+    "mr_damper": (),
 }
 """Scenario name -> the disturbances of the environment (see the table above)."""
+ENV_OPTIONS: dict[str, dict] = {"mr_damper": {"knee_actuator": "mr_damper", "damper_model": "bingham"}}
+"""Scenario name -> further ``gym.make`` arguments, where a scenario has them."""
+
+
+def make_env(scenario: str, **kwargs):
+    """``gym.make("BRHL/Track-v0")`` for ``scenario``, with further keyword arguments ``kwargs``."""
+    import gymnasium as gym
+
+    import brhl_gym  # noqa: F401
+
+    return gym.make("BRHL/Track-v0", disturbances=SCENARIOS[scenario], **ENV_OPTIONS.get(scenario, {}), **kwargs)

@@ -31,7 +31,7 @@ from baselines.presets import make_ilc, paper_config, tuned_config
 from benchmarks.report import PAPER_TABLE1 as REPORT_TABLE1
 from benchmarks.report import THRESHOLD_DEG, iterations_to
 from benchmarks.run import DEFAULT_SEEDS
-from benchmarks.scenarios import SCENARIOS
+from benchmarks.scenarios import make_env
 
 SCHEMES = ("open_loop", "closed_loop", "open_closed")
 PAPER_TABLE1 = {scheme: REPORT_TABLE1[f"{scheme}_ilc"] for scheme in SCHEMES}
@@ -41,7 +41,7 @@ PAPER_TABLE1 = {scheme: REPORT_TABLE1[f"{scheme}_ilc"] for scheme in SCHEMES}
 def run(cell: tuple[str, str, str, int, int]) -> dict:
     """One (scheme, preset, scenario, seed) experiment of ``iterations`` trials."""
     scheme, preset, scenario, seed, iterations = cell
-    env = gym.make("BRHL/Track-v0", disturbances=SCENARIOS[scenario])
+    env = make_env(scenario)
     records = evaluate(make_ilc(env, scheme, preset), env, iterations, seed=seed)
     env.close()
     curve = [r.rms_deg if r.status == "ok" else float("nan") for r in records]

@@ -42,7 +42,7 @@ from baselines.contract import evaluate
 from baselines.ilc import ILCConfig, OpenClosedILC
 from baselines.presets import TUNED_PATH
 from benchmarks.report import iterations_to
-from benchmarks.scenarios import SCENARIOS
+from benchmarks.scenarios import make_env
 
 G0 = np.array([10.5, 5.2, 1.05])
 D0 = np.array([0.52, 0.17, 0.052])
@@ -73,7 +73,7 @@ def score(config: ILCConfig, iterations: int) -> dict:
     """Run ``config`` on every tuning run; its score and curves."""
     curves = []
     for scenario, seed in TUNING_RUNS:
-        env = gym.make("BRHL/Track-v0", disturbances=SCENARIOS[scenario])
+        env = make_env(scenario)
         records = evaluate(OpenClosedILC.for_env(env, config), env, iterations, seed=seed)
         env.close()
         curve = [r.rms_deg if r.status == "ok" else float("inf") for r in records]

@@ -155,13 +155,33 @@ class BRHLSim:
         for name, (angle, rate) in values.items():
             pb.resetJointState(body, self.joint[name], float(angle), float(rate), physicsClientId=cid)
 
-    def step(self, torques: Sequence[float]) -> None:
-        """Apply ``torques`` (6,) N m to the actuated joints, held over ``substeps`` physics steps."""
+    def step(self, torques: Sequence[float], knee=None) -> None:
+        """Apply ``torques`` (6,) N m to the actuated joints, held over ``substeps`` physics steps.
+
+        ``knee``: an actuator that sets the four-bar drive's brake (index 4) at every physics step from the
+        drive joint's rate, such as :class:`brhl_gym.knee_actuator.DamperKnee`; ``torques[4]`` then acts
+        beside it (a disturbance).
+        """
         cid, body, joints = self.client, self.body, self.actuated
         forces = torques if isinstance(torques, list) else np.asarray(torques, dtype=float).tolist()
+        if knee is None:
+            for _ in range(self.substeps):
+                pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
+                pb.stepSimulation(physicsClientId=cid)
+            return
+        drive = joints[4]
+        rate = pb.getJointState(body, drive, physicsClientId=cid)[1]
         for _ in range(self.substeps):
+            brake = knee.substep(rate)
+            # a damper only resists motion: a velocity motor with target 0 and the damper's torque as its
+            # bound, solved implicitly with the constraints, so that it cannot reverse the joint's motion
+            pb.setJointMotorControl2(body, drive, pb.VELOCITY_CONTROL, targetVelocity=0.0, force=abs(brake),
+                                     physicsClientId=cid)
             pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
             pb.stepSimulation(physicsClientId=cid)
+            _, rate, _, reported = pb.getJointState(body, drive, physicsClientId=cid)
+            bound = abs(brake)  # PyBullet reports the motor's last torque even when its bound is now 0
+            knee.applied(min(max(reported, -bound), bound), rate)
 
     def read(self) -> SimState:
         """Joint angles and velocities, the knee's ICR and the loop-closure error, from PyBullet.

@@ -17,7 +17,9 @@ from brhl_gym import STEPS_PER_TRIAL
 from brhl_gym.coordination import REFERENCE_MODES, SlaveReference
 from brhl_gym.errors import ActionError, ArgumentError, TrialOverError, expect
 from brhl_gym.gait import GaitReference
+from brhl_gym.knee_actuator import KNEE_ACTUATORS, DamperKnee
 from brhl_gym.master import MasterController, MasterGains
+from brhl_gym.mr_damper import MODELS as DAMPER_MODELS
 from brhl_gym.noise import (
     Disturbance,
     DisturbanceStreams,
@@ -146,6 +148,15 @@ class BRHLTrackEnv(gym.Env):
     bionic knee's RMS error in degrees on the 0.02 s grid (the paper's E_RMS), see
     :class:`~brhl_gym.trial.TrialRecorder`.
 
+    With ``knee_actuator="mr_damper"`` the knee is driven by a semi-active MR damper
+    (:mod:`brhl_gym.knee_actuator`): the knee action asks for a drive torque, which the damper realizes
+    only where it opposes the knee's motion. ``torque[4]`` is then the applied drive torque (mean over
+    the physics steps), ``damper_force`` the damper's force (N, mean), and ``info`` adds
+    ``damper_current`` (A), ``damper_energy`` (J dissipated by the damper in the trial so far) and
+    ``knee_power`` (W, the damper's mean power into the knee over the step, from the applied torque and
+    PyBullet's joint angle: never positive beyond integration error). The torque noise, if any, acts on
+    the knee beside the damper.
+
     ## Arguments
 
     | argument | default | meaning |
@@ -163,11 +174,14 @@ class BRHLTrackEnv(gym.Env):
     | ``params`` | ``BRHLParams()`` | the nominal robot |
     | ``master_gains`` | ``MasterGains()`` | the master controller's error dynamics |
     | ``solver_iterations`` | 200 | PyBullet constraint-solver iterations per physics step |
+    | ``knee_actuator`` | ``"ideal"`` | ``"ideal"`` (the knee action is the drive torque) or ``"mr_damper"`` |
+    | ``damper_model`` | ``"bingham"`` | with ``"mr_damper"``: ``"bingham"`` or ``"bouc_wen"`` |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` (headless) or ``"human"`` (PyBullet GUI) |
 
     ## Version History
 
-    - v0: first release.
+    - v0: first release; ``knee_actuator`` and ``damper_model`` added with the ideal torque as default
+      (results of existing arguments unchanged).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -188,6 +202,8 @@ class BRHLTrackEnv(gym.Env):
         params: BRHLParams | None = None,
         master_gains: MasterGains | None = None,
         solver_iterations: int = 200,
+        knee_actuator: str = "ideal",
+        damper_model: str = "bingham",
         render_mode: str | None = None,
     ) -> None:
         _positive("period", period, "s")
@@ -210,6 +226,8 @@ class BRHLTrackEnv(gym.Env):
             expect(isinstance(w, int | float) and math.isfinite(w) and w >= 0, name, w, "a finite weight >= 0")
         expect(isinstance(solver_iterations, int) and solver_iterations >= 1, "solver_iterations",
                solver_iterations, "a positive integer")
+        expect(knee_actuator in KNEE_ACTUATORS, "knee_actuator", knee_actuator, f"one of {KNEE_ACTUATORS}")
+        expect(damper_model in DAMPER_MODELS, "damper_model", damper_model, f"one of {tuple(DAMPER_MODELS)}")
         if render_mode == "human" and not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
             raise ArgumentError("render_mode='human' opens PyBullet's GUI and needs a display, but DISPLAY is not "
                                 "set; use render_mode='rgb_array' on a headless machine")
@@ -249,6 +267,10 @@ class BRHLTrackEnv(gym.Env):
 
         self.sim = BRHLSim(self.params, physics_dt=physics_dt, substeps=substeps,
                            solver_iterations=solver_iterations, gui=render_mode == "human")
+        self.knee_actuator = knee_actuator
+        self.knee = (DamperKnee(self.params.bionic.fourbar, damper_model, physics_dt)
+                     if knee_actuator == "mr_damper" else None)
+        """The bionic knee's MR damper (:class:`~brhl_gym.knee_actuator.DamperKnee`), or None (ideal)."""
         self._plant = self.params
         self._streams: DisturbanceStreams | None = None
         self.iteration = 0
@@ -276,6 +298,9 @@ class BRHLTrackEnv(gym.Env):
         self._draw_disturbances()
 
         self.slave.begin_trial()
+        if self.knee is not None:
+            self.knee.reset()
+            self._knee_work = 0.0
         q0 = np.concatenate([self._planned[0][0], self.slave.q[0]]) + self._initial_error
         qd0 = np.concatenate([self._planned[1][0], self.slave.qd[0]])
         self.sim.reset_state(q0, qd0)
@@ -303,10 +328,16 @@ class BRHLTrackEnv(gym.Env):
         else:
             tau = [c * lim for c, lim in zip(clipped, limits, strict=True)]
             tau_b, tau_a = tau[:3], tau[3:]
+        knee = self.knee
+        if knee is not None:  # the damper realizes the knee's drive torque; noise still adds to it
+            knee.begin_step(self._state.q[4], self._damper_lever(self._state.icr), tau_b[1])
+            tau_b[1] = 0.0
         if self._torque_noise is not None:
             tau_b = [t + w for t, w in zip(tau_b, self._torque_noise[n], strict=True)]
         torque = tau_a + tau_b
-        self.sim.step(torque)
+        self.sim.step(torque, knee)
+        if knee is not None:
+            tau_b[1] = torque[4] = torque[4] + knee.mean_torque
         self._n = n = n + 1
         self._state = state = self.sim.read()
         self._measure(n)
@@ -319,7 +350,7 @@ class BRHLTrackEnv(gym.Env):
         reward_tracking = -self.tracking_weight * (e0 * e0 + e1 * e1 + e2 * e2)
         reward_effort = -self.effort_weight * sum([c * c for c in clipped])
         d_icr = self._damper_lever(icr)
-        damper_force = tau_b[1] / d_icr
+        damper_force = tau_b[1] / d_icr if knee is None else knee.mean_force
         info = {
             "iteration": self.iteration,
             "time": n * self.control_dt,
@@ -336,6 +367,11 @@ class BRHLTrackEnv(gym.Env):
             "reward_tracking": reward_tracking,
             "reward_effort": reward_effort,
         }
+        if knee is not None:
+            info["damper_current"] = knee.damper.current
+            info["damper_energy"] = knee.dissipated_energy
+            info["knee_power"] = (knee.work - self._knee_work) / self.control_dt
+            self._knee_work = knee.work
         self._recorder.record(q, self._q_meas, state.qd, ref, planned, torque, clipped, icr, loop_error,
                               damper_force, n_clipped)
         obs = self._get_obs()

@@ -1,0 +1,156 @@
+"""The bionic knee driven by the MR damper: the torque map by hand, passivity read back from PyBullet,
+the environment's options and info."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from brhl_gym.errors import ArgumentError
+from brhl_gym.knee_actuator import DamperKnee
+from brhl_gym.mr_damper import BinghamParams
+from brhl_gym.robot import fourbar
+from brhl_gym.robot.params import BRHLParams
+
+DT = 0.001
+GEOMETRY = BRHLParams().bionic.fourbar
+
+
+def _knee(model: str = "bingham") -> DamperKnee:
+    return DamperKnee(GEOMETRY, model, DT)
+
+
+def test_desired_force_is_the_drive_torque_through_ratio_and_lever() -> None:
+    knee = _knee()
+    phi, lever, t2 = 0.4, 0.08, 15.0
+    knee.begin_step(phi, lever, t2)
+    r = fourbar.joint_rates(GEOMETRY, phi, 1.0).anterior
+    assert knee.desired_force == pytest.approx(t2 * r / lever, rel=1e-5)  # r from a 0.1 deg table
+
+
+@pytest.mark.parametrize("t2", [-20.0, 20.0])
+def test_a_dissipative_request_is_met_once_the_coil_has_settled(t2: float) -> None:
+    """At a constant joint rate that the request opposes, the Bingham inverse gives the requested T2."""
+    knee = _knee()
+    phi, lever = 0.4, 0.08
+    r = fourbar.joint_rates(GEOMETRY, phi, 1.0).anterior
+    rate = -math.copysign(2.0, t2)  # the drive joint turns against the requested torque
+    knee.begin_step(phi, lever, t2)
+    for _ in range(60):  # 60 ms, eleven time constants of the coil
+        out = knee.substep(rate)
+    xdot = lever * rate / -r
+    p = BinghamParams()
+    assert knee.desired_force * xdot > 0  # dissipative, so the driver may serve it
+    current = ((knee.desired_force - p.c0 * xdot) * math.copysign(1.0, xdot) - p.f_c0) / p.f_c1
+    assert 0 < current < p.i_max
+    assert knee.damper.current == pytest.approx(current, rel=1e-4)
+    assert out == pytest.approx(t2, rel=1e-4)
+
+
+def test_a_request_that_needs_power_gets_no_current() -> None:
+    """The same torque with the joint turning along it: current 0, only the damper's residual resistance."""
+    knee = _knee()
+    phi, lever, t2, rate = 0.4, 0.08, 20.0, 2.0
+    r = fourbar.joint_rates(GEOMETRY, phi, 1.0).anterior
+    knee.begin_step(phi, lever, t2)
+    for _ in range(30):
+        out = knee.substep(rate)
+    assert knee.damper.current == 0.0
+    xdot = lever * rate / -r
+    p = BinghamParams()
+    residual = (p.f_c0 * math.copysign(1.0, xdot) + p.c0 * xdot) * lever / r  # zero-current Bingham force as T2
+    assert out == pytest.approx(residual, rel=1e-5) and out * rate < 0  # it still resists the motion
+
+
+def test_work_is_the_applied_torque_times_the_mean_rate() -> None:
+    knee = _knee()
+    knee.begin_step(0.3, 0.1, 10.0)
+    knee.substep(-1.0)
+    knee.applied(4.0, -3.0)
+    knee.substep(2.0)
+    knee.applied(-3.0, 1.0)
+    assert knee.work == pytest.approx((4.0 * -2.0 + -3.0 * 1.5) * DT, rel=1e-12)
+    assert knee.mean_torque == pytest.approx(0.5)
+    assert knee.dissipated_energy == -knee.work
+    knee.reset()
+    assert knee.work == 0.0 and knee.damper.current == 0.0 and knee.x == 0.0
+
+
+def test_unknown_damper_model_is_refused() -> None:
+    with pytest.raises(ArgumentError, match="damper_model"):
+        DamperKnee(GEOMETRY, "magic", DT)
+
+
+# -- in the environment -------------------------------------------------------------------------------
+@pytest.mark.parametrize("model", ["bingham", "bouc_wen"])
+def test_the_damper_never_delivers_power_to_the_knee(make_env, model: str) -> None:
+    """Random commands over two trials: the work read back from PyBullet is never positive beyond integration
+    error. Any step's positive work stays below 0.1 % of a trial's dissipated energy and all of it below 1 %;
+    the dissipated energy only grows (up to the same error)."""
+    env = make_env(knee_actuator="mr_damper", damper_model=model)
+    rng = np.random.default_rng(7)
+    power, energy = [], []
+    env.reset(seed=0)
+    for k in range(2):
+        if k:
+            env.reset()
+        for _ in range(env.unwrapped.n_steps):
+            _, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, 3).astype(np.float32))
+            power.append(info["knee_power"])
+            energy.append(info["damper_energy"])
+            assert 0 <= info["damper_current"] <= 2.0
+            if terminated or truncated:
+                break
+    work = np.array(power).reshape(2, -1) * env.unwrapped.control_dt  # J per step
+    e = np.array(energy).reshape(2, -1)
+    dissipated = e[:, -1]
+    assert dissipated.min() > 1.0 and work.min() < -0.05  # it works: joules are dissipated
+    positive = np.maximum(work, 0.0)
+    assert np.all(positive.max(axis=1) <= 1e-3 * dissipated), positive.max(axis=1)
+    assert np.all(positive.sum(axis=1) <= 1e-2 * dissipated), positive.sum(axis=1)
+    np.testing.assert_allclose(e[:, -1], -work.sum(axis=1), rtol=1e-9)  # the energy is the work, accumulated
+    assert np.all(np.diff(e, axis=1) >= -1e-3 * dissipated[:, None])
+
+
+def test_damper_torque_and_force_are_related_by_the_lever(make_env) -> None:
+    env = make_env(knee_actuator="mr_damper")
+    env.reset(seed=0)
+    u = env.unwrapped
+    for _ in range(40):
+        state = u._state
+        _, _, _, _, info = env.step(np.array([0.0, -0.8, 0.0], np.float32))
+        r = fourbar.joint_rates(GEOMETRY, state.q[4], 1.0).anterior
+        lever = u._damper_lever(state.icr)  # the lever of the step's start
+        assert info["damper_force"] == pytest.approx(info["torque"][4] * r / lever, rel=1e-5)
+
+
+def test_ideal_knee_has_no_damper_and_no_damper_info(make_env) -> None:
+    env = make_env()
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(3, np.float32))
+    assert env.unwrapped.knee is None
+    assert not {"damper_current", "damper_energy", "knee_power"} & set(info)
+
+
+def test_the_damper_costs_tracking_accuracy(make_env) -> None:
+    """Computed torque asks for power the damper cannot give: its error grows several-fold."""
+    from baselines.contract import evaluate
+    from baselines.feedback import ComputedTorqueController
+
+    rms = {}
+    for actuator in ("ideal", "mr_damper"):
+        env = make_env(knee_actuator=actuator)
+        rms[actuator] = evaluate(ComputedTorqueController.for_env(env), env, 1, seed=0)[0].rms_deg
+    assert rms["ideal"] < 2.0 and rms["mr_damper"] > 3 * rms["ideal"], rms
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"knee_actuator": "hydraulic"}, "knee_actuator"),
+    ({"knee_actuator": "mr_damper", "damper_model": "spring"}, "damper_model"),
+    ({"damper_model": None}, "damper_model"),
+])
+def test_bad_actuator_arguments_are_refused(make_env, kwargs, field) -> None:
+    with pytest.raises(ArgumentError, match=field):
+        make_env(**kwargs)
