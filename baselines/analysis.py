@@ -265,7 +265,9 @@ class LiftedILC:
 # -- the identified model of an environment, cached on disk ---------------------------------------------
 CACHE_ENV = "BRHL_GYM_CACHE"
 """Environment variable naming the cache directory (default ``~/.cache/brhl_gym``)."""
-_IGNORED_KWARGS = ("disturbances", "render_mode")
+_IGNORED_KWARGS = ("disturbances", "render_mode", "knee_actuator", "damper_model")
+"""What the nominal model leaves out: disturbances, rendering and the MR damper, whose internal state a
+saved PyBullet state cannot hold; a controller knows the rigid-body plant with an ideal knee drive."""
 
 
 def cache_dir() -> Path:
@@ -287,7 +289,7 @@ def _code_digest() -> str:
 
 
 def nominal_kwargs(env) -> tuple[str, dict]:
-    """The registered id and the ``gym.make`` keyword arguments of ``env`` without its disturbances."""
+    """The registered id and the ``gym.make`` keyword arguments of ``env``'s nominal plant (see below)."""
     spec = env.unwrapped.spec if env.spec is None else env.spec
     if spec is None:
         raise ArgumentError("env must be made with gym.make (its spec names the nominal environment to identify)")
@@ -297,10 +299,10 @@ def nominal_kwargs(env) -> tuple[str, dict]:
 def lifted_model(env, directory: Path | None = None) -> LiftedModel:
     """The lifted model of ``env``'s nominal plant, identified about the computed-torque input, cached.
 
-    The nominal plant is ``env``'s registered environment with the same arguments but no disturbances:
-    what a controller may know. The first call identifies it (:func:`identify`, about 10 s) and saves it
-    in ``directory`` (default :func:`cache_dir`) under a key of those arguments and of the simulator's
-    code; later calls, in any process, load it.
+    The nominal plant is ``env``'s registered environment with the same arguments but no disturbances
+    and an ideal knee drive: what a controller may know. The first call identifies it (:func:`identify`,
+    about 10 s) and saves it in ``directory`` (default :func:`cache_dir`) under a key of those arguments
+    and of the simulator's code; later calls, in any process, load it.
     """
     env_id, kwargs = nominal_kwargs(env)
     key = hashlib.sha256(repr((env_id, sorted(kwargs.items()), _code_digest())).encode()).hexdigest()[:20]

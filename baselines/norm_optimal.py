@@ -6,7 +6,7 @@ f (N m) to the bionic angles through T = P H^-1 (:meth:`baselines.analysis.Lifte
 Each trial's update minimizes the model's prediction of the next error plus the input change::
 
     f_{k+1} = argmin ||e_{k+1}||_Qw^2 + ||f_{k+1} - f_k||_Rw^2,   e_{k+1} = e_k - T (f_{k+1} - f_k)
-            = f_k + L e_k,   L = (Rw + T' Qw T)^-1 T' Qw          (data/README.md section 5)
+            = f_k + L e_k,   L = (Rw + T' Qw T)^-1 T' Qw          (Amann, Owens, Rogers 1996)
 
 so that on a linear plant e_{k+1} = (I - T L) e_k, which contracts every error mode of T: along the
 mode of singular value s, by Rw / (Rw + Qw s^2) per trial (Qw = q I, Rw = r I).

@@ -18,6 +18,10 @@ from brhl_gym.errors import ArgumentError
 
 TUNED_PATH = Path(__file__).with_name("ilc_tuned.json")
 """Where the tuning script writes the tuned presets."""
+AUTO_PATH = Path(__file__).with_name("ilc_auto.json")
+"""Where ``benchmarks/design_ilc.py`` writes the model-designed open-closed configuration."""
+PRESETS = ("tuned", "paper", "auto")
+"""Allowed presets of :func:`make_ilc` (``auto`` only for the open-closed scheme)."""
 
 SCHEMES = {"open_closed": OpenClosedILC, "open_loop": OpenLoopILC, "closed_loop": ClosedLoopILC}
 """Scheme name -> controller class."""
@@ -44,11 +48,27 @@ def paper_config(scheme: str) -> ILCConfig:
     return PAPER
 
 
+def auto_config() -> ILCConfig:
+    """The open-closed configuration designed on the lifted model (``ilc_auto.json``)."""
+    if not AUTO_PATH.is_file():
+        raise FileNotFoundError(f"{AUTO_PATH} is missing: run `python -m benchmarks.design_ilc` to create it")
+    return ILCConfig.from_dict(json.loads(AUTO_PATH.read_text())["best"]["config"])
+
+
 def make_ilc(env, scheme: str, preset: str = "tuned") -> OpenClosedILC:
-    """An ILC controller of ``scheme`` (open_closed, open_loop, closed_loop) with ``preset`` (tuned, paper)."""
-    if preset not in ("tuned", "paper"):
-        raise ArgumentError(f"preset must be 'tuned' or 'paper'; got {preset!r}")
-    config = tuned_config(scheme) if preset == "tuned" else paper_config(scheme)
+    """An ILC controller of ``scheme`` (open_closed, open_loop, closed_loop) with ``preset`` (tuned, paper, auto).
+
+    ``auto`` is the open-closed law with the gains designed on the identified model, see
+    :mod:`baselines.gain_design`.
+    """
+    if preset not in PRESETS:
+        raise ArgumentError(f"preset must be one of {list(PRESETS)}; got {preset!r}")
+    if preset == "auto":
+        if scheme != "open_closed":
+            raise ArgumentError(f"preset 'auto' exists for scheme 'open_closed' only; got scheme {scheme!r}")
+        config = auto_config()
+    else:
+        config = tuned_config(scheme) if preset == "tuned" else paper_config(scheme)
     return SCHEMES[scheme].for_env(env, config)
 
 

@@ -1,10 +1,14 @@
 """Named leaderboard entries: every controller of ``baselines/``, built for a given environment.
 
-``open_closed_ilc``, ``open_loop_ilc``, ``closed_loop_ilc`` (tuned presets) and their ``_paper``
-variants; ``pd`` and ``computed_torque``; the shipped RL agents ``ppo``, ``sac``, ``td3`` (torque
-variant) and ``ppo_residual``, ``sac_residual``, ``td3_residual``. RL agents do not learn during the
-benchmark: each iteration is the same policy; their learning curve on the episode axis comes from the
-training record shipped with the model.
+- ``open_closed_ilc``, ``open_loop_ilc``, ``closed_loop_ilc``: the tuned presets, and their ``_paper``
+  variants.
+- ``open_closed_ilc_auto``: the paper's law with gains designed on the identified model.
+- ``norm_optimal_ilc``: the learning gain computed from that model.
+- ``pd`` and ``computed_torque``.
+- The shipped RL agents ``ppo``, ``sac``, ``td3`` (torque variant) and ``ppo_residual``,
+  ``sac_residual``, ``td3_residual``. They do not learn during the benchmark: each iteration is the
+  same policy. Their learning curve on the episode axis comes from the training record shipped with
+  the model.
 """
 
 from __future__ import annotations
@@ -13,7 +17,7 @@ import json
 from collections.abc import Callable
 
 from baselines.feedback import ComputedTorqueController, PDController
-from baselines.presets import make_ilc
+from baselines.presets import make_ilc, make_norm_optimal
 from baselines.rl import MODELS
 
 ILC_SCHEMES = {"open_closed_ilc": "open_closed", "open_loop_ilc": "open_loop", "closed_loop_ilc": "closed_loop"}
@@ -37,6 +41,8 @@ def _rl(name: str) -> Callable:
 ENTRIES: dict[str, Callable] = {
     **{name: _ilc(scheme, "tuned") for name, scheme in ILC_SCHEMES.items()},
     **{f"{name}_paper": _ilc(scheme, "paper") for name, scheme in ILC_SCHEMES.items()},
+    "open_closed_ilc_auto": _ilc("open_closed", "auto"),
+    "norm_optimal_ilc": make_norm_optimal,
     "pd": PDController.for_env,
     "computed_torque": ComputedTorqueController.for_env,
     **{name: _rl(name) for name in RL_AGENTS},

@@ -435,6 +435,16 @@ def test_make_ilc_presets() -> None:
         make_ilc(env, "open_closed", "best")
     with pytest.raises(ArgumentError, match="scheme"):
         make_ilc(env, "bang_bang", "paper")
+    # the model-designed preset exists for the open-closed law only, read from ilc_auto.json
+    import json
+
+    from baselines.presets import AUTO_PATH
+
+    auto = make_ilc(env, "open_closed", "auto")
+    assert type(auto) is OpenClosedILC
+    assert list(auto.config.gamma) == json.loads(AUTO_PATH.read_text())["best"]["config"]["gamma"]
+    with pytest.raises(ArgumentError, match="open_closed"):
+        make_ilc(env, "closed_loop", "auto")
 
 
 def test_gains_are_per_degree() -> None:
