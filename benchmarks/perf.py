@@ -7,6 +7,7 @@
 3. ``gym.make_vec`` throughput (steps/s) with 1 and 2 async workers.
 4. The benchmark runner on one small protocol with 1 and 2 workers; target a speed-up of at least 1.8.
 5. Resident memory over 1000 episodes in one environment; target growth under 20 MB.
+6. ``env.step`` with the MR-damper knee (Bingham and Bouc-Wen) against the ideal knee.
 
     python -m benchmarks.perf [--out benchmarks/results/perf.json] [--episodes 1000]
 """
@@ -112,6 +113,27 @@ def memory_growth(episodes: int) -> dict:
             "target_mb": 20.0}
 
 
+KNEES = {"ideal": {}, "mr_damper_bingham": {"knee_actuator": "mr_damper", "damper_model": "bingham"},
+         "mr_damper_bouc_wen": {"knee_actuator": "mr_damper", "damper_model": "bouc_wen"}}
+"""The knee actuators timed by :func:`knee_actuator_cost`."""
+
+
+def knee_actuator_cost(blocks: int = 5) -> dict:
+    """``env.step`` (us) with each knee actuator under the same random actions, blocks alternating."""
+    envs = {name: gym.make("BRHL/Track-v0", **kwargs) for name, kwargs in KNEES.items()}
+    actions = np.random.default_rng(0).uniform(-0.5, 0.5, (160, 3)).astype(np.float32)
+    times: dict[str, list[float]] = {name: [] for name in envs}
+    for env in envs.values():
+        env.reset(seed=0)
+    for _ in range(blocks):
+        for name, env in envs.items():
+            times[name].append(step_cost.env_trial(env, actions) / len(actions))
+    for env in envs.values():
+        env.close()
+    us = {name: float(np.median(t) * 1e6) for name, t in times.items()}
+    return {"us_per_step": us, "ratio_to_ideal": {name: us[name] / us["ideal"] for name in us}}
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description="speed and memory of brhl-gym")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/perf.json"))
@@ -127,6 +149,7 @@ def main(argv: list[str] | None = None) -> dict:
         "make_vec_steps_per_s": {"1": vector_throughput(1), "2": vector_throughput(2)},
         "runner": runner_speedup(),
         "memory": memory_growth(args.episodes),
+        "knee_actuator": knee_actuator_cost(),
     }
     ilc, runner, mem = result["ilc"], result["runner"], result["memory"]
     print(f"ILC iteration {ilc['iteration_s'] * 1e3:.1f} ms, controller share {ilc['controller_share']:.1%} "
@@ -137,6 +160,9 @@ def main(argv: list[str] | None = None) -> dict:
           f"speed-up {runner['speedup']:.2f} (target >= 1.8)")
     print(f"memory: {mem['rss_before_mb']:.1f} MB -> {mem['rss_after_mb']:.1f} MB over {mem['episodes']} episodes "
           f"(growth {mem['growth_mb']:.1f} MB, target < 20 MB)")
+    knee = result["knee_actuator"]["ratio_to_ideal"]
+    print(f"knee actuator: MR damper step {knee['mr_damper_bingham']:.2f}x the ideal knee's (Bingham), "
+          f"{knee['mr_damper_bouc_wen']:.2f}x (Bouc-Wen)")
     save_json(args.out, result)
     return result
 

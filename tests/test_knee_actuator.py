@@ -154,3 +154,22 @@ def test_the_damper_costs_tracking_accuracy(make_env) -> None:
 def test_bad_actuator_arguments_are_refused(make_env, kwargs, field) -> None:
     with pytest.raises(ArgumentError, match=field):
         make_env(**kwargs)
+
+
+def test_damper_runs_are_deterministic_and_repeat_per_trial(make_env) -> None:
+    """Same seed and actions: identical trials; every trial restarts the damper (no current, no energy)."""
+    actions = np.random.default_rng(3).uniform(-1, 1, (160, 3)).astype(np.float32)
+    runs = []
+    for _ in range(2):
+        env = make_env(knee_actuator="mr_damper", damper_model="bouc_wen")
+        obs_seen = []
+        env.reset(seed=5)
+        for k in range(2):
+            if k:
+                env.reset()
+            for a in actions:
+                obs, *_, info = env.step(a)
+                obs_seen.append(obs)
+        runs.append(np.array(obs_seen))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    np.testing.assert_array_equal(runs[0][:160], runs[0][160:])  # no disturbance: each trial the same
