@@ -185,13 +185,31 @@ def test_lifted_model_needs_a_registered_env() -> None:
 
 
 @pytest.fixture(scope="module")
-def default_model(tmp_path_factory):
+def model_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("lifted")
+
+
+@pytest.fixture(scope="module")
+def default_model(model_dir):
     """The registered environment's lifted model, identified once for this module (about 10 s)."""
     env = gym.make("BRHL/Track-v0")
     try:
-        return lifted_model(env, directory=tmp_path_factory.mktemp("lifted"))
+        return lifted_model(env, directory=model_dir)
     finally:
         env.close()
+
+
+def test_leaderboard_entries_build_from_the_cached_model(default_model, model_dir, make_env, monkeypatch) -> None:
+    from baselines.presets import auto_config
+    from benchmarks.entries import ENTRIES
+
+    monkeypatch.setenv(analysis.CACHE_ENV, str(model_dir))
+    monkeypatch.setattr(analysis, "identify", lambda *a, **k: pytest.fail("identify() despite the cache"))
+    env = make_env(disturbances=(TorqueNoise(5.0),))  # disturbances do not change the nominal model
+    no = ENTRIES["norm_optimal_ilc"](env)
+    assert isinstance(no, NormOptimalILC) and no.learning.shape == (480, 480)
+    np.testing.assert_array_equal(no.lifted.model.p, default_model.p)
+    assert ENTRIES["open_closed_ilc_auto"](env).config == auto_config()
 
 
 def test_norm_optimal_reaches_2_degrees_within_3_trials_on_the_environment(default_model, make_env) -> None:
