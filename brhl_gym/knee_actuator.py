@@ -19,7 +19,7 @@ coil lags that command, and the damper model (Bingham or Bouc-Wen, :mod:`brhl_gy
 force.
 
 D_icr and r are taken at the start of each control step (5 ms; the knee turns by well under a degree),
-r interpolated in a table of the linkage's kinematics at 0.1 deg steps.
+r interpolated in a table of the linkage's kinematics at 0.1 deg steps (:class:`DriveRatio`).
 The piston velocity and the force are updated at every physics step. PyBullet applies the damper as a
 brake: a velocity motor on the drive joint with target 0 whose torque is bounded by the damper's
 torque. The constraint solver thus applies the damper's torque against the motion, or less if that is
@@ -28,6 +28,8 @@ physics step at the damper's yield force, and deliver power while doing so.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -40,6 +42,40 @@ KNEE_ACTUATORS = ("ideal", "mr_damper")
 """Allowed values of the environment's ``knee_actuator`` argument."""
 TABLE_RANGE = (np.radians(-20.0), np.radians(130.0))
 """Flexion range (rad) of the tabulated linkage ratio, beyond the knee's stops (-5 to 100 deg)."""
+
+
+class DriveRatio:
+    """r(phi): the four-bar drive joint's rate per unit knee flexion rate, tabulated at 0.1 deg steps.
+
+    Solving the loop every control step is slow (about 80 us); linear interpolation in the table matches
+    :func:`brhl_gym.robot.fourbar.joint_rates` to a few parts per million.
+
+    Args:
+        geometry: the four-bar.
+    """
+
+    def __init__(self, geometry: FourBarGeometry) -> None:
+        lo, hi = fourbar.flexion_limits(geometry)
+        lo, hi = max(lo + 1e-6, TABLE_RANGE[0]), min(hi - 1e-6, TABLE_RANGE[1])
+        n = int((hi - lo) / np.radians(0.1)) + 2
+        phis = np.linspace(lo, hi, n)
+        self._lo, self._step = float(lo), float(phis[1] - phis[0])
+        self._values = [fourbar.joint_rates(geometry, float(phi), 1.0).anterior for phi in phis]
+
+    def __call__(self, phi: float) -> float:
+        """r at knee flexion ``phi`` (rad), held constant beyond the table's ends."""
+        x = (phi - self._lo) / self._step
+        i = min(max(int(x), 0), len(self._values) - 2)
+        f = min(max(x - i, 0.0), 1.0)
+        return self._values[i] + f * (self._values[i + 1] - self._values[i])
+
+
+def equivalent_damper_force(drive_torque: float, ratio: float, lever: float) -> float:
+    """F (N, against the piston's extension) of a damper giving the drive torque T2: F = T2 r / D_icr.
+
+    The paper's T2 = F_d D_icr, with T2 read as the torque about the knee; see the module docstring.
+    """
+    return drive_torque * ratio / lever if lever > 0 else math.nan
 
 
 class DamperKnee:
@@ -58,11 +94,7 @@ class DamperKnee:
         # the local driver inverts a Bingham model; for Bouc-Wen, the Bingham model of the same coil
         p = self.damper.params
         self._inverse = p if isinstance(p, BinghamParams) else BinghamParams(i_max=p.i_max, eta=p.eta)
-        # the linkage's rate ratio r(phi), tabulated once (0.1 deg steps): solving the loop every step is slow
-        lo, hi = fourbar.flexion_limits(geometry)
-        lo, hi = max(lo + 1e-6, TABLE_RANGE[0]), min(hi - 1e-6, TABLE_RANGE[1])
-        self._phis = np.linspace(lo, hi, int((hi - lo) / np.radians(0.1)) + 2)
-        self._ratios = np.array([fourbar.joint_rates(geometry, float(phi), 1.0).anterior for phi in self._phis])
+        self.ratio = DriveRatio(geometry)
         self.reset()
 
     def reset(self) -> None:
@@ -78,9 +110,10 @@ class DamperKnee:
 
     def begin_step(self, knee_angle: float, lever: float, desired_t2: float) -> None:
         """Start a control step at flexion ``knee_angle`` (rad) with lever arm ``lever`` (D_icr, m)."""
-        self._ratio = float(np.interp(knee_angle, self._phis, self._ratios))
-        self._lever = lever
-        self._desired = desired_t2 * self._ratio / lever  # F*, N against extension
+        self._ratio = self.ratio(knee_angle)
+        # a lever of 0 (an axis through the ICR) or NaN (the ICR at infinity) transmits no force
+        self._lever = lever if lever > 1e-9 else 0.0
+        self._desired = desired_t2 * self._ratio / lever if self._lever else 0.0  # F*, N against extension
         self._torques = []
 
     def substep(self, rate: float) -> float:
@@ -111,7 +144,7 @@ class DamperKnee:
 
         It is the applied drive torque seen through the lever: T2 r / D_icr.
         """
-        return self.mean_torque * self._ratio / self._lever
+        return equivalent_damper_force(self.mean_torque, self._ratio, self._lever)
 
     @property
     def dissipated_energy(self) -> float:

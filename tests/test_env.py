@@ -22,6 +22,7 @@ from gymnasium.utils.passive_env_checker import env_render_passive_checker
 from brhl_gym.envs.track import BRHLTrackEnv
 from brhl_gym.errors import ActionError, ArgumentError, TrialOverError
 from brhl_gym.noise import InitialStateError, ParameterMismatch, SensorNoise, TorqueNoise
+from brhl_gym.robot import fourbar
 from brhl_gym.robot.params import BRHLParams, bionic_leg
 
 REPO = Path(__file__).resolve().parents[1]
@@ -367,7 +368,9 @@ def test_info_consistency(make_env, params: BRHLParams) -> None:
         ix, iz = info["icr"]
         d = abs((x2 - x1) * (iz - z1) - (z2 - z1) * (ix - x1)) / math.hypot(x2 - x1, z2 - z1)
         assert info["d_icr"] == pytest.approx(d, rel=1e-12)
-        assert info["damper_force"] == pytest.approx(info["torque"][4] / d, rel=1e-12)
+        # the force a damper on that lever needs for the drive torque: T2 r / D_icr, r from the linkage itself
+        r = fourbar.joint_rates(params.bionic.fourbar, info["knee_angle"], 1.0).anterior
+        assert info["damper_force"] == pytest.approx(info["torque"][4] * r / d, rel=1e-5)
         assert info["torque"].shape == (6,)
 
 

@@ -173,3 +173,19 @@ def test_damper_runs_are_deterministic_and_repeat_per_trial(make_env) -> None:
         runs.append(np.array(obs_seen))
     np.testing.assert_array_equal(runs[0], runs[1])
     np.testing.assert_array_equal(runs[0][:160], runs[0][160:])  # no disturbance: each trial the same
+
+
+def test_drive_ratio_table_matches_the_linkage() -> None:
+    from brhl_gym.knee_actuator import DriveRatio
+
+    ratio = DriveRatio(GEOMETRY)
+    for deg in (-5.0, -2.6, 0.0, 7.3, 30.0, 64.9, 100.0):
+        phi = math.radians(deg)
+        assert ratio(phi) == pytest.approx(fourbar.joint_rates(GEOMETRY, phi, 1.0).anterior, rel=1e-5)
+
+
+def test_a_lever_of_zero_transmits_nothing() -> None:
+    knee = _knee()
+    for lever in (0.0, math.nan):
+        knee.begin_step(0.3, lever, 50.0)
+        assert knee.desired_force == 0.0 and knee.substep(2.0) == 0.0

@@ -17,7 +17,7 @@ from brhl_gym import STEPS_PER_TRIAL
 from brhl_gym.coordination import REFERENCE_MODES, SlaveReference
 from brhl_gym.errors import ActionError, ArgumentError, TrialOverError, expect
 from brhl_gym.gait import GaitReference
-from brhl_gym.knee_actuator import KNEE_ACTUATORS, DamperKnee
+from brhl_gym.knee_actuator import KNEE_ACTUATORS, DamperKnee, DriveRatio, equivalent_damper_force
 from brhl_gym.master import MasterController, MasterGains
 from brhl_gym.mr_damper import MODELS as DAMPER_MODELS
 from brhl_gym.noise import (
@@ -142,8 +142,10 @@ class BRHLTrackEnv(gym.Env):
     Every step: ``iteration``, ``time`` (s), ``tracking_error`` (3, rad), ``reference`` (3, rad),
     ``master_error`` (3, rad: artificial leg against theta*), ``torque`` (6, N m, as applied: artificial
     then bionic), ``knee_angle`` (rad), ``icr`` (2, m, x anterior and z proximal in the thigh frame from
-    the knee centre), ``loop_error`` (m), ``d_icr`` (m) and ``damper_force`` (N) = T2 / d_icr, the
-    equivalent MR-damper force, ``action_clipped`` (count), ``reward_tracking``, ``reward_effort``. The
+    the knee centre), ``loop_error`` (m), ``d_icr`` (m) and ``damper_force`` (N), the force an MR damper
+    on that lever would need for the applied drive torque T2: T2 r / d_icr, r the drive joint's rate per
+    unit knee flexion rate (:func:`~brhl_gym.knee_actuator.equivalent_damper_force`; positive resists
+    extension of the piston), ``action_clipped`` (count), ``reward_tracking``, ``reward_effort``. The
     last step adds ``trial``: the whole trial's arrays (with ``reference_velocity``) and ``rms_deg``, the
     bionic knee's RMS error in degrees on the 0.02 s grid (the paper's E_RMS), see
     :class:`~brhl_gym.trial.TrialRecorder`.
@@ -153,8 +155,8 @@ class BRHLTrackEnv(gym.Env):
     only where it opposes the knee's motion. ``torque[4]`` is then the applied drive torque (mean over
     the physics steps), ``damper_force`` the damper's force (N, mean), and ``info`` adds
     ``damper_current`` (A), ``damper_energy`` (J dissipated by the damper in the trial so far) and
-    ``knee_power`` (W, the damper's mean power into the knee over the step, from the applied torque and
-    PyBullet's joint angle: never positive beyond integration error). The torque noise, if any, acts on
+    ``knee_power`` (W, the damper's mean power into the knee over the step, from the applied torque
+    and the drive joint's rates read back from PyBullet: never positive beyond integration error). The torque noise, if any, acts on
     the knee beside the damper.
 
     ## Arguments
@@ -270,6 +272,7 @@ class BRHLTrackEnv(gym.Env):
         self.knee_actuator = knee_actuator
         self.knee = (DamperKnee(self.params.bionic.fourbar, damper_model, physics_dt)
                      if knee_actuator == "mr_damper" else None)
+        self._drive_ratio = self.knee.ratio if self.knee is not None else DriveRatio(self.params.bionic.fourbar)
         """The bionic knee's MR damper (:class:`~brhl_gym.knee_actuator.DamperKnee`), or None (ideal)."""
         self._plant = self.params
         self._streams: DisturbanceStreams | None = None
@@ -350,7 +353,8 @@ class BRHLTrackEnv(gym.Env):
         reward_tracking = -self.tracking_weight * (e0 * e0 + e1 * e1 + e2 * e2)
         reward_effort = -self.effort_weight * sum([c * c for c in clipped])
         d_icr = self._damper_lever(icr)
-        damper_force = tau_b[1] / d_icr if knee is None else knee.mean_force
+        damper_force = (equivalent_damper_force(tau_b[1], self._drive_ratio(q[4]), d_icr) if knee is None
+                        else knee.mean_force)
         info = {
             "iteration": self.iteration,
             "time": n * self.control_dt,
