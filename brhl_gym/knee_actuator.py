@@ -63,7 +63,7 @@ class DriveRatio:
         self._values = [fourbar.joint_rates(geometry, float(phi), 1.0).anterior for phi in phis]
 
     def __call__(self, phi: float) -> float:
-        """r at knee flexion ``phi`` (rad), held constant beyond the table's ends."""
+        """R at knee flexion ``phi`` (rad), held constant beyond the table's ends."""
         x = (phi - self._lo) / self._step
         i = min(max(int(x), 0), len(self._values) - 2)
         f = min(max(x - i, 0.0), 1.0)
