@@ -156,8 +156,8 @@ class BRHLTrackEnv(gym.Env):
     the physics steps), ``damper_force`` the damper's force (N, mean), and ``info`` adds
     ``damper_current`` (A), ``damper_energy`` (J dissipated by the damper in the trial so far) and
     ``knee_power`` (W, the damper's mean power into the knee over the step, from the applied torque
-    and the drive joint's rates read back from PyBullet: never positive beyond integration error). The torque noise, if any, acts on
-    the knee beside the damper.
+    and the drive joint's rates read back from PyBullet: never positive beyond integration error). The
+    torque noise, if any, acts on the knee beside the damper.
 
     ## Arguments
 

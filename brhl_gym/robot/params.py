@@ -89,8 +89,9 @@ class LegParams:
             extension (m, x anterior, z proximal, origin at the knee centre). Its piston axis is the line
             through them; D_icr, the ICR's distance from that line, is the damper's lever about the knee
             (the paper's T2 = F_d D_icr, see :mod:`brhl_gym.knee_actuator`). The axis is taken as fixed in
-            the thigh frame; the default, a vertical line 110 mm behind the knee centre, keeps D_icr between 31 mm (ICR at
-            -5 deg) and 135 mm (at 9 deg) over the knee's range. Used only by the four-bar leg.
+            the thigh frame; the default, a vertical line 110 mm behind the knee centre, keeps D_icr
+            between 31 mm (ICR at -5 deg) and 135 mm (at 9 deg) over the knee's range. Used only by the
+            four-bar leg.
     """
 
     name: str
