@@ -265,9 +265,11 @@ class LiftedILC:
 # -- the identified model of an environment, cached on disk ---------------------------------------------
 CACHE_ENV = "BRHL_GYM_CACHE"
 """Environment variable naming the cache directory (default ``~/.cache/brhl_gym``)."""
-_IGNORED_KWARGS = ("disturbances", "render_mode", "knee_actuator", "damper_model")
-"""What the nominal model leaves out: disturbances, rendering and the MR damper, whose internal state a
-saved PyBullet state cannot hold; a controller knows the rigid-body plant with an ideal knee drive."""
+_IGNORED_KWARGS = ("disturbances", "render_mode", "knee_actuator", "damper_model", "tracking_weight",
+                   "effort_weight")
+"""What the nominal model leaves out: disturbances, rendering, the reward's weights (which do not change
+the plant) and the MR damper, whose internal state a saved PyBullet state cannot hold; a controller
+knows the rigid-body plant with an ideal knee drive."""
 
 
 def cache_dir() -> Path:
@@ -276,15 +278,26 @@ def cache_dir() -> Path:
 
 
 def _code_digest() -> str:
-    """A digest of the simulator's code and assets: a cached model is stale when they change."""
+    """A digest of what an identification runs: the simulator's code and assets, the code of this module,
+    of the computed-torque controller and of the evaluator, and PyBullet's version. A cached model is
+    stale when any of them changes.
+    """
+    from importlib.metadata import PackageNotFoundError, version
+
+    import baselines
     import brhl_gym
 
+    try:
+        h = hashlib.sha256(version("pybullet").encode())
+    except PackageNotFoundError:
+        h = hashlib.sha256(str(pb.getAPIVersion()).encode())
     root = Path(brhl_gym.__file__).parent
-    h = hashlib.sha256(pb.getAPIVersion().to_bytes(8, "little"))
-    for path in sorted(root.rglob("*")):
-        if path.suffix in (".py", ".urdf", ".csv") and path.is_file():
-            h.update(path.relative_to(root).as_posix().encode())
-            h.update(path.read_bytes())
+    here = Path(baselines.__file__).parent
+    files = [p for p in sorted(root.rglob("*")) if p.suffix in (".py", ".urdf", ".csv") and p.is_file()]
+    files += [here / name for name in ("analysis.py", "feedback.py", "contract.py")]
+    for path in files:
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
     return h.hexdigest()
 
 
@@ -302,10 +315,14 @@ def lifted_model(env, directory: Path | None = None) -> LiftedModel:
     The nominal plant is ``env``'s registered environment with the same arguments but no disturbances
     and an ideal knee drive: what a controller may know. The first call identifies it (:func:`identify`,
     about 10 s) and saves it in ``directory`` (default :func:`cache_dir`) under a key of those arguments
-    and of the simulator's code; later calls, in any process, load it.
+    and of the code it runs (:func:`_code_digest`), and of a gait file's contents; later calls, in any
+    process, load it.
     """
     env_id, kwargs = nominal_kwargs(env)
-    key = hashlib.sha256(repr((env_id, sorted(kwargs.items()), _code_digest())).encode()).hexdigest()[:20]
+    gait = kwargs.get("gait")
+    gait_bytes = Path(gait).read_bytes() if isinstance(gait, str | Path) and Path(gait).is_file() else b""
+    key = hashlib.sha256(repr((env_id, sorted(kwargs.items()), _code_digest(), gait_bytes)).encode()).hexdigest()
+    key = key[:20]
     directory = Path(directory) if directory is not None else cache_dir()
     path = directory / f"lifted_{key}.npz"
     if path.is_file():
@@ -320,9 +337,13 @@ def lifted_model(env, directory: Path | None = None) -> LiftedModel:
         nominal.close()
     directory.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(suffix=".npz", dir=directory)
-    with os.fdopen(fd, "wb") as f:
-        np.savez(f, control_dt=model.control_dt, **{k: getattr(model, k) for k in _MODEL_ARRAYS})
-    os.replace(tmp, path)  # atomic: concurrent workers never read a partial file
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, control_dt=model.control_dt, **{k: getattr(model, k) for k in _MODEL_ARRAYS})
+        os.replace(tmp, path)  # atomic: concurrent workers never read a partial file
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
     return model
 
 

@@ -161,8 +161,9 @@ def test_lifted_model_is_identified_once_and_then_loaded(cache, make_env, monkey
     for name in ("p", "pv", "u0", "y0", "r", "grid"):
         np.testing.assert_array_equal(getattr(again, name), getattr(first, name))
     assert again.control_dt == first.control_dt
-    with pytest.raises(AssertionError, match="cached"):  # other arguments: another model
-        lifted_model(make_env(period=0.1, max_episode_steps=20, tracking_weight=3.0))
+    lifted_model(make_env(period=0.1, max_episode_steps=20, tracking_weight=3.0))  # the reward: the same plant
+    with pytest.raises(AssertionError, match="cached"):  # another plant: another model
+        lifted_model(make_env(period=0.1, max_episode_steps=20, solver_iterations=150))
 
 
 def test_lifted_model_is_stale_when_the_simulator_code_changes(cache, make_env, monkeypatch) -> None:
