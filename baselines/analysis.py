@@ -278,9 +278,10 @@ def cache_dir() -> Path:
 
 
 def _code_digest() -> str:
-    """A digest of what an identification runs: the simulator's code and assets, the code of this module,
-    of the computed-torque controller and of the evaluator, and PyBullet's version. A cached model is
-    stale when any of them changes.
+    """A digest of what an identification runs; a cached model is stale when any of it changes.
+
+    The simulator's code and assets, the code of this module, of the computed-torque controller and of
+    the evaluator, and PyBullet's version.
     """
     from importlib.metadata import PackageNotFoundError, version
 
