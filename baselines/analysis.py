@@ -224,13 +224,21 @@ class LiftedILC:
         an unstable inner loop makes P H^-1 grow by orders of magnitude over a trial (it stays bounded on
         the robot only through torque saturation and joint stops).
         """
-        return bool(np.linalg.norm(self.model.p @ self.h_inv, 2) <= np.linalg.norm(self.model.p, 2))
+        return self.amplification() <= 1.0
+
+    def amplification(self) -> float:
+        """||P H^-1||_2 / ||P||_2: above 1, the feedback loop amplifies the plant's response (unstable)."""
+        return float(np.linalg.norm(self.feedforward_map(), 2) / np.linalg.norm(self.model.p, 2))
+
+    def spectral_radius(self) -> float:
+        """Rho of the learned input's trial-to-trial map (< 1: convergence)."""
+        return float(np.max(np.abs(np.linalg.eigvals(self.map_f))))
 
     def error_map(self) -> ErrorMap:
         """Spectral radius and 2-norm of the trial-to-trial error map."""
         m = self.model.p @ self.h_inv
         map_e = m @ np.linalg.solve(m.T, self.map_f.T).T  # m T m^-1
-        return ErrorMap(spectral_radius=float(np.max(np.abs(np.linalg.eigvals(self.map_f)))),
+        return ErrorMap(spectral_radius=self.spectral_radius(),
                         norm=float(np.linalg.norm(self.map_f, 2)), error_norm=float(np.linalg.norm(map_e, 2)))
 
     def predict_rms(self, iterations: int, learning: np.ndarray | None = None) -> np.ndarray:

@@ -6,8 +6,7 @@ search in log space over what the lifted model predicts (:class:`baselines.analy
 The objective is the mean of log E_k over the first K = 10 predicted trials, the log of the curve's
 geometric mean. For a fixed first trial this is the predicted mean contraction per trial, weighted
 towards the early trials; unlike E_K alone, it does not reward a curve that wanders before it ends low.
-Two variants did worse when measured (``benchmarks/design_ilc.py``): the mean over K = 30, which chose
-weak feedback (5 trials to 2 deg), and the K = 10 mean plus log E_30 (4 trials). Two constraints apply:
+Two constraints apply:
 
 - the inner feedback loop is stable on the model (:meth:`~baselines.analysis.LiftedILC.inner_loop_stable`).
   An unstable candidate is penalized by how much it amplifies, log(||P H^-1|| / ||P||), so that the
@@ -20,7 +19,7 @@ There are eight continuous factors:
 - G' = a G and G'd = td' G'.
 
 Each search starts from one common bandwidth: kp proportional to each joint's inertia, read from the
-model as the inverse of its response to a torque one step earlier, and kd = 0.03 s x kp. Several
+model as the inverse of its response to a torque two steps earlier, and kd = 0.03 s x kp. Several
 hip gains serve as starts, because the search is local. It runs for every given combination of lead
 and Q-filter, in the parallel architecture.
 """
@@ -98,24 +97,18 @@ def start_point(model: LiftedModel, kp_hip: float) -> np.ndarray:
     return np.log(np.concatenate([kp, START["kd_over_kp"] * kp, [START["a"], START["tdp"]]]))
 
 
-def spectral_radius(lifted: LiftedILC) -> float:
-    """Rho of the learned input's trial-to-trial map."""
-    return float(np.max(np.abs(np.linalg.eigvals(lifted.map_f))))
-
-
 def design_one(model: LiftedModel, lead: int, q_filter_hz: float | None, start_kp_hip: float,
                iterations: int = 10, max_evaluations: int = 400) -> Design | None:
     """One search from one start; None when it ends on an unstable loop or a diverging map."""
-    p_norm = np.linalg.norm(model.p, 2)
     evaluated = [0]
 
     def cost(x) -> float:
         evaluated[0] += 1
         lifted = LiftedILC(model, config_of(x, lead, q_filter_hz))
-        amplification = np.linalg.norm(model.p @ lifted.h_inv, 2) / p_norm
+        amplification = lifted.amplification()
         if amplification > 1.0:
             return 20.0 + math.log(amplification)
-        rho = spectral_radius(lifted)
+        rho = lifted.spectral_radius()
         if rho >= 1.0:
             return 10.0 + rho
         curve = lifted.predict_rms(iterations)
@@ -126,7 +119,7 @@ def design_one(model: LiftedModel, lead: int, q_filter_hz: float | None, start_k
                       options={"maxfev": max_evaluations, "xatol": 1e-3, "fatol": 1e-4})
     config = config_of(result.x, lead, q_filter_hz)
     lifted = LiftedILC(model, config)
-    rho = spectral_radius(lifted)
+    rho = lifted.spectral_radius()
     if not lifted.inner_loop_stable() or rho >= 1.0:
         return None
     curve = lifted.predict_rms(iterations)

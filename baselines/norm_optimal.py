@@ -78,10 +78,8 @@ class NormOptimalConfig:
     q_filter_order: int = 2
     saturation: float | None = None
 
-    @classmethod
-    def from_dict(cls, data: dict) -> NormOptimalConfig:
-        """The configuration of a JSON dict (lists become tuples)."""
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+    from_dict = classmethod(ILCConfig.from_dict.__func__)
+    """The configuration of a JSON dict (lists become tuples), as :meth:`ILCConfig.from_dict`."""
 
     def __post_init__(self) -> None:
         """Validate the weights (the feedback options are validated by :meth:`feedback`)."""

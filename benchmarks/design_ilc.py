@@ -53,8 +53,9 @@ def run(cell: tuple[str, str, int, int]) -> dict:
 
 def predictions(model, iterations: int) -> dict[str, list[float]]:
     """The lifted model's E_RMS curve of each entry (nominal: the model knows no noise)."""
-    limits = gym.make("BRHL/Track-v0").unwrapped.params.bionic.torque_limits
-    norm_optimal = NormOptimalILC(norm_optimal_config(), model, limits, model.control_dt)
+    env = gym.make("BRHL/Track-v0")
+    norm_optimal = NormOptimalILC.for_env(env, norm_optimal_config(), model)
+    env.close()
     return {
         "open_closed_ilc_auto": LiftedILC(model, auto_config()).predict_rms(iterations).tolist(),
         "norm_optimal_ilc": norm_optimal.predict_rms(iterations).tolist(),

@@ -17,8 +17,8 @@ of the bionic knee's RMS drive torque along the gait), new in every iteration.
 
 ``mr_damper`` changes the actuator, not the disturbances: the controllers' knee action is realized by
 the damper (``knee_actuator="mr_damper"``, :mod:`brhl_gym.knee_actuator`), which can only dissipate.
-The Bingham model keeps the scenario as fast as the others; the Bouc-Wen model costs about 1.7 times
-the simulation time (``damper_model="bouc_wen"``).
+A damper step costs about 1.9 times an ideal-knee step with the Bingham model, and 2.4 times with the
+Bouc-Wen model (``damper_model="bouc_wen"``; ``benchmarks/perf.py``).
 """
 
 from __future__ import annotations
@@ -53,9 +53,12 @@ ENV_OPTIONS: dict[str, dict] = {"mr_damper": {"knee_actuator": "mr_damper", "dam
 
 
 def make_env(scenario: str, **kwargs):
-    """``gym.make("BRHL/Track-v0")`` for ``scenario``, with further keyword arguments ``kwargs``."""
+    """``gym.make("BRHL/Track-v0")`` for ``scenario``; ``kwargs`` add to (or override) its arguments."""
     import gymnasium as gym
 
     import brhl_gym  # noqa: F401
+    from brhl_gym.errors import expect
 
-    return gym.make("BRHL/Track-v0", disturbances=SCENARIOS[scenario], **ENV_OPTIONS.get(scenario, {}), **kwargs)
+    expect(scenario in SCENARIOS, "scenario", scenario, f"one of {list(SCENARIOS)}")
+    return gym.make("BRHL/Track-v0", **{"disturbances": SCENARIOS[scenario], **ENV_OPTIONS.get(scenario, {}),
+                                        **kwargs})

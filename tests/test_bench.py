@@ -12,6 +12,7 @@ import pytest
 from benchmarks import entries as entries_module
 from benchmarks.report import aggregate, iqm, iterations_to, max_rise, summary
 from benchmarks.run import COLUMNS, Cell, Protocol, main, read_cell, run_cells
+from brhl_gym.errors import ArgumentError
 
 TINY = ["--entries", "pd,open_closed_ilc", "--scenarios", "nominal,white_noise", "--seeds", "0,1",
         "--iterations", "3", "--no-progress"]
@@ -200,3 +201,16 @@ def test_a_worker_that_dies_is_recorded_and_the_others_go_on(tmp_path, monkeypat
     rows = _rows(tmp_path / "results.csv")
     assert [r["status"] for r in rows if r["entry"] == "pd"] == ["failed: the worker process died"] * 2
     assert [r["status"] for r in rows if r["entry"] == "computed_torque"] == ["ok"] * 4
+
+
+def test_make_env_builds_each_scenario_and_refuses_unknown_ones() -> None:
+    from benchmarks.scenarios import SCENARIOS, make_env
+
+    env = make_env("mr_damper", damper_model="bouc_wen")  # a scenario's options can be overridden
+    try:
+        assert env.unwrapped.knee_actuator == "mr_damper" and env.unwrapped.knee.model == "bouc_wen"
+        assert env.unwrapped.disturbances == SCENARIOS["mr_damper"]
+    finally:
+        env.close()
+    with pytest.raises(ArgumentError, match="scenario"):
+        make_env("hurricane")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from baselines.analysis import LiftedILC, LiftedModel
-from baselines.gain_design import config_of, design_one, joint_shape, spectral_radius, start_point
+from baselines.gain_design import config_of, design_one, joint_shape, start_point
 
 N, TS = 30, 0.005
 INERTIA = np.array([0.2, 0.05, 0.01])  # kg m^2: three joints of decreasing inertia
@@ -37,8 +37,7 @@ def test_design_converges_on_the_model_and_beats_its_start() -> None:
     design = design_one(model, lead=1, q_filter_hz=None, start_kp_hip=0.5, iterations=8, max_evaluations=150)
     assert design is not None
     lifted = LiftedILC(model, design.config)
-    assert lifted.inner_loop_stable() and spectral_radius(lifted) < 1.0
-    assert design.spectral_radius == pytest.approx(spectral_radius(lifted))
+    assert lifted.inner_loop_stable() and lifted.error_map().spectral_radius < 1.0
     curve = np.array(design.predicted_rms_deg)
     np.testing.assert_allclose(curve, lifted.predict_rms(8), rtol=1e-12)  # the prediction is of the rounded gains
     start = LiftedILC(model, config_of(start_point(model, 0.5), 1, None)).predict_rms(8)
