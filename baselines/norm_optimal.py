@@ -14,10 +14,11 @@ mode of singular value s, by Rw / (Rw + Qw s^2) per trial (Qw = q I, Rw = r I).
 Robustness to the gap between the identified model and the plant: the feedback loop inside the model
 and a zero-phase Q-filter on the learned input, not re-identification. The model is linearized about
 the computed-torque trial, close to every converged trial, so what remains is the gap in the model's
-fast modes: without the filter, learning on a plant with 10 % mass and 3 % length mismatch wanders
-between 0.08 and 0.86 deg over 30 trials; with a 30 Hz filter it settles at 0.03 deg. Re-identifying
-would cost about 10 s of simulation (some 240 trials' worth of steps) each time and would need the
-plant's state to be saved and restored, which a real prosthesis cannot do.
+fast modes. Without the filter, learning on a plant with 10 % mass and 3 % length mismatch wanders
+between 0.08 and 0.87 deg over 30 trials; with a 30 Hz filter it ends at 0.028 deg
+(``benchmarks/design_ilc.py``). Re-identifying would cost about 10 s of simulation (some 240 trials'
+worth of steps) each time, and it would need the plant's state to be saved and restored, which a real
+prosthesis cannot do.
 """
 
 from __future__ import annotations

@@ -7,6 +7,8 @@
 3. Runs ``open_closed_ilc_auto``, ``norm_optimal_ilc`` and, for comparison, the tuned
    ``open_closed_ilc`` on the leaderboard's seeds, nominal and under white noise, for K iterations. It
    prints each one's predicted E_RMS curve beside the measured mean, and the iterations to 2 deg.
+4. Runs norm-optimal ILC with and without its Q-filter in the ``mismatch`` scenario (seed 0): what
+   the filter buys against the gap between model and plant.
 
 Everything is saved to ``benchmarks/results/design_ilc.json``.
 
@@ -19,6 +21,7 @@ import argparse
 import json
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 
 import gymnasium as gym
@@ -114,8 +117,24 @@ def main(argv: list[str] | None = None) -> dict:
             pred = predicted[entry]
             print(f"{entry:22s} {scenario:12s} {to2:>10s}  "
                   + "  ".join(f"{pred[k - 1]:6.3f}/{measured[k - 1]:6.3f}" for k in shown))
+    result["q_filter_on_mismatch"] = q_filter_effect(args.iterations)
+    for name, curve in result["q_filter_on_mismatch"].items():
+        later = curve[1:]
+        print(f"norm-optimal ILC, mismatch seed 0, {name}: E_RMS over iterations 2-{args.iterations} between "
+              f"{min(later):.3f} and {max(later):.3f} deg, {curve[-1]:.3f} deg at the end")
     save_json(args.out, result)
     return result
+
+
+def q_filter_effect(iterations: int, seed: int = 0) -> dict[str, list[float]]:
+    """E_RMS curves of norm-optimal ILC in the mismatch scenario, with its Q-filter and without."""
+    out = {}
+    for name, q_filter_hz in (("with the Q-filter", norm_optimal_config().q_filter_hz), ("without", None)):
+        env = make_env("mismatch")
+        controller = NormOptimalILC.for_env(env, replace(norm_optimal_config(), q_filter_hz=q_filter_hz))
+        out[name] = [r.rms_deg for r in evaluate(controller, env, iterations, seed=seed)]
+        env.close()
+    return out
 
 
 if __name__ == "__main__":
