@@ -63,7 +63,7 @@ class DriveRatio:
         self._values = [fourbar.joint_rates(geometry, float(phi), 1.0).anterior for phi in phis]
 
     def __call__(self, phi: float) -> float:
-        """R at knee flexion ``phi`` (rad), held constant beyond the table's ends."""
+        """The ratio at knee flexion ``phi`` (rad), held constant beyond the table's ends."""
         x = (phi - self._lo) / self._step
         i = min(max(int(x), 0), len(self._values) - 2)
         f = min(max(x - i, 0.0), 1.0)
@@ -89,7 +89,7 @@ class DamperKnee:
 
     def __init__(self, geometry: FourBarGeometry, model: str, physics_dt: float) -> None:
         expect(model in MODELS, "damper_model", model, f"one of {sorted(MODELS)}")
-        self.geometry, self.model, self.physics_dt = geometry, model, physics_dt
+        self.model, self.physics_dt = model, physics_dt
         self.damper = MRDamper(model)
         # the local driver inverts a Bingham model; for Bouc-Wen, the Bingham model of the same coil
         p = self.damper.params
@@ -105,7 +105,7 @@ class DamperKnee:
         """Work done by the damper on the knee's drive joint since the reset (J), from the applied torque
         and the joint's rates read back from PyBullet (:meth:`applied`): never positive beyond
         integration error."""
-        self._ratio = self._lever = self._desired = self._rate = 0.0
+        self._ratio = self._lever = self._desired = self._rate = self._work_at_step = 0.0
         self._torques: list[float] = []
 
     def begin_step(self, knee_angle: float, lever: float, desired_t2: float) -> None:
@@ -115,6 +115,7 @@ class DamperKnee:
         self._lever = lever if lever > 1e-9 else 0.0
         self._desired = desired_t2 * self._ratio / lever if self._lever else 0.0  # F*, N against extension
         self._torques = []
+        self._work_at_step = self.work
 
     def substep(self, rate: float) -> float:
         """The damper's drive torque T2 (N m) for the next physics step, the drive joint turning at ``rate``.
@@ -145,6 +146,11 @@ class DamperKnee:
         It is the applied drive torque seen through the lever: T2 r / D_icr.
         """
         return equivalent_damper_force(self.mean_torque, self._ratio, self._lever)
+
+    @property
+    def step_work(self) -> float:
+        """Work done on the drive joint in the last control step (J)."""
+        return self.work - self._work_at_step
 
     @property
     def dissipated_energy(self) -> float:

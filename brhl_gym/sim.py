@@ -111,14 +111,12 @@ class BRHLSim:
         bar_d = 0.5 * (np.subtract(g.d, g.b))
         shank_com = np.array([0.0, -sh.com * sh.length]) - np.asarray(g.c)
         shank_d = np.subtract(g.d, g.c) - shank_com
-        self._shank_d = np.array([shank_d[0], 0.0, shank_d[1]])
         self._shank_d_xz = (float(shank_d[0]), float(shank_d[1]))
         self._thigh_length = leg.thigh.length
         self.constraint = pb.createConstraint(
             self.body, self.link[f"{b}posterior_bar"], self.body, self.link[f"{b}shank"], pb.JOINT_POINT2POINT,
-            (0, 1, 0), (bar_d[0], 0.0, bar_d[1]), tuple(self._shank_d), physicsClientId=cid)
+            (0, 1, 0), (bar_d[0], 0.0, bar_d[1]), (shank_d[0], 0.0, shank_d[1]), physicsClientId=cid)
         pb.changeConstraint(self.constraint, maxForce=1e5, physicsClientId=cid)
-        self._torques = [0.0] * len(self.actuated)
 
     def reload(self, params: BRHLParams) -> None:
         """Rebuild the simulation for new plant parameters (used by parameter mismatch)."""

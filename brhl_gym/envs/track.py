@@ -303,7 +303,6 @@ class BRHLTrackEnv(gym.Env):
         self.slave.begin_trial()
         if self.knee is not None:
             self.knee.reset()
-            self._knee_work = 0.0
         q0 = np.concatenate([self._planned[0][0], self.slave.q[0]]) + self._initial_error
         qd0 = np.concatenate([self._planned[1][0], self.slave.qd[0]])
         self.sim.reset_state(q0, qd0)
@@ -374,8 +373,7 @@ class BRHLTrackEnv(gym.Env):
         if knee is not None:
             info["damper_current"] = knee.damper.current
             info["damper_energy"] = knee.dissipated_energy
-            info["knee_power"] = (knee.work - self._knee_work) / self.control_dt
-            self._knee_work = knee.work
+            info["knee_power"] = knee.step_work / self.control_dt
         self._recorder.record(q, self._q_meas, state.qd, ref, planned, torque, clipped, icr, loop_error,
                               damper_force, n_clipped)
         obs = self._get_obs()
