@@ -1,4 +1,4 @@
-"""``baselines.analysis``: the paper's convergence condition and the lifted error map, checked on the toy plant."""
+"""``brhl_baselines.analysis``: the paper's convergence condition and the lifted error map, checked on the toy plant."""
 
 from __future__ import annotations
 
@@ -6,12 +6,11 @@ import warnings
 
 import numpy as np
 import pytest
+from brhl_baselines.analysis import LiftedILC, paper_condition, q_filter_matrix
+from brhl_baselines.contract import evaluate
+from brhl_baselines.ilc import ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC
 from scipy.signal import butter, freqz
 from toy import DT, GAIN, LIMITS, ToyLiftedEnv, per_degree, run_exact, toy_model
-
-from baselines.analysis import LiftedILC, paper_condition, q_filter_matrix
-from baselines.contract import evaluate
-from baselines.ilc import ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC
 
 K = 6
 
@@ -184,8 +183,8 @@ class Replay:
 
 def test_identify_on_a_short_trial(make_env) -> None:
     """identify() on a 0.2 s trial about a soft PD's input (no torque at its limit: identify does not clip)."""
-    from baselines.analysis import identify, nominal_input
-    from baselines.feedback import PDController
+    from brhl_baselines.analysis import identify, nominal_input
+    from brhl_baselines.feedback import PDController
 
     env = make_env(period=0.2, max_episode_steps=40)
     n = env.unwrapped.n_steps

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from brhl_benchmarks import entries as entries_module
+from brhl_benchmarks.report import aggregate, iqm, iterations_to, max_rise, summary
+from brhl_benchmarks.run import COLUMNS, Cell, Protocol, main, read_cell, run_cells
 
-from benchmarks import entries as entries_module
-from benchmarks.report import aggregate, iqm, iterations_to, max_rise, summary
-from benchmarks.run import COLUMNS, Cell, Protocol, main, read_cell, run_cells
 from brhl_gym.errors import ArgumentError
 
 TINY = ["--entries", "pd,open_closed_ilc", "--scenarios", "nominal,white_noise", "--seeds", "0,1",
@@ -169,7 +169,7 @@ def test_a_killed_run_resumes_to_the_same_results(tiny_run, tmp_path):
 
     out, _ = tiny_run
     target = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "benchmarks", *TINY, "--workers", "1", "--out", str(target)]
+    cmd = [sys.executable, "-m", "brhl_benchmarks", *TINY, "--workers", "1", "--out", str(target)]
     env = dict(os.environ)
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
                             cwd=Path(__file__).resolve().parents[1])
@@ -204,7 +204,7 @@ def test_a_worker_that_dies_is_recorded_and_the_others_go_on(tmp_path, monkeypat
 
 
 def test_make_env_builds_each_scenario_and_refuses_unknown_ones() -> None:
-    from benchmarks.scenarios import SCENARIOS, make_env
+    from brhl_benchmarks.scenarios import SCENARIOS, make_env
 
     env = make_env("mr_damper", damper_model="bouc_wen")  # a scenario's options can be overridden
     try:

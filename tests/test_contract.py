@@ -1,15 +1,15 @@
-"""``baselines.contract``: the controller protocol and the evaluator; feedback baselines and presets on the real env."""
+"""``brhl_baselines.contract``: the controller protocol, the evaluator; feedback baselines and presets on the env."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from brhl_baselines.contract import Controller, IterationRecord, TrialController, evaluate, record_of
+from brhl_baselines.feedback import ComputedTorqueController, PDController
+from brhl_baselines.ilc import PAPER, ILCConfig, OpenClosedILC
+from brhl_baselines.presets import TUNED_PATH, make_ilc
 from toy import N_STEPS, ToyLiftedEnv, per_degree
 
-from baselines.contract import Controller, IterationRecord, TrialController, evaluate, record_of
-from baselines.feedback import ComputedTorqueController, PDController
-from baselines.ilc import PAPER, ILCConfig, OpenClosedILC
-from baselines.presets import TUNED_PATH, make_ilc
 from brhl_gym.errors import ArgumentError
 
 
@@ -147,7 +147,7 @@ def test_tuned_open_closed_ilc_learns(make_env) -> None:
     (Measured with the shipped ilc_tuned.json: 5.37, 2.32, 1.51, 1.28, 1.10 deg.)
     """
     if not TUNED_PATH.is_file():
-        pytest.skip(f"{TUNED_PATH.name} is missing: run `python -m benchmarks.tune_ilc`")
+        pytest.skip(f"{TUNED_PATH.name} is missing: run `python -m brhl_benchmarks.tune_ilc`")
     env = make_env()
     records = evaluate(make_ilc(env, "open_closed", "tuned"), env, 5, seed=0)
     assert all(r.status == "ok" for r in records)
@@ -157,7 +157,7 @@ def test_tuned_open_closed_ilc_learns(make_env) -> None:
 
 
 def test_evaluate_without_a_seed_starts_a_new_experiment(make_env) -> None:
-    from baselines.feedback import PDController
+    from brhl_baselines.feedback import PDController
 
     env = make_env()
     ctrl = PDController.for_env(env)

@@ -1,4 +1,4 @@
-"""The ILC law of ``baselines.ilc`` on a toy plant whose trial-to-trial recursion is known in closed form.
+"""The ILC law of ``brhl_baselines.ilc`` on a toy plant whose trial-to-trial recursion is known in closed form.
 
 Toy plant (tests/toy.py): y(t_{n+1}) = b u(t_n) per joint. With gains per radian gamma_r = gamma * 180/pi,
 lead 1, accumulated feedback and S the strict lower shift::
@@ -6,7 +6,7 @@ lead 1, accumulated feedback and S the strict lower shift::
     e_{k+1} = (I + b gamma_r S)^-1 [(I - Q) r + (1 - b gamma'_r) Q e_k],   e_1 = (I + b gamma_r S)^-1 r.
 
 Two ways of running: ``exact`` drives the controller's ``act`` with float64 observations and actions
-(the law itself, to 1e-12); ``evaluate`` goes through :func:`baselines.contract.evaluate` with float32
+(the law itself, to 1e-12); ``evaluate`` goes through :func:`brhl_baselines.contract.evaluate` with float32
 observations and the float32 actions of ``predict``, so it agrees only to float32 resolution (~1e-8 rad).
 """
 
@@ -17,6 +17,9 @@ import warnings
 
 import numpy as np
 import pytest
+from brhl_baselines.contract import evaluate
+from brhl_baselines.ilc import PAPER, ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC, gain_matrix
+from brhl_baselines.presets import make_ilc, paper_config
 from toy import (
     DEG,
     LIMITS,
@@ -28,9 +31,6 @@ from toy import (
     run_exact,
 )
 
-from baselines.contract import evaluate
-from baselines.ilc import PAPER, ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC, gain_matrix
-from baselines.presets import make_ilc, paper_config
 from brhl_gym.errors import ArgumentError
 
 K = 6
@@ -254,8 +254,8 @@ def test_open_loop_with_saturation_applies_only_the_bounded_input() -> None:
 
 
 def test_q_filter_is_applied_to_the_whole_learned_input() -> None:
-    """f_2 = Q (u_1 + G' e_1), Q the matrix of baselines.analysis (the filter is linear, per joint)."""
-    from baselines.analysis import q_filter_matrix
+    """f_2 = Q (u_1 + G' e_1), Q the matrix of brhl_baselines.analysis (the filter is linear, per joint)."""
+    from brhl_baselines.analysis import q_filter_matrix
 
     env = ToyLiftedEnv(obs_dtype=np.float64)
     cfg = ILCConfig(gamma=0.2, gamma_prime=1.0, lead=1, q_filter_hz=20.0, q_filter_order=3)
@@ -438,7 +438,7 @@ def test_make_ilc_presets() -> None:
     # the model-designed preset exists for the open-closed law only, read from ilc_auto.json
     import json
 
-    from baselines.presets import AUTO_PATH
+    from brhl_baselines.presets import AUTO_PATH
 
     auto = make_ilc(env, "open_closed", "auto")
     assert type(auto) is OpenClosedILC

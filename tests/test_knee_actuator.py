@@ -136,8 +136,8 @@ def test_ideal_knee_has_no_damper_and_no_damper_info(make_env) -> None:
 
 def test_the_damper_costs_tracking_accuracy(make_env) -> None:
     """Computed torque asks for power the damper cannot give: its error grows several-fold."""
-    from baselines.contract import evaluate
-    from baselines.feedback import ComputedTorqueController
+    from brhl_baselines.contract import evaluate
+    from brhl_baselines.feedback import ComputedTorqueController
 
     rms = {}
     for actuator in ("ideal", "mr_damper"):

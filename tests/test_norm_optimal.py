@@ -3,15 +3,15 @@ and the cached identification of the environment's lifted model."""
 
 from __future__ import annotations
 
+import brhl_baselines.analysis as analysis
 import gymnasium as gym
 import numpy as np
 import pytest
+from brhl_baselines.analysis import LiftedILC, lifted_model
+from brhl_baselines.contract import evaluate
+from brhl_baselines.norm_optimal import NormOptimalConfig, NormOptimalILC, norm_optimal_gain
 from toy import GAIN, ToyLiftedEnv, per_degree, run_exact, toy_model
 
-import baselines.analysis as analysis
-from baselines.analysis import LiftedILC, lifted_model
-from baselines.contract import evaluate
-from baselines.norm_optimal import NormOptimalConfig, NormOptimalILC, norm_optimal_gain
 from brhl_gym.errors import ArgumentError
 from brhl_gym.noise import TorqueNoise
 
@@ -201,8 +201,8 @@ def default_model(model_dir):
 
 
 def test_leaderboard_entries_build_from_the_cached_model(default_model, model_dir, make_env, monkeypatch) -> None:
-    from baselines.presets import auto_config
-    from benchmarks.entries import ENTRIES
+    from brhl_baselines.presets import auto_config
+    from brhl_benchmarks.entries import ENTRIES
 
     monkeypatch.setenv(analysis.CACHE_ENV, str(model_dir))
     monkeypatch.setattr(analysis, "identify", lambda *a, **k: pytest.fail("identify() despite the cache"))

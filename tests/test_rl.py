@@ -11,9 +11,9 @@ import pytest
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("yaml")
 
-from baselines.contract import Controller, evaluate  # noqa: E402
-from baselines.feedback import PDController  # noqa: E402
-from baselines.rl import (  # noqa: E402
+from brhl_baselines.contract import Controller, evaluate  # noqa: E402
+from brhl_baselines.feedback import PDController  # noqa: E402
+from brhl_baselines.rl import (  # noqa: E402
     ALGORITHMS,
     RESIDUAL_SCALE,
     ResidualPD,
@@ -22,7 +22,8 @@ from baselines.rl import (  # noqa: E402
     hyperparameters,
     make_training_env,
 )
-from baselines.train_rl import Settings, budget_steps, main  # noqa: E402
+from brhl_baselines.train_rl import Settings, budget_steps, main  # noqa: E402
+
 from brhl_gym.errors import ArgumentError  # noqa: E402
 
 TINY = {"ppo": {"n_steps": 160, "batch_size": 80, "n_epochs": 1}, "sac": {"learning_starts": 80},

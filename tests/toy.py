@@ -3,10 +3,10 @@
 Three independent joints, each a one-step-delay pure gain: y_j(t_{n+1}) = b_j u_j(t_n), y(t_0) = 0. The
 reference is r_j(t) = A_j sin(2 pi t / T), T = N dt, so r(t_0) = 0 and every trial starts on it. The
 observation follows :data:`brhl_gym.envs.track.OBS_INDEX` (velocities are reported as zeros) and the trial
-record carries the keys the ILC controllers and :func:`baselines.contract.evaluate` read.
+record carries the keys the ILC controllers and :func:`brhl_baselines.contract.evaluate` read.
 
 Also here: the closed-form trial-to-trial recursion of the ILC law on this plant, and a runner that
-drives a :class:`baselines.contract.TrialController` through ``act`` with float64 observations and
+drives a :class:`brhl_baselines.contract.TrialController` through ``act`` with float64 observations and
 actions, bypassing the float32 casts of the observation and of ``predict``.
 """
 
@@ -146,13 +146,13 @@ def shift_matrix(n: int) -> np.ndarray:
 
 
 def q_matrix(q_filter_hz: float | None, order: int = 2, n: int = N_STEPS, dt: float = DT) -> np.ndarray:
-    """The zero-phase Q-filter as an (N, N) matrix, from :func:`baselines.analysis.q_filter_matrix`.
+    """The zero-phase Q-filter as an (N, N) matrix, from :func:`brhl_baselines.analysis.q_filter_matrix`.
 
     The closed form below thus does not fix how the filter treats the trial's edges; the tests check that
     the controller filters with this matrix and, separately, the filter's response.
     """
-    from baselines.analysis import q_filter_matrix
-    from baselines.ilc import ILCConfig
+    from brhl_baselines.analysis import q_filter_matrix
+    from brhl_baselines.ilc import ILCConfig
 
     return q_filter_matrix(ILCConfig(q_filter_hz=q_filter_hz, q_filter_order=order), n, dt)
 
@@ -189,7 +189,7 @@ def closed_form_errors(x_feedback, x_learning, iterations: int, q_filter_hz: flo
 
 def toy_model(env: ToyLiftedEnv):
     """The toy's exact lifted model: y(t_{n+1}) = diag(b) u(t_n), P block diagonal (index 3 n + joint)."""
-    from baselines.analysis import LiftedModel
+    from brhl_baselines.analysis import LiftedModel
 
     n = env.n_steps
     zeros = np.zeros((n, 3))

@@ -5,7 +5,7 @@ finished cell is written at once and atomically to ``OUT/cells/`` (a temporary f
 place), so an interrupt or a killed process loses at most the cells in flight and ``--resume`` skips
 what is done; a cell file that is truncated or corrupted is detected and the cell recomputed. A cell
 that raises is recorded with ``status = "failed: ..."`` and the others go on. At the end the cells are
-merged into ``OUT/results.csv`` and the report is written (:mod:`benchmarks.report`).
+merged into ``OUT/results.csv`` and the report is written (:mod:`brhl_benchmarks.report`).
 
     brhl-bench                       # the default protocol (every entry and scenario, 5 seeds, K = 30)
     brhl-bench --entries pd,open_closed_ilc --scenarios nominal --seeds 0,1 --iterations 5 --out runs/x
@@ -75,10 +75,11 @@ def run_cell(cell: Cell) -> tuple[list[dict], dict]:
 
     Never raises: an error becomes one row with ``status = "failed: <type>: <message>"``.
     """
+    from brhl_baselines.contract import evaluate
+
     import brhl_gym  # noqa: F401
-    from baselines.contract import evaluate
-    from benchmarks.entries import ENTRIES, RL_AGENTS
-    from benchmarks.scenarios import make_env
+    from brhl_benchmarks.entries import ENTRIES, RL_AGENTS
+    from brhl_benchmarks.scenarios import make_env
 
     if cell.entry in RL_AGENTS:
         import torch
@@ -300,8 +301,8 @@ def _seeds(text: str) -> tuple[int, ...]:
 
 def parser() -> argparse.ArgumentParser:
     """The command line of ``brhl-bench``."""
-    from benchmarks.entries import ENTRIES
-    from benchmarks.scenarios import SCENARIOS
+    from brhl_benchmarks.entries import ENTRIES
+    from brhl_benchmarks.scenarios import SCENARIOS
 
     p = argparse.ArgumentParser(
         prog="brhl-bench", description="Run the BRHL leaderboard: entries x scenarios x seeds x iterations.",
@@ -326,7 +327,7 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> dict:
     """Run the protocol and write the results and the report; returns the report's data."""
-    from benchmarks.report import write_report
+    from brhl_benchmarks.report import write_report
 
     argv = sys.argv[1:] if argv is None else argv
     p = parser()

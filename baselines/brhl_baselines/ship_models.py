@@ -1,9 +1,9 @@
-"""Retrain the RL models shipped in ``baselines/models/`` with their recorded budgets: one command.
+"""Retrain the RL models shipped in ``baselines/brhl_baselines/models/`` with their recorded budgets: one command.
 
-    python -m baselines.ship_models [--only ppo_residual,sac_torque] [--workers 2]
+    python -m brhl_baselines.ship_models [--only ppo_residual,sac_torque] [--workers 2]
 
-Each model is trained by :func:`baselines.train_rl.main` with seed 0 and the budget below, saved as
-``baselines/models/<algo>_<variant>.zip`` with its record (command, budget, learning curve on the ILC
+Each model is trained by :func:`brhl_baselines.train_rl.main` with seed 0 and the budget below, saved as
+``baselines/brhl_baselines/models/<algo>_<variant>.zip`` with its record (command, budget, learning curve on the ILC
 axis, throughput) in the ``.json`` beside it.
 """
 
@@ -13,8 +13,8 @@ import argparse
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from baselines.rl import MODELS
-from baselines.train_rl import Settings, main
+from brhl_baselines.rl import MODELS
+from brhl_baselines.train_rl import Settings, main
 
 BUDGETS = {
     ("ppo", "torque"): 1000, ("ppo", "residual"): 1000,
@@ -32,7 +32,7 @@ def train_one(key: tuple[str, str]) -> dict:
     algo, variant = key
     return main(Settings(algo=algo, variant=variant, seed=0, episodes=BUDGETS[key], eval_every=10,
                          out=Path("runs"), save=MODELS / f"{algo}_{variant}.zip", progress=False,
-                         command=f"python -m baselines.ship_models --only {algo}_{variant}"))
+                         command=f"python -m brhl_baselines.ship_models --only {algo}_{variant}"))
 
 
 def run(argv: list[str] | None = None) -> list[dict]:

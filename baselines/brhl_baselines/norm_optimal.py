@@ -1,8 +1,8 @@
 """Norm-optimal ILC (Amann, Owens, Rogers 1996) on the identified lifted model of ``BRHL/Track-v0``.
 
 The learning gain is computed from the model instead of being tuned. With the current-cycle feedback
-of :class:`baselines.ilc.OpenClosedILC` closed around the plant, the lifted model maps the feed-forward
-f (N m) to the bionic angles through T = P H^-1 (:meth:`baselines.analysis.LiftedILC.feedforward_map`).
+of :class:`brhl_baselines.ilc.OpenClosedILC` closed around the plant, the lifted model maps the feed-forward
+f (N m) to the bionic angles through T = P H^-1 (:meth:`brhl_baselines.analysis.LiftedILC.feedforward_map`).
 Each trial's update minimizes the model's prediction of the next error plus the input change::
 
     f_{k+1} = argmin ||e_{k+1}||_Qw^2 + ||f_{k+1} - f_k||_Rw^2,   e_{k+1} = e_k - T (f_{k+1} - f_k)
@@ -16,7 +16,7 @@ and a zero-phase Q-filter on the learned input, not re-identification. The model
 the computed-torque trial, close to every converged trial, so what remains is the gap in the model's
 fast modes. Without the filter, learning on a plant with 10 % mass and 3 % length mismatch wanders
 between 0.08 and 0.87 deg over 30 trials; with a 30 Hz filter it ends at 0.028 deg
-(``benchmarks/design_ilc.py``). Re-identifying would cost about 10 s of simulation (some 240 trials'
+(``benchmarks/brhl_benchmarks/design_ilc.py``). Re-identifying would cost about 10 s of simulation (some 240 trials'
 worth of steps) each time, and it would need the plant's state to be saved and restored, which a real
 prosthesis cannot do.
 """
@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve
 
-from baselines.analysis import LiftedILC, LiftedModel, lifted_model
-from baselines.ilc import ILCConfig, OpenClosedILC
+from brhl_baselines.analysis import LiftedILC, LiftedModel, lifted_model
+from brhl_baselines.ilc import ILCConfig, OpenClosedILC
 from brhl_gym.errors import expect
 
 
@@ -60,7 +60,7 @@ class NormOptimalConfig:
     """The weights and the feedback of :class:`NormOptimalILC`.
 
     Attributes:
-        gamma: G, current-cycle P gain (N m/deg), as in :class:`baselines.ilc.ILCConfig`.
+        gamma: G, current-cycle P gain (N m/deg), as in :class:`brhl_baselines.ilc.ILCConfig`.
         gamma_d: Gd, current-cycle D gain (N m s/deg).
         q_weight: weight of each joint's squared angle error (hip, knee, ankle), 1/rad^2.
         r_weight: weight of the squared input change, 1/(N m)^2; larger is slower and more cautious.
@@ -94,17 +94,17 @@ class NormOptimalConfig:
         self.feedback()
 
     def feedback(self) -> ILCConfig:
-        """The current-cycle part as an :class:`~baselines.ilc.ILCConfig` (no P-type learning, parallel)."""
+        """The current-cycle part as an :class:`~brhl_baselines.ilc.ILCConfig` (no P-type learning, parallel)."""
         return ILCConfig(gamma=self.gamma, gamma_d=self.gamma_d, q_filter_hz=self.q_filter_hz,
                          q_filter_order=self.q_filter_order, accumulate_feedback=False, saturation=self.saturation)
 
 
 class NormOptimalILC(OpenClosedILC):
-    """Norm-optimal ILC: the feedback of :class:`~baselines.ilc.OpenClosedILC`, a model-computed learning.
+    """Norm-optimal ILC: the feedback of :class:`~brhl_baselines.ilc.OpenClosedILC`, a model-computed learning.
 
     Args:
         config: weights and feedback.
-        model: the identified lifted model (:func:`baselines.analysis.lifted_model`).
+        model: the identified lifted model (:func:`brhl_baselines.analysis.lifted_model`).
         torque_limits: the bionic leg's torque limits (N m).
         control_dt: control period (s).
     """

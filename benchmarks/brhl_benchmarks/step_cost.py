@@ -6,7 +6,7 @@ beyond the calls. The env is timed unwrapped and through ``gym.make`` (Gymnasium
 Blocks of trials alternate between the three so that machine noise hits them alike; the ratios are
 medians over blocks. Targets: unwrapped at most 1.15x the raw cost, through ``gym.make`` at most 1.3x.
 
-    python -m benchmarks.step_cost [--blocks 15] [--out benchmarks/results/step_cost.json]
+    python -m brhl_benchmarks.step_cost [--blocks 15] [--out benchmarks/results/step_cost.json]
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np
 import pybullet as pb
 
 import brhl_gym
-from benchmarks.report import cpu_name, save_json
+from brhl_benchmarks.report import cpu_name, save_json
 
 
 def raw_trial(sim, torques: np.ndarray) -> float:

@@ -199,7 +199,7 @@ def figures(aggregates: list[dict], protocol, out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from benchmarks.entries import rl_training_curve
+    from brhl_benchmarks.entries import rl_training_curve
 
     folder = out / "figures"
     folder.mkdir(parents=True, exist_ok=True)
@@ -277,13 +277,14 @@ def write_report(rows: list[dict], protocol, out: Path, command: str, wall_s: fl
 
 def regenerate(out: Path) -> dict:
     """Rewrite the report of ``out`` from its ``results.csv``, keeping the run's header."""
-    from benchmarks.run import Protocol, parse_rows
+    from brhl_benchmarks.run import Protocol, parse_rows
 
     old = json.loads((out / "leaderboard.json").read_text())
     p = old["protocol"]
     protocol = Protocol(tuple(p["entries"]), tuple(p["scenarios"]), tuple(p["seeds"]), p["iterations"])
     rows = parse_rows((out / "results.csv").read_text())
-    head = old["header"] | {"report_regenerated": f"`python -m benchmarks.report {out}` at commit {_git_commit()}, "
+    command = f"`python -m brhl_benchmarks.report {out}`"
+    head = old["header"] | {"report_regenerated": f"{command} at commit {_git_commit()}, "
                             f"{datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}"}
     aggregates = aggregate(rows, protocol.iterations)
     md = markdown(aggregates, protocol, head)
@@ -294,7 +295,7 @@ def regenerate(out: Path) -> dict:
     return {"markdown": md, "data": data}
 
 
-if __name__ == "__main__":  # python -m benchmarks.report OUT: the report again, from OUT/results.csv
+if __name__ == "__main__":  # python -m brhl_benchmarks.report OUT: the report again, from OUT/results.csv
     import sys
 
     print(regenerate(Path(sys.argv[1]))["markdown"])

@@ -8,7 +8,7 @@ nominal environment and prints, per preset, the paper's condition rho[(I + G D)^
 identified first Markov parameter as D, the lifted map's spectral radius and norm, and the predicted
 E_RMS curve beside the measured one. Everything is saved to ``benchmarks/results/table1.json``.
 
-    python -m benchmarks.table1 [--iterations 30] [--seeds 0,1,2,3,4]
+    python -m brhl_benchmarks.table1 [--iterations 30] [--seeds 0,1,2,3,4]
 """
 
 from __future__ import annotations
@@ -21,17 +21,17 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from brhl_baselines.analysis import LiftedILC, identify, nominal_input, paper_condition
+from brhl_baselines.contract import evaluate
+from brhl_baselines.feedback import ComputedTorqueController, PDController
+from brhl_baselines.ilc import gain_matrix
+from brhl_baselines.presets import make_ilc, paper_config, tuned_config
 
 import brhl_gym  # noqa: F401
-from baselines.analysis import LiftedILC, identify, nominal_input, paper_condition
-from baselines.contract import evaluate
-from baselines.feedback import ComputedTorqueController, PDController
-from baselines.ilc import gain_matrix
-from baselines.presets import make_ilc, paper_config, tuned_config
-from benchmarks.report import PAPER_TABLE1 as REPORT_TABLE1
-from benchmarks.report import THRESHOLD_DEG, iterations_to
-from benchmarks.run import DEFAULT_SEEDS
-from benchmarks.scenarios import make_env
+from brhl_benchmarks.report import PAPER_TABLE1 as REPORT_TABLE1
+from brhl_benchmarks.report import THRESHOLD_DEG, iterations_to
+from brhl_benchmarks.run import DEFAULT_SEEDS
+from brhl_benchmarks.scenarios import make_env
 
 SCHEMES = ("open_loop", "closed_loop", "open_closed")
 PAPER_TABLE1 = {scheme: REPORT_TABLE1[f"{scheme}_ilc"] for scheme in SCHEMES}

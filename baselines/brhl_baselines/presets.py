@@ -1,4 +1,4 @@
-"""Named controller presets: the paper's gains and the tuned ones found by ``benchmarks/tune_ilc.py``.
+"""Named controller presets: the paper's gains and the tuned ones found by ``benchmarks/brhl_benchmarks/tune_ilc.py``.
 
 ``paper``: Gamma = 1 N m/deg and Gamma' = 25 N m/deg (the paper's Section 4), every robust option off;
 open-loop and closed-loop ILC take the paper's Gamma' and Gamma alone. ``tuned``: read from
@@ -12,14 +12,14 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
-from baselines.ilc import PAPER, ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC
-from baselines.norm_optimal import NormOptimalConfig, NormOptimalILC
+from brhl_baselines.ilc import PAPER, ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC
+from brhl_baselines.norm_optimal import NormOptimalConfig, NormOptimalILC
 from brhl_gym.errors import ArgumentError
 
 TUNED_PATH = Path(__file__).with_name("ilc_tuned.json")
 """Where the tuning script writes the tuned presets."""
 AUTO_PATH = Path(__file__).with_name("ilc_auto.json")
-"""Where ``benchmarks/design_ilc.py`` writes the model-designed open-closed configuration."""
+"""Where ``benchmarks/brhl_benchmarks/design_ilc.py`` writes the model-designed open-closed configuration."""
 PRESETS = ("tuned", "paper", "auto")
 """Allowed presets of :func:`make_ilc` (``auto`` only for the open-closed scheme)."""
 
@@ -32,7 +32,7 @@ def tuned_config(scheme: str) -> ILCConfig:
     if scheme not in SCHEMES:
         raise ArgumentError(f"scheme must be one of {sorted(SCHEMES)}; got {scheme!r}")
     if not TUNED_PATH.is_file():
-        raise FileNotFoundError(f"{TUNED_PATH} is missing: run `python -m benchmarks.tune_ilc` to create it")
+        raise FileNotFoundError(f"{TUNED_PATH} is missing: run `python -m brhl_benchmarks.tune_ilc` to create it")
     data = json.loads(TUNED_PATH.read_text())["schemes"][scheme]["best"]
     return ILCConfig.from_dict(data)
 
@@ -51,7 +51,7 @@ def paper_config(scheme: str) -> ILCConfig:
 def auto_config() -> ILCConfig:
     """The open-closed configuration designed on the lifted model (``ilc_auto.json``)."""
     if not AUTO_PATH.is_file():
-        raise FileNotFoundError(f"{AUTO_PATH} is missing: run `python -m benchmarks.design_ilc` to create it")
+        raise FileNotFoundError(f"{AUTO_PATH} is missing: run `python -m brhl_benchmarks.design_ilc` to create it")
     return ILCConfig.from_dict(json.loads(AUTO_PATH.read_text())["best"]["config"])
 
 
@@ -59,7 +59,7 @@ def make_ilc(env, scheme: str, preset: str = "tuned") -> OpenClosedILC:
     """An ILC controller of ``scheme`` (open_closed, open_loop, closed_loop) with ``preset`` (tuned, paper, auto).
 
     ``auto`` is the open-closed law with the gains designed on the identified model, see
-    :mod:`baselines.gain_design`.
+    :mod:`brhl_baselines.gain_design`.
     """
     if preset not in PRESETS:
         raise ArgumentError(f"preset must be one of {list(PRESETS)}; got {preset!r}")

@@ -18,7 +18,7 @@ of the bionic knee's RMS drive torque along the gait), new in every iteration.
 ``mr_damper`` changes the actuator, not the disturbances: the controllers' knee action is realized by
 the damper (``knee_actuator="mr_damper"``, :mod:`brhl_gym.knee_actuator`), which can only dissipate.
 A damper step costs about 1.9 times an ideal-knee step with the Bingham model, and 2.4 times with the
-Bouc-Wen model (``damper_model="bouc_wen"``; ``benchmarks/perf.py``).
+Bouc-Wen model (``damper_model="bouc_wen"``; ``benchmarks/brhl_benchmarks/perf.py``).
 """
 
 from __future__ import annotations

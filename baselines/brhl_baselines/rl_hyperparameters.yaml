@@ -3,7 +3,7 @@
 # `policy_kwargs.net_arch` is a list of layer sizes, `action_noise_std` (TD3 only) the std of Gaussian
 # exploration noise on the normalized action.
 # Variants: `torque` (the agent's action is the bionic torque) and `residual` (the action is added,
-# scaled by 0.3, to the PD baseline's; see baselines/rl.py).
+# scaled by 0.3, to the PD baseline's; see baselines/brhl_baselines/rl.py).
 ppo:
   torque:
     learning_rate: 0.0003

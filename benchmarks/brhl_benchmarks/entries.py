@@ -16,9 +16,9 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 
-from baselines.feedback import ComputedTorqueController, PDController
-from baselines.presets import make_ilc, make_norm_optimal
-from baselines.rl import MODELS
+from brhl_baselines.feedback import ComputedTorqueController, PDController
+from brhl_baselines.presets import make_ilc, make_norm_optimal
+from brhl_baselines.rl import MODELS
 
 ILC_SCHEMES = {"open_closed_ilc": "open_closed", "open_loop_ilc": "open_loop", "closed_loop_ilc": "closed_loop"}
 RL_AGENTS = ("ppo", "sac", "td3", "ppo_residual", "sac_residual", "td3_residual")
@@ -30,7 +30,7 @@ def _ilc(scheme: str, preset: str) -> Callable:
 
 def _rl(name: str) -> Callable:
     def make(env):
-        from baselines.rl import RLController
+        from brhl_baselines.rl import RLController
 
         algo, _, variant = name.partition("_")
         variant = variant or "torque"

@@ -1,11 +1,11 @@
 """Score the shipped RL models with the common evaluator, nominal and under white noise.
 
-For each model in ``baselines/models/``: its training record (budget, throughput, episodes to E_RMS <
+For each model in ``baselines/brhl_baselines/models/``: its training record (budget, throughput, episodes to E_RMS <
 2 deg during training, best E_RMS on the training curve) and the E_RMS of the saved policy, mean over
 the leaderboard's seeds, in the nominal and the white-noise scenario. Saves
 ``benchmarks/results/rl_models.json``.
 
-    python -m benchmarks.rl_report
+    python -m brhl_benchmarks.rl_report
 """
 
 from __future__ import annotations
@@ -14,12 +14,12 @@ import json
 from pathlib import Path
 
 import numpy as np
+from brhl_baselines.contract import evaluate
+from brhl_baselines.rl import MODELS, RLController
 
 import brhl_gym  # noqa: F401
-from baselines.contract import evaluate
-from baselines.rl import MODELS, RLController
-from benchmarks.run import DEFAULT_SEEDS as LEADERBOARD_SEEDS
-from benchmarks.scenarios import make_env
+from brhl_benchmarks.run import DEFAULT_SEEDS as LEADERBOARD_SEEDS
+from brhl_benchmarks.scenarios import make_env
 
 
 def main(out: Path = Path("benchmarks/results/rl_models.json")) -> list[dict]:

@@ -2,11 +2,11 @@
 
 Reads top to bottom: settings, environments, model, the evaluation callback, training, saving. The
 iteration axis of RL is the training episode: every ``eval_every`` episodes the current policy runs one
-trial per evaluation seed through :func:`baselines.contract.evaluate` (the evaluator of the ILC
+trial per evaluation seed through :func:`brhl_baselines.contract.evaluate` (the evaluator of the ILC
 controllers), so RL and ILC curves of E_RMS share one axis. The budget is given in episodes (trials) or
 steps. Models are saved as SB3 zip files with a JSON record (command, budget, curve) beside them.
 
-    python -m baselines.train_rl --algo ppo --variant residual --episodes 500
+    python -m brhl_baselines.train_rl --algo ppo --variant residual --episodes 500
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 
 import brhl_gym  # noqa: F401  (registers BRHL/Track-v0)
-from baselines.contract import evaluate
-from baselines.rl import ALGORITHMS, VARIANTS, RLController, algorithm_class, check_choice, hyperparameters
-from baselines.rl import make_training_env as make_env
+from brhl_baselines.contract import evaluate
+from brhl_baselines.rl import ALGORITHMS, VARIANTS, RLController, algorithm_class, check_choice, hyperparameters
+from brhl_baselines.rl import make_training_env as make_env
 from brhl_gym.errors import ArgumentError
 
 
@@ -151,7 +151,7 @@ def main(args: Settings | list[str] | None = None) -> dict:
     below = [c["episode"] for c in curve if c["rms_deg"] < 2.0]
     record = {
         "run": run_name,
-        "command": settings.command or " ".join(["python -m baselines.train_rl", *(args if isinstance(args, list)
+        "command": settings.command or " ".join(["python -m brhl_baselines.train_rl", *(args if isinstance(args, list)
                                                                                    else sys.argv[1:])]),
         "settings": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(settings).items()},
         "hyperparameters": hyperparameters(settings.algo, settings.variant) | settings.extra,

@@ -1,6 +1,6 @@
 """Speed and memory of brhl-gym, measured as ratios in one run and saved as JSON (a script, not a test).
 
-1. ``env.step`` against the raw PyBullet work it wraps (:mod:`benchmarks.step_cost`), unwrapped and
+1. ``env.step`` against the raw PyBullet work it wraps (:mod:`brhl_benchmarks.step_cost`), unwrapped and
    through ``gym.make``; targets 1.15x and 1.3x.
 2. One ILC iteration with the tuned open-closed ILC: the controller's own work (``predict`` and
    ``end_trial``) as a fraction of the iteration; target at most 10 %.
@@ -9,7 +9,7 @@
 5. Resident memory over 1000 episodes in one environment; target growth under 20 MB.
 6. ``env.step`` with the MR-damper knee (Bingham and Bouc-Wen) against the ideal knee.
 
-    python -m benchmarks.perf [--out benchmarks/results/perf.json] [--episodes 1000]
+    python -m brhl_benchmarks.perf [--out benchmarks/results/perf.json] [--episodes 1000]
 """
 
 from __future__ import annotations
@@ -21,12 +21,12 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from brhl_baselines.presets import make_ilc
 
 import brhl_gym
-from baselines.presets import make_ilc
 from benchmarks import step_cost
-from benchmarks.report import cpu_name, save_json
-from benchmarks.run import Protocol, run_cells
+from brhl_benchmarks.report import cpu_name, save_json
+from brhl_benchmarks.run import Protocol, run_cells
 
 
 def rss_mb() -> float:

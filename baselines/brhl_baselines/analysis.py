@@ -73,8 +73,8 @@ class LiftedModel:
 
 def nominal_input(env, controller=None) -> np.ndarray:
     """The bionic torques (N, 3) N m of one trial under ``controller`` (default: computed torque)."""
-    from baselines.contract import evaluate
-    from baselines.feedback import ComputedTorqueController
+    from brhl_baselines.contract import evaluate
+    from brhl_baselines.feedback import ComputedTorqueController
 
     controller = controller or ComputedTorqueController.for_env(env)
     return evaluate(controller, env, 1, seed=0)[0].trial["torque"][:, 3:].copy()
@@ -189,7 +189,7 @@ class ErrorMap:
 
 
 class LiftedILC:
-    """The law of :class:`baselines.ilc.OpenClosedILC` on a :class:`LiftedModel` (saturation ignored).
+    """The law of :class:`brhl_baselines.ilc.OpenClosedILC` on a :class:`LiftedModel` (saturation ignored).
 
     With H = I + G S P + Gd S Pv (the current-cycle feedback closed around the plant) and
     L = G' Lm P + G'd Lm Pv (the learning operator with lead m), the learned input evolves as
@@ -198,7 +198,7 @@ class LiftedILC:
     """
 
     def __init__(self, model: LiftedModel, config) -> None:
-        from baselines.ilc import gain_matrix
+        from brhl_baselines.ilc import gain_matrix
 
         n = model.n_steps
         deg = 180.0 / np.pi
@@ -293,7 +293,7 @@ def _code_digest() -> str:
     """
     from importlib.metadata import PackageNotFoundError, version
 
-    import baselines
+    import brhl_baselines
     import brhl_gym
 
     try:
@@ -301,7 +301,7 @@ def _code_digest() -> str:
     except PackageNotFoundError:
         h = hashlib.sha256(str(pb.getAPIVersion()).encode())
     root = Path(brhl_gym.__file__).parent
-    here = Path(baselines.__file__).parent
+    here = Path(brhl_baselines.__file__).parent
     files = [p for p in sorted(root.rglob("*")) if p.suffix in (".py", ".urdf", ".csv") and p.is_file()]
     files += [here / name for name in ("analysis.py", "feedback.py", "contract.py")]
     for path in files:

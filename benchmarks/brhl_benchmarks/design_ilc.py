@@ -1,9 +1,9 @@
 """Learning gains computed from the model: the paper's law designed automatically, and norm-optimal ILC.
 
 1. Loads the lifted model of the nominal environment, or identifies it (about 10 s, then cached):
-   :func:`baselines.analysis.lifted_model`.
-2. Designs the open-closed law (:func:`baselines.gain_design.design_open_closed`) and writes the best
-   design to ``baselines/ilc_auto.json``, which ``make_ilc(env, "open_closed", "auto")`` reads.
+   :func:`brhl_baselines.analysis.lifted_model`.
+2. Designs the open-closed law (:func:`brhl_baselines.gain_design.design_open_closed`) and writes the best
+   design to ``baselines/brhl_baselines/ilc_auto.json``, which ``make_ilc(env, "open_closed", "auto")`` reads.
 3. Runs ``open_closed_ilc_auto``, ``norm_optimal_ilc`` and, for comparison, the tuned
    ``open_closed_ilc`` on the leaderboard's seeds, nominal and under white noise, for K iterations. It
    prints each one's predicted E_RMS curve beside the measured mean, and the iterations to 2 deg.
@@ -12,7 +12,7 @@
 
 Everything is saved to ``benchmarks/results/design_ilc.json``.
 
-    python -m benchmarks.design_ilc [--iterations 30] [--design-iterations 10] [--seeds 0,1,2,3,4] [--measure-only]
+    python -m brhl_benchmarks.design_ilc [--iterations 30] [--design-iterations 10] [--seeds 0,1,2,3,4] [--measure-only]
 """
 
 from __future__ import annotations
@@ -26,17 +26,17 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from brhl_baselines.analysis import LiftedILC, lifted_model
+from brhl_baselines.contract import evaluate
+from brhl_baselines.gain_design import design_open_closed
+from brhl_baselines.norm_optimal import NormOptimalILC
+from brhl_baselines.presets import AUTO_PATH, auto_config, norm_optimal_config, tuned_config
 
 import brhl_gym  # noqa: F401
-from baselines.analysis import LiftedILC, lifted_model
-from baselines.contract import evaluate
-from baselines.gain_design import design_open_closed
-from baselines.norm_optimal import NormOptimalILC
-from baselines.presets import AUTO_PATH, auto_config, norm_optimal_config, tuned_config
-from benchmarks.entries import ENTRIES
-from benchmarks.report import iterations_to, save_json
-from benchmarks.run import DEFAULT_SEEDS
-from benchmarks.scenarios import make_env
+from brhl_benchmarks.entries import ENTRIES
+from brhl_benchmarks.report import iterations_to, save_json
+from brhl_benchmarks.run import DEFAULT_SEEDS
+from brhl_benchmarks.scenarios import make_env
 
 ENTRY_NAMES = ("open_closed_ilc_auto", "norm_optimal_ilc", "open_closed_ilc")
 SCENARIO_NAMES = ("nominal", "white_noise")
@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--design-iterations", type=int, default=10,
                         help="K of the design's objective, the mean log E_k over k = 1..K (default 10)")
-    parser.add_argument("--measure-only", action="store_true", help="keep baselines/ilc_auto.json, only measure")
+    parser.add_argument("--measure-only", action="store_true", help="keep the committed ilc_auto.json, only measure")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/design_ilc.json"))
     args = parser.parse_args(argv)
 
@@ -89,8 +89,8 @@ def main(argv: list[str] | None = None) -> dict:
             raise SystemExit("no design converges on the model")
         best = designs[0]
         AUTO_PATH.write_text(json.dumps({
-            "procedure": "baselines.gain_design.design_open_closed on the cached lifted model of the nominal "
-                         "BRHL/Track-v0; written by python -m benchmarks.design_ilc",
+            "procedure": "brhl_baselines.gain_design.design_open_closed on the cached lifted model of the nominal "
+                         "BRHL/Track-v0; written by python -m brhl_benchmarks.design_ilc",
             "design_seconds": time.perf_counter() - start,
             "best": best.to_dict(),
             "designs": [d.to_dict() for d in designs],

@@ -26,8 +26,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.signal import butter, filtfilt
 
-from baselines.analysis import paper_condition
-from baselines.contract import TrialController
+from brhl_baselines.analysis import paper_condition
+from brhl_baselines.contract import TrialController
 from brhl_gym.envs.track import OBS_INDEX
 from brhl_gym.errors import ArgumentError, expect
 

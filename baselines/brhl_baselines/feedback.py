@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from baselines.contract import TrialController
+from brhl_baselines.contract import TrialController
 from brhl_gym.envs.track import OBS_INDEX
 from brhl_gym.master import MasterGains
 from brhl_gym.robot import fourbar

@@ -6,7 +6,7 @@ on the four-bar's drive joint into its positive and negative parts. The drive to
 over each control step, so a step's work is T2 times the drive joint's angle change, read back from
 PyBullet.
 
-    python -m benchmarks.knee_energy [--out benchmarks/results/knee_energy.json]
+    python -m brhl_benchmarks.knee_energy [--out benchmarks/results/knee_energy.json]
 """
 
 from __future__ import annotations
@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as pb
+from brhl_baselines.feedback import ComputedTorqueController
 
-from baselines.feedback import ComputedTorqueController
-from benchmarks.report import save_json
-from benchmarks.scenarios import make_env
+from brhl_benchmarks.report import save_json
+from brhl_benchmarks.scenarios import make_env
 
 
 def drive_work(env, controller) -> np.ndarray:

@@ -14,7 +14,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from baselines.feedback import PDController
+from brhl_baselines.feedback import PDController
 from brhl_gym.errors import ArgumentError
 
 ALGORITHMS = ("ppo", "sac", "td3")

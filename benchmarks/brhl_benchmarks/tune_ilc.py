@@ -4,10 +4,10 @@ For each scheme the same procedure: every configuration of a fixed grid runs K =
 nominal environment (seed 1000) and under the white-noise scenario (seeds 1001 and 1002, never used by
 the leaderboard). Selection, the same for every scheme: among the configurations whose inner feedback
 loop is stable on the identified lifted model of the nominal environment (a preset must not rely on
-torque saturation to stay bounded; see :meth:`baselines.analysis.LiftedILC.inner_loop_stable`), the
+torque saturation to stay bounded; see :meth:`brhl_baselines.analysis.LiftedILC.inner_loop_stable`), the
 paper's own measure decides: the fewest mean iterations to E_RMS < 2 deg (K + 1 when not reached), ties
 broken by the lower mean E_RMS at iteration K. The best configuration of each scheme is written to
-``baselines/ilc_tuned.json``, which :mod:`baselines.presets` reads; every score and curve to
+``baselines/brhl_baselines/ilc_tuned.json``, which :mod:`brhl_baselines.presets` reads; every score and curve to
 ``benchmarks/results/tune_ilc.json`` (``--from-scores`` re-applies the selection to that file without
 running anything).
 
@@ -20,7 +20,7 @@ Grids (gains as multiples of the PD base gains G0 = (10.5, 5.2, 1.05) N m/deg an
   12 Hz}: 72;
 - closed-loop (b = 0, feedback accumulated): a in {0.5, 1, 2, 4}, Q in {2, 4, 8, 12, 20 Hz, none}: 24.
 
-    python -m benchmarks.tune_ilc [--workers 2] [--iterations 30] [--from-scores benchmarks/results/tune_ilc.json]
+    python -m brhl_benchmarks.tune_ilc [--workers 2] [--iterations 30] [--from-scores benchmarks/results/tune_ilc.json]
 """
 
 from __future__ import annotations
@@ -35,14 +35,14 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from brhl_baselines.analysis import LiftedILC, identify, nominal_input
+from brhl_baselines.contract import evaluate
+from brhl_baselines.ilc import ILCConfig, OpenClosedILC
+from brhl_baselines.presets import TUNED_PATH
 
 import brhl_gym  # noqa: F401
-from baselines.analysis import LiftedILC, identify, nominal_input
-from baselines.contract import evaluate
-from baselines.ilc import ILCConfig, OpenClosedILC
-from baselines.presets import TUNED_PATH
-from benchmarks.report import iterations_to
-from benchmarks.scenarios import make_env
+from brhl_benchmarks.report import iterations_to
+from brhl_benchmarks.scenarios import make_env
 
 G0 = np.array([10.5, 5.2, 1.05])
 D0 = np.array([0.52, 0.17, 0.052])

@@ -1,0 +1,5 @@
+"""``python -m brhl_benchmarks``: the same as ``brhl-bench``."""
+
+from brhl_benchmarks.run import main
+
+main()
