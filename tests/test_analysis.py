@@ -6,11 +6,12 @@ import warnings
 
 import numpy as np
 import pytest
+from scipy.signal import butter, freqz
+from toy import DT, GAIN, LIMITS, ToyLiftedEnv, per_degree, run_exact, toy_model
+
 from brhl_baselines.analysis import LiftedILC, paper_condition, q_filter_matrix
 from brhl_baselines.contract import evaluate
 from brhl_baselines.ilc import ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC
-from scipy.signal import butter, freqz
-from toy import DT, GAIN, LIMITS, ToyLiftedEnv, per_degree, run_exact, toy_model
 
 K = 6
 

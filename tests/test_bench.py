@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from brhl_benchmarks import entries as entries_module
 from brhl_benchmarks.report import aggregate, iqm, iterations_to, max_rise, summary
-from brhl_benchmarks.run import COLUMNS, Cell, Protocol, main, read_cell, run_cells
-
+from brhl_benchmarks.run import COLUMNS, Cell, Protocol, read_cell, run, run_cells
 from brhl_gym.errors import ArgumentError
 
 TINY = ["--entries", "pd,open_closed_ilc", "--scenarios", "nominal,white_noise", "--seeds", "0,1",
@@ -30,7 +30,7 @@ def _without_wall(rows):
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "serial"
-    report = main([*TINY, "--workers", "1", "--out", str(out)])
+    report = run([*TINY, "--workers", "1", "--out", str(out)])
     return out, report
 
 
@@ -69,20 +69,20 @@ def test_resume_after_an_interrupted_run_gives_the_same_results(tiny_run, tmp_pa
     assert read_cell(partial, cells[1]) is None and read_cell(partial, cells[3]) is not None
     counts = run_cells(cells, partial, workers=1, resume=True, progress=False)
     assert counts["skipped"] == 3 and counts["run"] == 5
-    main([*TINY, "--workers", "1", "--out", str(partial), "--resume"])
+    run([*TINY, "--workers", "1", "--out", str(partial), "--resume"])
     assert _without_wall(_rows(partial / "results.csv")) == _without_wall(_rows(out / "results.csv"))
 
 
 def test_process_pool_and_serial_give_identical_results(tiny_run, tmp_path):
     out, _ = tiny_run
-    main([*TINY, "--workers", "2", "--out", str(tmp_path)])
+    run([*TINY, "--workers", "2", "--out", str(tmp_path)])
     assert _without_wall(_rows(tmp_path / "results.csv")) == _without_wall(_rows(out / "results.csv"))
 
 
 def test_ray_executor_gives_identical_results(tiny_run, tmp_path):
     pytest.importorskip("ray")
     out, _ = tiny_run
-    main([*TINY, "--executor", "ray", "--out", str(tmp_path)])
+    run([*TINY, "--executor", "ray", "--out", str(tmp_path)])
     assert _without_wall(_rows(tmp_path / "results.csv")) == _without_wall(_rows(out / "results.csv"))
 
 
@@ -91,8 +91,8 @@ def test_a_failing_cell_is_recorded_and_the_others_go_on(tmp_path, monkeypatch):
         raise RuntimeError("controller exploded")
 
     monkeypatch.setitem(entries_module.ENTRIES, "pd", broken)
-    main(["--entries", "pd,computed_torque", "--scenarios", "nominal", "--seeds", "0", "--iterations", "2",
-          "--workers", "1", "--no-progress", "--out", str(tmp_path)])
+    run(["--entries", "pd,computed_torque", "--scenarios", "nominal", "--seeds", "0", "--iterations", "2",
+         "--workers", "1", "--no-progress", "--out", str(tmp_path)])
     rows = _rows(tmp_path / "results.csv")
     failed = [r for r in rows if r["entry"] == "pd"]
     assert len(failed) == 1 and failed[0]["status"].startswith("failed: RuntimeError: controller exploded")
@@ -102,23 +102,23 @@ def test_a_failing_cell_is_recorded_and_the_others_go_on(tmp_path, monkeypatch):
 
 def test_unknown_names_are_errors_that_list_the_valid_ones(capsys):
     with pytest.raises(SystemExit):
-        main(["--entries", "pd,nonsense", "--no-progress"])
+        run(["--entries", "pd,nonsense", "--no-progress"])
     err = capsys.readouterr().err
     assert "nonsense" in err and "open_closed_ilc" in err and "computed_torque" in err
     with pytest.raises(SystemExit):
-        main(["--scenarios", "stormy"])
+        run(["--scenarios", "stormy"])
     assert "white_noise_high" in capsys.readouterr().err
     with pytest.raises(SystemExit):
-        main(["--seeds", "1,x"])
+        run(["--seeds", "1,x"])
     assert "integers" in capsys.readouterr().err
     with pytest.raises(SystemExit):
-        main(["--iterations", "0", "--no-progress"])
+        run(["--iterations", "0", "--no-progress"])
     assert "--iterations" in capsys.readouterr().err
 
 
 def test_help_lists_entries_and_scenarios(capsys):
     with pytest.raises(SystemExit):
-        main(["--help"])
+        run(["--help"])
     out = capsys.readouterr().out
     for name in ("open_closed_ilc_paper", "td3_residual", "combined", "mismatch", "--executor", "--resume"):
         assert name in out
@@ -181,7 +181,7 @@ def test_a_killed_run_resumes_to_the_same_results(tiny_run, tmp_path):
     finished = list((target / "cells").glob("*.csv"))
     assert 2 <= len(finished) < 8, "the kill should land mid-run"
     assert not (target / "results.csv").exists()
-    main([*TINY, "--workers", "1", "--out", str(target), "--resume"])
+    run([*TINY, "--workers", "1", "--out", str(target), "--resume"])
     assert _without_wall(_rows(target / "results.csv")) == _without_wall(_rows(out / "results.csv"))
 
 
@@ -196,8 +196,8 @@ def test_a_worker_that_dies_is_recorded_and_the_others_go_on(tmp_path, monkeypat
         os._exit(3)
 
     monkeypatch.setitem(entries_module.ENTRIES, "pd", die)
-    main(["--entries", "pd,computed_torque", "--scenarios", "nominal", "--seeds", "0,1", "--iterations", "2",
-          "--workers", "2", "--no-progress", "--out", str(tmp_path)])
+    run(["--entries", "pd,computed_torque", "--scenarios", "nominal", "--seeds", "0,1", "--iterations", "2",
+         "--workers", "2", "--no-progress", "--out", str(tmp_path)])
     rows = _rows(tmp_path / "results.csv")
     assert [r["status"] for r in rows if r["entry"] == "pd"] == ["failed: the worker process died"] * 2
     assert [r["status"] for r in rows if r["entry"] == "computed_torque"] == ["ok"] * 4

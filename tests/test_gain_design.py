@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from brhl_baselines.analysis import LiftedILC, LiftedModel
 from brhl_baselines.gain_design import config_of, design_one, joint_shape, start_point
 

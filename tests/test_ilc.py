@@ -17,9 +17,6 @@ import warnings
 
 import numpy as np
 import pytest
-from brhl_baselines.contract import evaluate
-from brhl_baselines.ilc import PAPER, ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC, gain_matrix
-from brhl_baselines.presets import make_ilc, paper_config
 from toy import (
     DEG,
     LIMITS,
@@ -31,6 +28,9 @@ from toy import (
     run_exact,
 )
 
+from brhl_baselines.contract import evaluate
+from brhl_baselines.ilc import PAPER, ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC, gain_matrix
+from brhl_baselines.presets import make_ilc, paper_config
 from brhl_gym.errors import ArgumentError
 
 K = 6

@@ -3,15 +3,15 @@ and the cached identification of the environment's lifted model."""
 
 from __future__ import annotations
 
-import brhl_baselines.analysis as analysis
 import gymnasium as gym
 import numpy as np
 import pytest
+from toy import GAIN, ToyLiftedEnv, per_degree, run_exact, toy_model
+
+import brhl_baselines.analysis as analysis
 from brhl_baselines.analysis import LiftedILC, lifted_model
 from brhl_baselines.contract import evaluate
 from brhl_baselines.norm_optimal import NormOptimalConfig, NormOptimalILC, norm_optimal_gain
-from toy import GAIN, ToyLiftedEnv, per_degree, run_exact, toy_model
-
 from brhl_gym.errors import ArgumentError
 from brhl_gym.noise import TorqueNoise
 

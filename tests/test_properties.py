@@ -7,12 +7,12 @@ import dataclasses
 import gymnasium as gym
 import numpy as np
 import pytest
-from brhl_baselines.ilc import ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC
-from brhl_benchmarks.report import iqm, iterations_to, max_rise, summary
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from toy import GAIN, ToyLiftedEnv, per_degree, run_exact
 
+from brhl_baselines.ilc import ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC
+from brhl_benchmarks.report import iqm, iterations_to, max_rise, summary
 from brhl_gym.errors import ActionError, GaitFileError, TrialOverError
 from brhl_gym.gait import GaitReference, load_gait_csv
 

@@ -23,7 +23,6 @@ from brhl_baselines.rl import (  # noqa: E402
     make_training_env,
 )
 from brhl_baselines.train_rl import Settings, budget_steps, main  # noqa: E402
-
 from brhl_gym.errors import ArgumentError  # noqa: E402
 
 TINY = {"ppo": {"n_steps": 160, "batch_size": 80, "n_epochs": 1}, "sac": {"learning_starts": 80},

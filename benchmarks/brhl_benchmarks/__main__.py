@@ -1,5 +1,7 @@
 """``python -m brhl_benchmarks``: the same as ``brhl-bench``."""
 
+import sys
+
 from brhl_benchmarks.run import main
 
-main()
+sys.exit(main())

@@ -26,13 +26,13 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+
+import brhl_gym  # noqa: F401
 from brhl_baselines.analysis import LiftedILC, lifted_model
 from brhl_baselines.contract import evaluate
 from brhl_baselines.gain_design import design_open_closed
 from brhl_baselines.norm_optimal import NormOptimalILC
 from brhl_baselines.presets import AUTO_PATH, auto_config, norm_optimal_config, tuned_config
-
-import brhl_gym  # noqa: F401
 from brhl_benchmarks.entries import ENTRIES
 from brhl_benchmarks.report import iterations_to, save_json
 from brhl_benchmarks.run import DEFAULT_SEEDS

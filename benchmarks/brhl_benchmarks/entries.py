@@ -9,16 +9,29 @@
   ``sac_residual``, ``td3_residual``. They do not learn during the benchmark: each iteration is the
   same policy. Their learning curve on the episode axis comes from the training record shipped with
   the model.
+
+Beyond these, an entry is any ``make(env) -> controller`` callable (the controller of
+:mod:`brhl_baselines.contract`: ``predict``, optionally ``begin_trial`` / ``end_trial``), named either
+
+- as ``module:callable`` (``mypkg.mymodule:make_controller``, attributes may be dotted), imported where
+  the cell runs, so the module must be importable there (installed, or on ``PYTHONPATH``); or
+- by the name under which an installed distribution registers it in the entry-point group
+  ``brhl_gym.entries`` (``[project.entry-points."brhl_gym.entries"] my_ilc = "mypkg.mymodule:make"``).
+
+A built-in name wins over an installed entry point of the same name.
 """
 
 from __future__ import annotations
 
+import importlib
 import json
 from collections.abc import Callable
+from importlib.metadata import entry_points
 
 from brhl_baselines.feedback import ComputedTorqueController, PDController
 from brhl_baselines.presets import make_ilc, make_norm_optimal
 from brhl_baselines.rl import MODELS
+from brhl_gym.errors import ArgumentError
 
 ILC_SCHEMES = {"open_closed_ilc": "open_closed", "open_loop_ilc": "open_loop", "closed_loop_ilc": "closed_loop"}
 RL_AGENTS = ("ppo", "sac", "td3", "ppo_residual", "sac_residual", "td3_residual")
@@ -48,6 +61,47 @@ ENTRIES: dict[str, Callable] = {
     **{name: _rl(name) for name in RL_AGENTS},
 }
 """Entry name -> ``make(env) -> controller``."""
+ENTRY_POINT_GROUP = "brhl_gym.entries"
+"""The entry-point group in which installed distributions register named entries."""
+
+
+def installed_entries() -> dict[str, str]:
+    """Named entries registered by installed distributions: name -> ``module:callable`` (not imported)."""
+    return {ep.name: ep.value for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name not in ENTRIES}
+
+
+def entry_names() -> list[str]:
+    """Every entry that runs by name: the built-in ones, then the installed ones."""
+    return [*ENTRIES, *installed_entries()]
+
+
+def resolve(name: str) -> Callable:
+    """The ``make(env) -> controller`` callable of an entry: built-in, installed, or ``module:callable``.
+
+    Raises:
+        ArgumentError: the name is none of these, or its module or attribute cannot be imported, or it
+            is not callable.
+    """
+    if name in ENTRIES:
+        return ENTRIES[name]
+    target = installed_entries().get(name, name)
+    module_name, colon, attribute = target.partition(":")
+    if not colon or not module_name or not attribute:
+        raise ArgumentError(f"entry {name!r} is neither a known entry ({', '.join(entry_names())}) nor a "
+                            "'module:callable' reference such as 'mypkg.mymodule:make_controller'")
+    try:
+        obj = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ArgumentError(f"entry {name!r}: cannot import module {module_name!r} ({exc}); it must be "
+                            "installed or on PYTHONPATH") from exc
+    for part in attribute.split("."):
+        if not hasattr(obj, part):
+            raise ArgumentError(f"entry {name!r}: module {module_name!r} has no attribute {attribute!r}")
+        obj = getattr(obj, part)
+    if not callable(obj):
+        raise ArgumentError(f"entry {name!r}: {target!r} is a {type(obj).__name__}, not a callable "
+                            "make(env) -> controller")
+    return obj
 
 
 def rl_training_curve(name: str) -> list[dict] | None:

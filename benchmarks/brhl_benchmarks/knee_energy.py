@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as pb
-from brhl_baselines.feedback import ComputedTorqueController
 
+from brhl_baselines.feedback import ComputedTorqueController
 from brhl_benchmarks.report import save_json
 from brhl_benchmarks.scenarios import make_env
 

@@ -21,10 +21,10 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-from brhl_baselines.presets import make_ilc
 
 import brhl_gym
 from benchmarks import step_cost
+from brhl_baselines.presets import make_ilc
 from brhl_benchmarks.report import cpu_name, save_json
 from brhl_benchmarks.run import Protocol, run_cells
 

@@ -157,6 +157,8 @@ def markdown(aggregates: list[dict], protocol, head: dict) -> str:
              f"that never gets there as K + 1 (seeds that did in brackets). A trial that blew up (terminated by "
              "the environment) counts with the error of its partial record. IQM and 95 % bootstrap intervals in "
              "leaderboard.json.", ""]
+    if head.get("env_kwargs"):
+        lines[5:5] = [f"Environment arguments of every scenario: `{json.dumps(head['env_kwargs'])}`", ""]
     if "report_regenerated" in head:
         lines[4:4] = [f"Report regenerated from these results: {head['report_regenerated']}", ""]
     for scenario in protocol.scenarios:
@@ -264,11 +266,12 @@ def save_json(path: Path, data) -> None:
 def write_report(rows: list[dict], protocol, out: Path, command: str, wall_s: float) -> dict:
     """``leaderboard.md``, ``leaderboard.json`` and the figures in ``out``; returns them."""
     aggregates = aggregate(rows, protocol.iterations)
-    head = header(command, wall_s)
+    head = header(command, wall_s) | {"env_kwargs": json.loads(protocol.env_kwargs or "{}")}
     md = markdown(aggregates, protocol, head)
     (out / "leaderboard.md").write_text(md + "\n")
     data = {"header": head, "protocol": {"entries": list(protocol.entries), "scenarios": list(protocol.scenarios),
-                                         "seeds": list(protocol.seeds), "iterations": protocol.iterations},
+                                         "seeds": list(protocol.seeds), "iterations": protocol.iterations,
+                                         "env_kwargs": protocol.env_kwargs},
             "aggregates": aggregates}
     (out / "leaderboard.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
     figs = figures(aggregates, protocol, out)
@@ -281,7 +284,8 @@ def regenerate(out: Path) -> dict:
 
     old = json.loads((out / "leaderboard.json").read_text())
     p = old["protocol"]
-    protocol = Protocol(tuple(p["entries"]), tuple(p["scenarios"]), tuple(p["seeds"]), p["iterations"])
+    protocol = Protocol(tuple(p["entries"]), tuple(p["scenarios"]), tuple(p["seeds"]), p["iterations"],
+                        p.get("env_kwargs", ""))
     rows = parse_rows((out / "results.csv").read_text())
     command = f"`python -m brhl_benchmarks.report {out}`"
     head = old["header"] | {"report_regenerated": f"{command} at commit {_git_commit()}, "

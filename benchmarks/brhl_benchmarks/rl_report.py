@@ -14,10 +14,10 @@ import json
 from pathlib import Path
 
 import numpy as np
-from brhl_baselines.contract import evaluate
-from brhl_baselines.rl import MODELS, RLController
 
 import brhl_gym  # noqa: F401
+from brhl_baselines.contract import evaluate
+from brhl_baselines.rl import MODELS, RLController
 from brhl_benchmarks.run import DEFAULT_SEEDS as LEADERBOARD_SEEDS
 from brhl_benchmarks.scenarios import make_env
 

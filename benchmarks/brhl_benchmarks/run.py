@@ -10,13 +10,21 @@ merged into ``OUT/results.csv`` and the report is written (:mod:`brhl_benchmarks
     brhl-bench                       # the default protocol (every entry and scenario, 5 seeds, K = 30)
     brhl-bench --entries pd,open_closed_ilc --scenarios nominal --seeds 0,1 --iterations 5 --out runs/x
     brhl-bench --full                # 10 seeds, K = 50
+    brhl-bench --entries mypkg.mymodule:make_controller,pd --env-kwargs '{"period": 1.0}'
+
+An entry is a built-in name, a name registered by an installed distribution, or ``module:callable``
+(:mod:`brhl_benchmarks.entries`). The report goes to stdout, progress and failures to stderr; the exit
+status is 0 when every cell succeeded, 1 when some cell failed, 2 for a usage error. :func:`run` is
+the same for Python callers: it returns the report's data instead of an exit status.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import io
+import json
 import math
 import os
 import shlex
@@ -27,6 +35,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
+from urllib.parse import quote
 
 import numpy as np
 
@@ -49,11 +58,16 @@ class Cell:
     scenario: str
     seed: int
     iterations: int
+    env_kwargs: str = ""
+    """Further ``gym.make`` arguments for every scenario, as canonical JSON ("" for none)."""
 
     @property
     def name(self) -> str:
-        """The cell's file stem."""
-        return f"{self.entry}__{self.scenario}__{self.seed}"
+        """The cell's file stem; other env arguments give other files, so a resume never mixes them."""
+        stem = f"{quote(self.entry, safe='')}__{self.scenario}__{self.seed}"
+        if self.env_kwargs:
+            stem += "__env-" + hashlib.sha256(self.env_kwargs.encode()).hexdigest()[:12]
+        return stem
 
 
 @dataclass(frozen=True)
@@ -64,10 +78,18 @@ class Protocol:
     scenarios: tuple[str, ...]
     seeds: tuple[int, ...]
     iterations: int
+    env_kwargs: str = ""
+    """Further ``gym.make`` arguments for every scenario, as canonical JSON (:func:`canonical_env_kwargs`)."""
 
     def cells(self) -> list[Cell]:
         """Every cell, in report order."""
-        return [Cell(e, s, seed, self.iterations) for e in self.entries for s in self.scenarios for seed in self.seeds]
+        return [Cell(e, s, seed, self.iterations, self.env_kwargs)
+                for e in self.entries for s in self.scenarios for seed in self.seeds]
+
+
+def canonical_env_kwargs(kwargs: dict) -> str:
+    """``kwargs`` as the canonical JSON that :class:`Cell` carries ("" for none)."""
+    return json.dumps(kwargs, sort_keys=True, separators=(",", ":")) if kwargs else ""
 
 
 def run_cell(cell: Cell) -> tuple[list[dict], dict]:
@@ -75,10 +97,9 @@ def run_cell(cell: Cell) -> tuple[list[dict], dict]:
 
     Never raises: an error becomes one row with ``status = "failed: <type>: <message>"``.
     """
-    from brhl_baselines.contract import evaluate
-
     import brhl_gym  # noqa: F401
-    from brhl_benchmarks.entries import ENTRIES, RL_AGENTS
+    from brhl_baselines.contract import evaluate
+    from brhl_benchmarks.entries import RL_AGENTS, resolve
     from brhl_benchmarks.scenarios import make_env
 
     if cell.entry in RL_AGENTS:
@@ -87,9 +108,9 @@ def run_cell(cell: Cell) -> tuple[list[dict], dict]:
         torch.set_num_threads(1)  # one cell per core, and the same arithmetic in every executor
     base = {"entry": cell.entry, "scenario": cell.scenario, "seed": cell.seed}
     try:
-        env = make_env(cell.scenario)
+        env = make_env(cell.scenario, **json.loads(cell.env_kwargs or "{}"))
         try:
-            records = evaluate(ENTRIES[cell.entry](env), env, cell.iterations, seed=cell.seed)
+            records = evaluate(resolve(cell.entry)(env), env, cell.iterations, seed=cell.seed)
         finally:
             env.close()
     except Exception as exc:  # recorded, so that the other cells go on
@@ -299,21 +320,59 @@ def _seeds(text: str) -> tuple[int, ...]:
     return seeds
 
 
+def _entries(text: str) -> tuple[str, ...]:
+    from brhl_benchmarks.entries import resolve
+
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    if not names:
+        raise argparse.ArgumentTypeError(f"no entry named in {text!r}")
+    for name in names:
+        try:
+            resolve(name)  # imported here too, so that a typo is a usage error, not a column of failed cells
+        except ArgumentError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from exc
+    return names
+
+
+def _env_kwargs(text: str) -> dict:
+    try:
+        kwargs = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise argparse.ArgumentTypeError(f"--env-kwargs must be a JSON object; got {text!r} ({exc})") from exc
+    if not isinstance(kwargs, dict):
+        raise argparse.ArgumentTypeError(f"--env-kwargs must be a JSON object such as '{{\"period\": 1.0}}'; "
+                                         f"got {text!r}")
+    return kwargs
+
+
+EXIT_STATUS = """exit status:
+  0  every cell succeeded
+  1  some cell failed (they are listed on stderr; the others are in the report)
+  2  usage error (a bad argument, an --out that is a file, env arguments the environment refuses)
+
+The report goes to stdout; progress and failures go to stderr."""
+
+
 def parser() -> argparse.ArgumentParser:
     """The command line of ``brhl-bench``."""
-    from brhl_benchmarks.entries import ENTRIES
+    from brhl_benchmarks.entries import ENTRY_POINT_GROUP, entry_names
     from brhl_benchmarks.scenarios import SCENARIOS
 
     p = argparse.ArgumentParser(
         prog="brhl-bench", description="Run the BRHL leaderboard: entries x scenarios x seeds x iterations.",
-        epilog=f"entries: {', '.join(ENTRIES)}\nscenarios: {', '.join(SCENARIOS)}",
+        epilog=f"entries: {', '.join(entry_names())}\n  (or module:callable, a make(env) -> controller "
+               f"function; installed packages add named entries in the entry-point group {ENTRY_POINT_GROUP!r})"
+               f"\nscenarios: {', '.join(SCENARIOS)}\n\n{EXIT_STATUS}",
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--entries", type=_names("entries", ENTRIES), default=tuple(ENTRIES),
-                   help="comma-separated entry names (default: all)")
+    p.add_argument("--entries", type=_entries, default=None,
+                   help="comma-separated entries: names or module:callable (default: every built-in entry)")
     p.add_argument("--scenarios", type=_names("scenarios", SCENARIOS), default=tuple(SCENARIOS),
                    help="comma-separated scenario names (default: all)")
     p.add_argument("--seeds", type=_seeds, default=None, help=f"comma-separated seeds (default {DEFAULT_SEEDS})")
     p.add_argument("--iterations", type=int, default=None, help=f"iterations K per cell (default {DEFAULT_ITERATIONS})")
+    p.add_argument("--env-kwargs", type=_env_kwargs, default={}, metavar="JSON",
+                   help='further gym.make arguments for every scenario, e.g. \'{"gait": "my_gait.csv", '
+                        '"period": 1.0}\' (they override a scenario\'s own); recorded in the report')
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (default: the cores)")
     p.add_argument("--executor", choices=("process", "ray"), default="process")
     p.add_argument("--ray-address", default=None, help="Ray cluster address (default: a local Ray)")
@@ -325,13 +384,33 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> dict:
-    """Run the protocol and write the results and the report; returns the report's data."""
+def _check_env_kwargs(kwargs: dict, scenarios: tuple[str, ...]) -> None:
+    """Build (and close) each scenario's env with ``kwargs``, so that the env's own checks speak first."""
+    from brhl_benchmarks.scenarios import make_env
+
+    for scenario in scenarios:
+        try:
+            env = make_env(scenario, **kwargs)
+        except TypeError as exc:  # an argument the environment does not have
+            raise ArgumentError(f"--env-kwargs: {exc}") from exc
+        except ValueError as exc:  # ArgumentError and the other checks of the env's arguments
+            raise ArgumentError(f"--env-kwargs (scenario {scenario}): {exc}") from exc
+        env.close()
+
+
+def run(argv: list[str] | None = None) -> dict:
+    """Run the protocol, write the results and the report, and return the report's data.
+
+    The same as the ``brhl-bench`` command, for Python callers. A usage error exits through argparse
+    (``SystemExit(2)``); an invalid ``--env-kwargs`` raises :class:`~brhl_gym.errors.ArgumentError`.
+    """
+    from brhl_benchmarks.entries import ENTRIES
     from brhl_benchmarks.report import write_report
 
     argv = sys.argv[1:] if argv is None else argv
     p = parser()
     args = p.parse_args(argv)
+    entries = args.entries or tuple(ENTRIES)
     seeds = args.seeds or (FULL_SEEDS if args.full else DEFAULT_SEEDS)
     iterations = args.iterations
     if iterations is None:
@@ -340,7 +419,10 @@ def main(argv: list[str] | None = None) -> dict:
         p.error(f"--iterations must be a positive integer; got {iterations}")
     if args.workers < 1:
         p.error(f"--workers must be a positive integer; got {args.workers}")
-    protocol = Protocol(args.entries, args.scenarios, seeds, iterations)
+    if args.out.exists() and not args.out.is_dir():
+        p.error(f"--out must be a folder (new or existing); {str(args.out)!r} is a file")
+    _check_env_kwargs(args.env_kwargs, args.scenarios)
+    protocol = Protocol(entries, args.scenarios, seeds, iterations, canonical_env_kwargs(args.env_kwargs))
     cells = protocol.cells()
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -348,11 +430,27 @@ def main(argv: list[str] | None = None) -> dict:
     rows = merge(args.out, cells)
     command = "brhl-bench " + " ".join(shlex.quote(a) for a in argv)
     report = write_report(rows, protocol, args.out, command.strip(), time.perf_counter() - start)
-    print(f"{len(cells)} cells ({counts['skipped']} resumed, {counts['run']} run) in "
-          f"{time.perf_counter() - start:.0f} s; results in {args.out}")
-    print(report["markdown"])
+    report["failed_cells"] = sorted({f"{r['entry']}__{r['scenario']}__{r['seed']}: {r['status']}"
+                                     for r in rows if r["status"].startswith("failed")})
+    print(f"brhl-bench: {len(cells)} cells ({counts['skipped']} resumed, {counts['run']} run) in "
+          f"{time.perf_counter() - start:.0f} s; results in {args.out}", file=sys.stderr)
     return report
 
 
+def main(argv: list[str] | None = None) -> int:
+    """The ``brhl-bench`` console command: the report on stdout, and the exit status of :data:`EXIT_STATUS`."""
+    try:
+        report = run(argv)
+    except ArgumentError as exc:
+        print(f"brhl-bench: error: {exc}", file=sys.stderr)
+        return 2
+    print(report["markdown"])
+    failed = report["failed_cells"]
+    if failed:
+        print(f"brhl-bench: {len(failed)} cell(s) failed:", *failed, sep="\n  ", file=sys.stderr)
+        return 1
+    return 0
+
+
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

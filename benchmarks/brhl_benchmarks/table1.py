@@ -21,13 +21,13 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+
+import brhl_gym  # noqa: F401
 from brhl_baselines.analysis import LiftedILC, identify, nominal_input, paper_condition
 from brhl_baselines.contract import evaluate
 from brhl_baselines.feedback import ComputedTorqueController, PDController
 from brhl_baselines.ilc import gain_matrix
 from brhl_baselines.presets import make_ilc, paper_config, tuned_config
-
-import brhl_gym  # noqa: F401
 from brhl_benchmarks.report import PAPER_TABLE1 as REPORT_TABLE1
 from brhl_benchmarks.report import THRESHOLD_DEG, iterations_to
 from brhl_benchmarks.run import DEFAULT_SEEDS

@@ -35,12 +35,12 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+
+import brhl_gym  # noqa: F401
 from brhl_baselines.analysis import LiftedILC, identify, nominal_input
 from brhl_baselines.contract import evaluate
 from brhl_baselines.ilc import ILCConfig, OpenClosedILC
 from brhl_baselines.presets import TUNED_PATH
-
-import brhl_gym  # noqa: F401
 from brhl_benchmarks.report import iterations_to
 from brhl_benchmarks.scenarios import make_env
 
