@@ -71,6 +71,7 @@ class BRHLSim:
         self.params = params
         self.physics_dt = physics_dt
         self.substeps = substeps
+        self.gui = gui
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         self._solver_iterations = solver_iterations
         self._load(params)
@@ -130,6 +131,42 @@ class BRHLSim:
             except pb.error:
                 pass
             self.client = -1
+
+    # -- copies ---------------------------------------------------------------------------------------
+    def __getstate__(self) -> dict:
+        """What a copy needs: the settings, the plant and every joint's state, but not the client.
+
+        A pickled or deep-copied simulator connects a client of its own (:meth:`__setstate__`), so a copy
+        never moves the original; a closed simulator copies as closed.
+        """
+        if self.gui:
+            raise TypeError("a simulator with PyBullet's GUI (render_mode='human') cannot be copied or pickled: "
+                            "its window belongs to this process; copy a headless one (render_mode=None or "
+                            "'rgb_array')")
+        state = {"params": self.params, "physics_dt": self.physics_dt, "substeps": self.substeps,
+                 "solver_iterations": self._solver_iterations, "joints": None}
+        if self.client >= 0:
+            cid, body = self.client, self.body
+            state["joints"] = [pb.getJointState(body, j, physicsClientId=cid)[:2]
+                               for j in range(pb.getNumJoints(body, physicsClientId=cid))]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        """Connect a new client, load the plant and set every joint as it was.
+
+        Angles and rates of all joints, the four-bar's passive ones included, are the whole state: the
+        solver keeps nothing between steps that changes the next one, so the copy continues
+        bit-identically (tested).
+        """
+        self.physics_dt, self.substeps = state["physics_dt"], state["substeps"]
+        self._solver_iterations, self.gui = state["solver_iterations"], False
+        if state["joints"] is None:
+            self.params, self.client = state["params"], -1
+            return
+        self.client = pb.connect(pb.DIRECT)
+        self._load(state["params"])
+        for j, (angle, rate) in enumerate(state["joints"]):
+            pb.resetJointState(self.body, j, angle, rate, physicsClientId=self.client)
 
     # -- state ----------------------------------------------------------------------------------------
     def reset_state(self, q: np.ndarray, qd: np.ndarray) -> None:

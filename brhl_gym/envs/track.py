@@ -180,6 +180,16 @@ class BRHLTrackEnv(gym.Env):
     | ``damper_model`` | ``"bingham"`` | with ``"mr_damper"``: ``"bingham"`` or ``"bouc_wen"`` |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` (headless) or ``"human"`` (PyBullet GUI) |
 
+    ## Copies
+
+    ``pickle`` and ``copy.deepcopy`` give an independent environment in a PyBullet client of its own that
+    continues the same experiment from where the original is: the iteration counter, every random
+    stream and, mid-trial, the physics (every joint's angle and rate, the four-bar's passive joints
+    included), the damper's state and the trial record so far. Its next steps and resets equal the
+    original's bit for bit, and it keeps working after the original is closed. A closed environment
+    copies as closed; one with ``render_mode="human"`` cannot be copied (``TypeError``: its GUI belongs
+    to this process).
+
     ## Version History
 
     - v0: first release; ``knee_actuator`` and ``damper_model`` added with the ideal torque as default
@@ -410,6 +420,17 @@ class BRHLTrackEnv(gym.Env):
         """Disconnect the PyBullet client."""
         if getattr(self, "sim", None) is not None:
             self.sim.close()
+
+    def __getstate__(self) -> dict:
+        """The whole environment for ``pickle`` and ``copy.deepcopy``.
+
+        The simulator copies itself into a client of its own (:meth:`brhl_gym.sim.BRHLSim.__getstate__`).
+
+        The random generator is created first if no ``reset(seed=...)`` has made it yet, so that the copy
+        and the original draw the same streams.
+        """
+        self.np_random  # noqa: B018  (materializes the lazily seeded generator before it is copied)
+        return self.__dict__.copy()
 
     # -- hooks ------------------------------------------------------------------------------------------
     def _get_obs(self) -> np.ndarray:
