@@ -71,6 +71,13 @@ class BRHLTrackEnv(gym.Env):
     theta*(t); the agent drives the bionic leg, whose reference is the artificial leg's measured
     trajectory half a cycle earlier: theta_b(t + dT) -> theta_a(t) -> theta*(t).
 
+    Within a trial the artificial leg is measured from t = 0 on, so for the first half-period (t < dT)
+    the default ``reference="master"`` takes the planned gait theta*(t - dT) instead; only from t = dT
+    on does the bionic leg follow the artificial leg as measured. ``reference="master_previous"`` takes
+    that first half from the previous trial's measured artificial leg at t - dT + T, as repetitive
+    walking does (the planned gait in an experiment's first trial); ``reference="planned"`` uses
+    theta*(t - dT) throughout (:mod:`brhl_gym.coordination`).
+
     One episode is one trial of iterative learning control: one gait period (``period``, 0.8 s) of
     ``period / control_dt`` steps (160). ``reset(seed=s)`` starts a new experiment at iteration 1;
     every further ``reset()`` is the next iteration, from the same initial state.
@@ -122,8 +129,9 @@ class BRHLTrackEnv(gym.Env):
 
     ## Starting State
 
-    The artificial leg at theta*(0) and the bionic leg at its reference theta*(-dT), both at the
-    reference velocities, plus the initial-state error of an
+    The artificial leg at theta*(0) and the bionic leg at theta*(-dT), both at the planned gait's
+    velocities (in every reference mode: the identical initial condition of ILC), plus the initial-state
+    error of an
     :class:`~brhl_gym.noise.InitialStateError` disturbance, if any.
 
     ## Episode End
@@ -143,9 +151,11 @@ class BRHLTrackEnv(gym.Env):
     ``master_error`` (3, rad: artificial leg against theta*), ``torque`` (6, N m, as applied: artificial
     then bionic), ``knee_angle`` (rad), ``icr`` (2, m, x anterior and z proximal in the thigh frame from
     the knee centre), ``loop_error`` (m), ``d_icr`` (m) and ``damper_force`` (N), the force an MR damper
-    on that lever would need for the applied drive torque T2: T2 r / d_icr, r the drive joint's rate per
-    unit knee flexion rate (:func:`~brhl_gym.knee_actuator.equivalent_damper_force`; positive resists
-    extension of the piston), ``action_clipped`` (count), ``reward_tracking``, ``reward_effort``. The
+    on that lever would need for the applied drive torque T2: T2 r / d_icr, r > 0 the drive joint's rate
+    per unit knee flexion rate (:class:`~brhl_gym.knee_actuator.DriveRatio`,
+    :func:`~brhl_gym.knee_actuator.equivalent_damper_force`). Positive resists extension of the piston,
+    which shortens as the knee flexes: a flexing T2 gives a positive force. ``action_clipped`` (count),
+    ``reward_tracking``, ``reward_effort``. The
     last step adds ``trial``: the whole trial's arrays (with ``reference_velocity``) and ``rms_deg``, the
     bionic knee's RMS error in degrees on the 0.02 s grid (the paper's E_RMS), see
     :class:`~brhl_gym.trial.TrialRecorder`.
@@ -168,7 +178,7 @@ class BRHLTrackEnv(gym.Env):
     | ``control_dt`` | 0.005 | control period (s) |
     | ``physics_dt`` | 0.001 | physics step (s), at most 1 ms, dividing ``control_dt`` |
     | ``delay`` | ``period / 2`` | master-slave delay dT (s), a multiple of ``control_dt`` |
-    | ``reference`` | ``"master"`` | ``"master"``: artificial leg's measured trajectory delayed; ``"planned"``: theta* |
+    | ``reference`` | ``"master"`` | ``"master"``, ``"master_previous"``, ``"planned"``: see Description |
     | ``actuated`` | ``"bionic"`` | ``"bionic"`` (3 actions) or ``"all"`` (6 actions, no master) |
     | ``disturbances`` | ``()`` | :mod:`brhl_gym.noise` disturbances |
     | ``tracking_weight`` | 10.0 | weight of the squared tracking error (1/rad^2) |
@@ -307,14 +317,15 @@ class BRHLTrackEnv(gym.Env):
             root = int(self.np_random.integers(0, 2**63 - 1))
             self._streams = DisturbanceStreams(self.disturbances, root)
             self.iteration = 0
+            self.slave.forget()
         self.iteration += 1
         self._draw_disturbances()
 
         self.slave.begin_trial()
         if self.knee is not None:
             self.knee.reset()
-        q0 = np.concatenate([self._planned[0][0], self.slave.q[0]]) + self._initial_error
-        qd0 = np.concatenate([self._planned[1][0], self.slave.qd[0]])
+        q0 = np.concatenate([self._planned[0][0], self.slave.planned_q[0]]) + self._initial_error
+        qd0 = np.concatenate([self._planned[1][0], self.slave.planned_qd[0]])
         self.sim.reset_state(q0, qd0)
         self._n = 0
         self._state = self.sim.read()
