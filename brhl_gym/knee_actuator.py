@@ -1,15 +1,21 @@
 """The bionic knee driven the way the paper built it: a semi-active MR damper, T2 = F_d D_icr.
 
-The damper acts along its piston axis (fixed in the thigh, :attr:`brhl_gym.robot.params.LegParams.damper_axis`).
-Relative to the thigh the shank turns about the four-bar's instant centre of rotation (ICR), so the
-piston extends at xdot = D_icr phi_dot, D_icr being the ICR's distance from the axis and phi_dot the
-knee flexion rate (flexion extends the piston). A damper force F against extension gives the knee the
-torque T_knee = -F D_icr (the paper's T2 = F_d D_icr in magnitude), and the power it delivers is
-T_knee phi_dot = -F xdot <= 0.
+The damper's piston runs between a thigh-side and a shank-side mount
+(:attr:`brhl_gym.robot.params.LegParams.damper_axis`); its axis is taken as fixed in the thigh. Relative
+to the thigh the shank turns about the four-bar's instant centre of rotation (ICR), clockwise in the
+linkage's frame as the knee flexes. With the mounts behind the ICR, as the default ones are (on a
+vertical line 110 mm behind the knee centre), flexion therefore shortens the piston: the mounts' distance
+(:func:`piston_length`) falls from 450 mm at 0 deg to 368, 270 and 160 mm at 30, 60 and 90 deg. The
+piston moves at xdot = -D_icr phi_dot, x positive in extension of the piston (the convention of
+:mod:`brhl_gym.mr_damper`), D_icr the ICR's distance from the axis and phi_dot the knee flexion rate:
+the piston extends as the knee extends. A damper force F against the piston's extension gives the knee
+the torque T_knee = F D_icr (the paper's T2 = F_d D_icr), positive in flexion, and the power it delivers
+is T_knee phi_dot = -F xdot <= 0.
 
-In the simulation the knee is driven through the four-bar's anterior bar. Its tree joint turns at
-omega = -r phi_dot, r = joint_rates(phi, 1).anterior, so the drive torque equivalent in power is
-T2 = T_knee / (-r) = F D_icr / r, and T2 omega = -F xdot.
+In the simulation the knee is driven through the four-bar's anterior bar, PyBullet's joint
+``b_knee_anterior``. It turns at omega = r phi_dot, r > 0 the drive joint's rate per unit knee flexion
+rate (:class:`DriveRatio`; 1.48 at 16 deg), so the drive torque equivalent in power is
+T2 = T_knee / r = F D_icr / r, positive T2 flexes the knee, and T2 omega = -F xdot.
 
 Each control step, the controller's knee action asks for a drive torque T2*, that is a damper force
 F* = T2* r / D_icr. The actuator realizes it by a clipped-optimal current. At every physics step the
@@ -47,7 +53,10 @@ TABLE_RANGE = (np.radians(-20.0), np.radians(130.0))
 class DriveRatio:
     """r(phi): the four-bar drive joint's rate per unit knee flexion rate, tabulated at 0.1 deg steps.
 
-    Solving the loop every control step is slow (about 80 us); linear interpolation in the table matches
+    The rate of PyBullet's drive joint ``b_knee_anterior``, which turns about the URDF's +y: minus the
+    anterior bar's counter-clockwise rate in the linkage's frame, ``-joint_rates(phi, 1).anterior``,
+    positive over the knee's range (3.74 at extension, 1.48 at 16 deg, 0.35 at 90 deg). Solving the loop
+    every control step is slow (about 80 us); linear interpolation in the table matches
     :func:`brhl_gym.robot.fourbar.joint_rates` to a few parts per million.
 
     Args:
@@ -60,7 +69,7 @@ class DriveRatio:
         n = int((hi - lo) / np.radians(0.1)) + 2
         phis = np.linspace(lo, hi, n)
         self._lo, self._step = float(lo), float(phis[1] - phis[0])
-        self._values = [fourbar.joint_rates(geometry, float(phi), 1.0).anterior for phi in phis]
+        self._values = [-fourbar.joint_rates(geometry, float(phi), 1.0).anterior for phi in phis]
 
     def __call__(self, phi: float) -> float:
         """The ratio at knee flexion ``phi`` (rad), held constant beyond the table's ends."""
@@ -73,9 +82,38 @@ class DriveRatio:
 def equivalent_damper_force(drive_torque: float, ratio: float, lever: float) -> float:
     """F (N, against the piston's extension) of a damper giving the drive torque T2: F = T2 r / D_icr.
 
-    The paper's T2 = F_d D_icr, with T2 read as the torque about the knee; see the module docstring.
+    The paper's T2 = F_d D_icr, with T2 read as the torque about the knee; see the module docstring. A
+    positive T2 flexes the knee, and so resists the extension of the knee and of the piston: F > 0.
+
+    Args:
+        drive_torque: T2 (N m) on the drive joint, positive in flexion.
+        ratio: r, the drive joint's rate per unit flexion rate (:class:`DriveRatio`), positive.
+        lever: D_icr (m); NaN unless positive.
     """
     return drive_torque * ratio / lever if lever > 0 else math.nan
+
+
+def piston_length(geometry: FourBarGeometry, mounts: tuple[tuple[float, float], tuple[float, float]],
+                  phi: float) -> float:
+    """The distance (m) between the damper's thigh-side and shank-side mounts at knee flexion ``phi`` (rad).
+
+    The shank-side mount moves with the shank by the four-bar's closed-form kinematics
+    (:func:`brhl_gym.robot.fourbar.shank_pose`); the thigh-side one is fixed. Its derivative in phi is
+    minus the ICR's distance from the line through the two mounts while the ICR lies in front of that
+    line and the thigh-side mount is the upper one, as with the default mounts: flexion shortens it.
+
+    Args:
+        geometry: the four-bar.
+        mounts: (thigh-side, shank-side) mount points at extension in the linkage's thigh frame (m), as
+            :attr:`brhl_gym.robot.params.LegParams.damper_axis`.
+        phi: knee flexion (rad).
+    """
+    (x1, z1), shank_mount = mounts
+    p, theta = fourbar.shank_pose(geometry, phi)
+    c, s = math.cos(theta), math.sin(theta)
+    x2 = float(p[0]) + c * shank_mount[0] - s * shank_mount[1]
+    z2 = float(p[1]) + s * shank_mount[0] + c * shank_mount[1]
+    return math.hypot(x2 - x1, z2 - z1)
 
 
 class DamperKnee:
@@ -123,7 +161,7 @@ class DamperKnee:
         The simulator applies it as a brake (:meth:`brhl_gym.sim.BRHLSim.step`) and reports what it
         applied through :meth:`applied`.
         """
-        xdot = self._lever * rate / -self._ratio
+        xdot = -self._lever * rate / self._ratio  # the piston shortens as the knee flexes
         self.x += xdot * self.physics_dt
         current = bingham_current_for(self._inverse, self._desired, xdot)
         force = self.damper.step(self.physics_dt, self.x, xdot, current)

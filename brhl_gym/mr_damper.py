@@ -3,7 +3,12 @@
 Sign convention: ``x`` (m) is the piston displacement from mid-stroke, positive in extension, ``xdot``
 (m/s) its velocity, and the force ``F`` (N) is the force the damper exerts *against* extension. The power
 the damper absorbs is then ``F * xdot``; a damper that can only dissipate has ``F * xdot >= 0``. This is
-Spencer's convention, in which a viscous damper is ``F = c xdot``.
+Spencer's convention, in which a viscous damper is ``F = c xdot``. Moved from mid-stroke at a steady
++-v, each model's force opposes the velocity and is odd in v but for two offsets, which push the piston
+one way whatever its motion: Bingham's f0 (0 by default) and Bouc-Wen's accumulator term k1 (x - x0),
+negative for x < x0 (-71.5 N at mid-stroke with the defaults): the accumulator pushes the piston out. In
+the knee (:mod:`brhl_gym.knee_actuator`) the piston extends as the knee extends, so the accumulator
+pushes the knee towards extension.
 
 The command is a coil current ``i_cmd`` (A), clipped to [0, i_max]. The field follows it with a first-order
 lag, dI/dt = -eta (I - i_cmd), eta = 190 1/s (Spencer et al. 1997: a field lag of about 5 ms), integrated

@@ -369,7 +369,8 @@ def test_info_consistency(make_env, params: BRHLParams) -> None:
         d = abs((x2 - x1) * (iz - z1) - (z2 - z1) * (ix - x1)) / math.hypot(x2 - x1, z2 - z1)
         assert info["d_icr"] == pytest.approx(d, rel=1e-12)
         # the force a damper on that lever needs for the drive torque: T2 r / D_icr, r from the linkage itself
-        r = fourbar.joint_rates(params.bionic.fourbar, info["knee_angle"], 1.0).anterior
+        # (PyBullet's drive joint turns about +y, against the anterior bar's counter-clockwise rate)
+        r = -fourbar.joint_rates(params.bionic.fourbar, info["knee_angle"], 1.0).anterior
         assert info["damper_force"] == pytest.approx(info["torque"][4] * r / d, rel=1e-5)
         assert info["torque"].shape == (6,)
 

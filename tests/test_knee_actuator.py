@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from brhl_gym.errors import ArgumentError
-from brhl_gym.knee_actuator import DamperKnee
+from brhl_gym.knee_actuator import DamperKnee, DriveRatio, piston_length
 from brhl_gym.mr_damper import BinghamParams
 from brhl_gym.robot import fourbar
 from brhl_gym.robot.params import BRHLParams
@@ -26,7 +26,7 @@ def test_desired_force_is_the_drive_torque_through_ratio_and_lever() -> None:
     knee = _knee()
     phi, lever, t2 = 0.4, 0.08, 15.0
     knee.begin_step(phi, lever, t2)
-    r = fourbar.joint_rates(GEOMETRY, phi, 1.0).anterior
+    r = -fourbar.joint_rates(GEOMETRY, phi, 1.0).anterior
     assert knee.desired_force == pytest.approx(t2 * r / lever, rel=1e-5)  # r from a 0.1 deg table
 
 
@@ -35,12 +35,12 @@ def test_a_dissipative_request_is_met_once_the_coil_has_settled(t2: float) -> No
     """At a constant joint rate that the request opposes, the Bingham inverse gives the requested T2."""
     knee = _knee()
     phi, lever = 0.4, 0.08
-    r = fourbar.joint_rates(GEOMETRY, phi, 1.0).anterior
+    r = -fourbar.joint_rates(GEOMETRY, phi, 1.0).anterior
     rate = -math.copysign(2.0, t2)  # the drive joint turns against the requested torque
     knee.begin_step(phi, lever, t2)
     for _ in range(60):  # 60 ms, eleven time constants of the coil
         out = knee.substep(rate)
-    xdot = lever * rate / -r
+    xdot = -lever * rate / r
     p = BinghamParams()
     assert knee.desired_force * xdot > 0  # dissipative, so the driver may serve it
     current = ((knee.desired_force - p.c0 * xdot) * math.copysign(1.0, xdot) - p.f_c0) / p.f_c1
@@ -53,12 +53,12 @@ def test_a_request_that_needs_power_gets_no_current() -> None:
     """The same torque with the joint turning along it: current 0, only the damper's residual resistance."""
     knee = _knee()
     phi, lever, t2, rate = 0.4, 0.08, 20.0, 2.0
-    r = fourbar.joint_rates(GEOMETRY, phi, 1.0).anterior
+    r = -fourbar.joint_rates(GEOMETRY, phi, 1.0).anterior
     knee.begin_step(phi, lever, t2)
     for _ in range(30):
         out = knee.substep(rate)
     assert knee.damper.current == 0.0
-    xdot = lever * rate / -r
+    xdot = -lever * rate / r
     p = BinghamParams()
     residual = (p.f_c0 * math.copysign(1.0, xdot) + p.c0 * xdot) * lever / r  # zero-current Bingham force as T2
     assert out == pytest.approx(residual, rel=1e-5) and out * rate < 0  # it still resists the motion
@@ -121,7 +121,7 @@ def test_damper_torque_and_force_are_related_by_the_lever(make_env) -> None:
     for _ in range(40):
         state = u._state
         _, _, _, _, info = env.step(np.array([0.0, -0.8, 0.0], np.float32))
-        r = fourbar.joint_rates(GEOMETRY, state.q[4], 1.0).anterior
+        r = -fourbar.joint_rates(GEOMETRY, state.q[4], 1.0).anterior
         lever = u._damper_lever(state.icr)  # the lever of the step's start
         assert info["damper_force"] == pytest.approx(info["torque"][4] * r / lever, rel=1e-5)
 
@@ -181,7 +181,7 @@ def test_drive_ratio_table_matches_the_linkage() -> None:
     ratio = DriveRatio(GEOMETRY)
     for deg in (-5.0, -2.6, 0.0, 7.3, 30.0, 64.9, 100.0):
         phi = math.radians(deg)
-        assert ratio(phi) == pytest.approx(fourbar.joint_rates(GEOMETRY, phi, 1.0).anterior, rel=1e-5)
+        assert ratio(phi) == pytest.approx(-fourbar.joint_rates(GEOMETRY, phi, 1.0).anterior, rel=1e-5)
 
 
 def test_a_lever_of_zero_transmits_nothing() -> None:
@@ -189,3 +189,81 @@ def test_a_lever_of_zero_transmits_nothing() -> None:
     for lever in (0.0, math.nan):
         knee.begin_step(0.3, lever, 50.0)
         assert knee.desired_force == 0.0 and knee.substep(2.0) == 0.0
+
+
+# -- the signs, from the geometry ---------------------------------------------------------------------
+MOUNTS = BRHLParams().bionic.damper_axis
+
+
+@pytest.mark.parametrize(("deg", "length_mm"), [(0.0, 450.0), (30.0, 368.0), (60.0, 269.9), (90.0, 159.9)])
+def test_piston_length_is_the_mounts_distance(deg: float, length_mm: float) -> None:
+    """At extension both mounts lie on the vertical x = -110 mm, 450 mm apart; flexion brings them closer."""
+    assert piston_length(GEOMETRY, MOUNTS, math.radians(deg)) * 1e3 == pytest.approx(length_mm, abs=0.05)
+
+
+def _sweep(make_env, start_deg: float, end_deg: float) -> tuple[list[float], list[float], list[float]]:
+    """Drive the knee from ``start_deg`` to ``end_deg`` at 1 rad/s through a DamperKnee (no request), the
+    lever from the env's piston axis: the knee angles (rad), the knee's x and the mounts' distance (m)."""
+    u = make_env(knee_actuator="mr_damper").unwrapped
+    knee, sign = _knee(), math.copysign(1.0, end_deg - start_deg)
+    phi, phis, xs = math.radians(start_deg), [], []
+    for _ in range(round(abs(math.radians(end_deg - start_deg)) / DT)):
+        if len(phis) % 5 == 0:  # a control step of five physics steps
+            knee.begin_step(phi, u._damper_lever(list(fourbar.icr(GEOMETRY, phi))), 0.0)
+        knee.substep(knee.ratio(phi) * sign)  # the drive joint's rate at a flexion rate of +-1 rad/s
+        phi += sign * DT
+        phis.append(phi)
+        xs.append(knee.x)
+    return phis, xs, [piston_length(GEOMETRY, MOUNTS, p) for p in phis]
+
+
+@pytest.mark.parametrize(("start_deg", "end_deg"), [(-5.0, 100.0), (100.0, -5.0)])
+def test_the_piston_displacement_follows_the_mounts_distance(make_env, start_deg: float, end_deg: float) -> None:
+    """Over the knee's range, in flexion and in extension, x moves the way the mounts' distance does: it
+    falls in flexion. Near extension, where the axis fixed in the thigh is the line through the mounts, at
+    the same rate; further on the fixed axis's lever is shorter than the moving line's (x travels 160 mm
+    from 0 to 90 deg, the mounts 290 mm)."""
+    phis, xs, lengths = _sweep(make_env, start_deg, end_deg)
+    dx, dl = np.diff(xs), np.diff(lengths)
+    assert np.all(np.sign(dx) == np.sign(dl)), np.degrees(np.array(phis[1:]))[np.sign(dx) != np.sign(dl)]
+    assert np.all(np.sign(dl) == (-1.0 if end_deg > start_deg else 1.0))
+    i = int(np.argmin(np.abs(np.array(phis[1:]))))  # at extension
+    assert dx[i] == pytest.approx(dl[i], rel=0.05)  # the lever is held over each 5 ms (0.3 deg) step
+
+
+def test_the_drive_ratio_is_pybullets_drive_rate_per_flexion_rate(make_env) -> None:
+    """r, read back from PyBullet while the knee flexes from 16 to 81 deg: the drive joint's rate over the
+    knee's flexion rate, positive (within 3 %: the loop is closed by a soft constraint)."""
+    import pybullet as pb
+
+    env = make_env()
+    env.reset(seed=0)
+    u = env.unwrapped
+    sim, ratio = u.sim, DriveRatio(GEOMETRY)
+    for _ in range(20):
+        env.step(np.array([0.0, 0.2, 0.0], np.float32))
+        state = u._state
+        drive = pb.getJointState(sim.body, sim.joint["b_knee_anterior"], physicsClientId=sim.client)[1]
+        assert state.qd[4] > 1.0 and ratio(state.q[4]) > 0
+        assert drive / state.qd[4] == pytest.approx(ratio(state.q[4]), rel=0.03)
+
+
+@pytest.mark.parametrize("model", ["bingham", "bouc_wen"])
+@pytest.mark.parametrize("phi_dot", [1.0, -1.0])
+def test_each_model_resists_the_piston_both_ways(model: str, phi_dot: float) -> None:
+    """Flexion compresses the piston and extension extends it; the damper's force opposes the piston's
+    velocity and its drive torque the drive joint's rate. Beyond that, Bouc-Wen's accumulator term
+    k1 (x - x0) is negative (x < x0): it pushes the piston out, that is, the knee towards extension."""
+    knee, phi, lever = _knee(model), 0.4, 0.08
+    rate = knee.ratio(phi) * phi_dot
+    knee.begin_step(phi, lever, -20.0 * phi_dot)  # a request against the motion
+    for _ in range(60):
+        out = knee.substep(rate)
+    xdot = -lever * phi_dot
+    assert math.copysign(1.0, knee.x) == math.copysign(1.0, xdot) == -phi_dot
+    damper = knee.damper
+    assert damper.current > 0.1 and damper.force * xdot > 0 and out * rate < 0
+    if model == "bouc_wen":
+        p = damper.params
+        accumulator = p.k1 * (knee.x - p.x0)
+        assert accumulator < 0 and (damper.model_force - accumulator) * xdot > 0

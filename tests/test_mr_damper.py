@@ -137,6 +137,18 @@ def test_sized_force_at_full_current_and_a_tenth_of_a_metre_per_second() -> None
     assert bingham == pytest.approx(20.0 + 750.0 * current + 30.0, rel=1e-12)
 
 
+@pytest.mark.parametrize("model", ["bingham", "bouc_wen"])
+@pytest.mark.parametrize("current", [0.0, 1.0, 2.0])
+def test_the_force_opposes_the_piston_velocity_both_ways(model: str, current: float) -> None:
+    """50 ms from mid-stroke at +-5 cm/s: the force opposes the velocity each way. The two forces differ
+    only by the offsets: twice Bouc-Wen's accumulator term k1 (x - x0) (the piston ends at +-2.5 mm, so the
+    term's two values average -k1 x0), -143 N, a push towards extension; 0 for Bingham (f0 = 0)."""
+    forces = [_run_constant_velocity(MRDamper(model), 0.0, v, current, steps=50) for v in (0.05, -0.05)]
+    assert forces[0] > 0 > forces[1]
+    offset = -2.0 * BOUC_WEN.k1 * BOUC_WEN.x0 if model == "bouc_wen" else 0.0
+    assert forces[0] + forces[1] == pytest.approx(offset, abs=1e-9)
+
+
 def test_bouc_wen_is_hysteretic_and_passivity_zeroes_the_lagging_force() -> None:
     damper = MRDamper("bouc_wen")
     _run_constant_velocity(damper, -0.005, 0.1, 2.0, steps=30)  # ends at x = -2 mm

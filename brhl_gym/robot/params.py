@@ -90,8 +90,10 @@ class LegParams:
             through them; D_icr, the ICR's distance from that line, is the damper's lever about the knee
             (the paper's T2 = F_d D_icr, see :mod:`brhl_gym.knee_actuator`). The axis is taken as fixed in
             the thigh frame; the default, a vertical line 110 mm behind the knee centre, keeps D_icr
-            between 31 mm (ICR at -5 deg) and 135 mm (at 9 deg) over the knee's range. Used only by the
-            four-bar leg.
+            between 31 mm (ICR at -5 deg) and 135 mm (at 9 deg) over the knee's range. Flexion brings the
+            default mounts closer, 450 mm apart at 0 deg and 160 mm at 90 deg
+            (:func:`brhl_gym.knee_actuator.piston_length`): the piston shortens as the knee flexes. Used
+            only by the four-bar leg.
     """
 
     name: str
