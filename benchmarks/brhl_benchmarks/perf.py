@@ -23,8 +23,8 @@ import gymnasium as gym
 import numpy as np
 
 import brhl_gym
-from benchmarks import step_cost
 from brhl_baselines.presets import make_ilc
+from brhl_benchmarks import step_cost
 from brhl_benchmarks.report import cpu_name, save_json
 from brhl_benchmarks.run import Protocol, run_cells
 
