@@ -43,3 +43,16 @@ def test_the_console_scripts_point_at_installed_modules(wheel) -> None:
     text = wheel.read(entry_points).decode()
     assert "brhl-bench = brhl_benchmarks.run:main" in text
     assert "brhl-demo = brhl_gym.demo:main" in text
+
+
+@pytest.mark.parametrize("package", ["brhl_gym", "brhl_baselines", "brhl_benchmarks"])
+def test_every_module_imports(package) -> None:
+    """Every module of the installed packages imports (a stale import name fails here, not in a user's run)."""
+    import importlib
+    import pkgutil
+
+    root = importlib.import_module(package)
+    names = [m.name for m in pkgutil.walk_packages(root.__path__, f"{package}.") if not m.name.endswith("__main__")]
+    assert names
+    for name in names:
+        importlib.import_module(name)
