@@ -1,6 +1,6 @@
 """brhl-gym: a Gymnasium benchmark for the biped robot with heterogeneous legs (BRHL) in PyBullet.
 
-Importing the package registers ``BRHL/Track-v0``::
+Importing the package registers ``BRHL/Track-v0`` (the fixed rig) and ``BRHL/Walk-v0`` (on the ground)::
 
     import gymnasium as gym
     import brhl_gym  # noqa: F401
@@ -26,6 +26,12 @@ if "BRHL/Track-v0" not in registry:
     register(
         id="BRHL/Track-v0",
         entry_point="brhl_gym.envs.track:BRHLTrackEnv",
+        max_episode_steps=STEPS_PER_TRIAL,
+    )
+if "BRHL/Walk-v0" not in registry:
+    register(
+        id="BRHL/Walk-v0",
+        entry_point="brhl_gym.envs.walk:BRHLWalkEnv",
         max_episode_steps=STEPS_PER_TRIAL,
     )
 

@@ -75,3 +75,116 @@ class MasterController:
         t0, t1, t2 = inverse_dynamics_list(self.chain, q, qd, v)
         l0, l1, l2 = self.limits
         return [min(max(t0, -l0), l0), min(max(t1, -l1), l1), min(max(t2, -l2), l2)]
+
+
+@dataclass(frozen=True)
+class MasterLearning:
+    """The walking master: PD feedback around a feed-forward torque that it learns from stride to stride.
+
+    On the ground the fixed-base model of :class:`MasterController` misses the stance load, which the
+    leg cannot know in advance. The walking master starts from that model's torque along theta* and
+    corrects it after every stride by a P-type ILC with a lead and a zero-phase Q-filter, both periodic
+    over the stride (the paper's repetitive walking):
+
+        ff_{k+1}[n] = Q(ff_k[n] + L (Kp e_k[n + m] + Kd de_k[n + m])),   e = theta* - theta measured.
+
+    Attributes:
+        kp: PD position gains, hip, knee, ankle (N m/rad).
+        kd: PD velocity gains (N m s/rad).
+        learning_gain: L (1); 0 keeps the model's feed-forward.
+        lead: m, control steps.
+        q_filter_hz: the Q-filter's cut-off (Hz, Butterworth of order 2 run forwards and backwards).
+    """
+
+    kp: tuple[float, float, float] = (600.0, 400.0, 200.0)
+    kd: tuple[float, float, float] = (30.0, 20.0, 8.0)
+    learning_gain: float = 0.2
+    lead: int = 3
+    q_filter_hz: float = 5.0
+
+    def __post_init__(self) -> None:
+        """Validate the gains."""
+        for name in ("kp", "kd"):
+            value = getattr(self, name)
+            expect(len(value) == 3 and all(math.isfinite(v) and v >= 0 for v in value), name, value,
+                   "three gains >= 0 (hip, knee, ankle)")
+        expect(math.isfinite(self.learning_gain) and self.learning_gain >= 0, "learning_gain", self.learning_gain,
+               "a gain >= 0")
+        expect(isinstance(self.lead, int) and self.lead >= 0, "lead", self.lead, "a number of steps >= 0")
+        expect(math.isfinite(self.q_filter_hz) and self.q_filter_hz > 0, "q_filter_hz", self.q_filter_hz,
+               "a positive frequency in Hz")
+
+
+class LearningMaster:
+    """The artificial leg's controller on the walking rig (:class:`MasterLearning`).
+
+    Args:
+        leg: the nominal artificial leg.
+        planned: the planned gait's angles, velocities, accelerations at the trial's steps, (n + 1, 3) each.
+        control_dt: the control period (s).
+        settings: gains and learning.
+    """
+
+    def __init__(self, leg: LegParams, planned, control_dt: float, settings: MasterLearning | None = None) -> None:
+        import numpy as np
+        from scipy.signal import butter
+
+        self.settings = s = settings or MasterLearning()
+        self.limits = tuple(float(t) for t in leg.torque_limits)
+        self.control_dt = control_dt
+        chain = PlanarChain.from_leg(leg)
+        q, qd, qdd = (np.asarray(x, dtype=float) for x in planned)
+        self.model_feedforward = np.array([inverse_dynamics_list(chain, q[n], qd[n], qdd[n])
+                                           for n in range(len(q) - 1)])
+        """The fixed-base model's torque along theta* (steps, 3) N m: where learning starts."""
+        self.feedforward = self.model_feedforward.copy()
+        self._ff = self.feedforward.tolist()
+        nyquist = 0.5 / control_dt
+        self._filter = butter(2, min(s.q_filter_hz / nyquist, 0.99))
+        self._kp, self._kd = list(s.kp), list(s.kd)
+        self.n = 0
+
+    def forget(self) -> None:
+        """A new experiment: back to the model's feed-forward."""
+        self.feedforward = self.model_feedforward.copy()
+        self._ff = self.feedforward.tolist()
+
+    def begin_trial(self) -> None:
+        """Start a stride."""
+        self.n = 0
+
+    def torque(self, q, qd, q_ref, qd_ref, qdd_ref) -> list[float]:
+        """Joint torques (3,) N m at the current step of the stride (the signature of :class:`MasterController`)."""
+        ff = self._ff[min(self.n, len(self._ff) - 1)]
+        self.n += 1
+        kp, kd = self._kp, self._kd
+        out = []
+        for j in range(3):
+            t = ff[j] + kp[j] * (q_ref[j] - q[j]) + kd[j] * (qd_ref[j] - qd[j])
+            lim = self.limits[j]
+            out.append(min(max(t, -lim), lim))
+        return out
+
+    def end_trial(self, planned_q, planned_qd, q_measured, qd) -> None:
+        """Learn from a stride: the planned and measured angles and rates after each step, (steps, 3) each."""
+        import numpy as np
+        from scipy.signal import filtfilt
+
+        s = self.settings
+        if s.learning_gain == 0.0:
+            return
+        steps = len(q_measured)
+        e = np.asarray(planned_q, dtype=float) - np.asarray(q_measured, dtype=float)
+        de = np.asarray(planned_qd, dtype=float) - np.asarray(qd, dtype=float)
+        # row r is the error after step r + 1; the torque of step n shows in it m steps later
+        correction = np.zeros_like(self.feedforward)
+        signal = np.asarray(s.kp) * e + np.asarray(s.kd) * de
+        n = len(correction)
+        rows = np.arange(n) + s.lead - 1
+        ok = rows < steps
+        correction[ok] = signal[np.clip(rows[ok], 0, steps - 1)]
+        updated = self.feedforward + s.learning_gain * correction
+        b, a = self._filter
+        padded = np.concatenate([updated, updated, updated])  # the stride repeats: filter it as periodic
+        self.feedforward = filtfilt(b, a, padded, axis=0)[n:2 * n]
+        self._ff = self.feedforward.tolist()

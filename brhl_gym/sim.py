@@ -22,6 +22,7 @@ import numpy as np
 import pybullet as pb
 
 from brhl_gym.errors import expect
+from brhl_gym.rig import BoomRig, Ground
 from brhl_gym.robot import fourbar
 from brhl_gym.robot.params import BRHLParams
 from brhl_gym.robot.urdf import PREFIX, build_urdf
@@ -65,13 +66,15 @@ class BRHLSim:
     """
 
     def __init__(self, params: BRHLParams, physics_dt: float = 0.001, substeps: int = 5,
-                 solver_iterations: int = 200, gui: bool = False) -> None:
+                 solver_iterations: int = 200, gui: bool = False, rig: BoomRig | None = None) -> None:
         expect(physics_dt > 0 and math.isfinite(physics_dt), "physics_dt", physics_dt, "a positive time step in s")
         expect(isinstance(substeps, int) and substeps >= 1, "substeps", substeps, "a positive integer")
         self.params = params
         self.physics_dt = physics_dt
         self.substeps = substeps
         self.gui = gui
+        self.rig = rig
+        """The walking rig (:class:`~brhl_gym.rig.BoomRig`), or None for the fixed crotch."""
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         self._solver_iterations = solver_iterations
         self._load(params)
@@ -86,9 +89,11 @@ class BRHLSim:
                                      physicsClientId=cid)
         fd, path = tempfile.mkstemp(suffix=".urdf", prefix="brhl_")
         try:
+            rig = self.rig
             with os.fdopen(fd, "w") as f:
-                f.write(build_urdf(params))
-            self.body = pb.loadURDF(path, basePosition=(0.0, 0.0, params.hip_height), useFixedBase=True,
+                f.write(build_urdf(params, None if rig is None else rig.links))
+            base = (0.0, 0.0, params.hip_height if rig is None else 0.0)  # on the boom, the crotch's z is a joint
+            self.body = pb.loadURDF(path, basePosition=base, useFixedBase=True,
                                     flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
         finally:
             os.remove(path)
@@ -101,6 +106,12 @@ class BRHLSim:
         pb.setJointMotorControlArray(self.body, list(range(n)), pb.VELOCITY_CONTROL, forces=[0.0] * n,
                                      physicsClientId=cid)
         self.actuated = [self.joint[name] for name in ACTUATED]
+        self.ground = (None if self.rig is None else
+                       Ground(cid, self.body, self.joint, self.link, self.rig, (params.artificial, params.bionic)))
+        """The ground and the feet's contacts on the walking rig (:class:`~brhl_gym.rig.Ground`), or None."""
+        # on the boom, the support force rides with the joint torques as one more TORQUE_CONTROL command
+        self._torque_joints = self.actuated + ([] if self.ground is None else [self.joint["boom_z"]])
+        self._support = [] if self.ground is None else [self.ground.support_force]
         self._read_joints = [self.joint[name] for name in ("a_hip", "a_knee", "a_ankle", "b_hip", "b_ankle")]
         leg = params.bionic
         g = leg.fourbar
@@ -143,7 +154,7 @@ class BRHLSim:
             raise TypeError("a simulator with PyBullet's GUI (render_mode='human') cannot be copied or pickled: "
                             "its window belongs to this process; copy a headless one (render_mode=None or "
                             "'rgb_array')")
-        state = {"params": self.params, "physics_dt": self.physics_dt, "substeps": self.substeps,
+        state = {"params": self.params, "rig": self.rig, "physics_dt": self.physics_dt, "substeps": self.substeps,
                  "solver_iterations": self._solver_iterations, "joints": None}
         if self.client >= 0:
             cid, body = self.client, self.body
@@ -159,7 +170,7 @@ class BRHLSim:
         bit-identically (tested).
         """
         self.physics_dt, self.substeps = state["physics_dt"], state["substeps"]
-        self._solver_iterations, self.gui = state["solver_iterations"], False
+        self._solver_iterations, self.gui, self.rig = state["solver_iterations"], False, state["rig"]
         if state["joints"] is None:
             self.params, self.client = state["params"], -1
             return
@@ -169,12 +180,15 @@ class BRHLSim:
             pb.resetJointState(self.body, j, angle, rate, physicsClientId=self.client)
 
     # -- state ----------------------------------------------------------------------------------------
-    def reset_state(self, q: np.ndarray, qd: np.ndarray) -> None:
+    def reset_state(self, q: np.ndarray, qd: np.ndarray, crotch: Sequence[float] | None = None) -> None:
         """Place both legs at angles ``q`` (6,) rad and velocities ``qd`` (6,) rad/s, in leg coordinates.
 
         The four-bar's three tree joints are set from the knee flexion by the linkage's kinematics, so
-        the loop starts closed.
+        the loop starts closed. On the walking rig, ``crotch`` is the crotch's (x, z, vx, vz) in m and m/s.
         """
+        if self.ground is not None:
+            expect(crotch is not None and len(crotch) == 4, "crotch", crotch, "(x, z, vx, vz) on the walking rig")
+            self.ground.place_crotch(*map(float, crotch))
         cid, body = self.client, self.body
         g = self.params.bionic.fourbar
         angles = fourbar.joint_angles(g, float(q[4]))
@@ -197,12 +211,16 @@ class BRHLSim:
         drive joint's rate, such as :class:`brhl_gym.knee_actuator.DamperKnee`; ``torques[4]`` then acts
         beside it (a disturbance).
         """
-        cid, body, joints = self.client, self.body, self.actuated
+        cid, body, joints, ground = self.client, self.body, self._torque_joints, self.ground
         forces = torques if isinstance(torques, list) else np.asarray(torques, dtype=float).tolist()
+        if ground is not None:
+            forces = forces + self._support
         if knee is None:
             for _ in range(self.substeps):
                 pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
                 pb.stepSimulation(physicsClientId=cid)
+                if ground is not None:
+                    ground.substep()
             return
         drive = joints[4]
         rate = pb.getJointState(body, drive, physicsClientId=cid)[1]
@@ -214,6 +232,8 @@ class BRHLSim:
                                      physicsClientId=cid)
             pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
             pb.stepSimulation(physicsClientId=cid)
+            if ground is not None:
+                ground.substep()
             _, rate, _, reported = pb.getJointState(body, drive, physicsClientId=cid)
             bound = abs(brake)  # PyBullet reports the motor's last torque even when its bound is now 0
             knee.applied(min(max(reported, -bound), bound), rate)

@@ -269,12 +269,12 @@ class BRHLTrackEnv(gym.Env):
         self.render_mode = render_mode
         self.disturbances = tuple(d for d in disturbances if d.active)
         self.gait = GaitReference.from_name_or_path(gait, period)
-        self.master = MasterController(self.params.artificial, master_gains)
         self.slave = SlaveReference(self.gait, control_dt, self.n_steps, delay_steps, reference,
                                     max(PREVIEW_STEPS))
         t = np.arange(self.n_steps + 1) * control_dt
         self._planned = self.gait.sample(t)  # angles, velocities, accelerations (n_steps + 1, 3) each
         self._planned_lists = [tuple(x[n].tolist() for x in self._planned) for n in range(self.n_steps + 1)]
+        self.master = self._make_master(master_gains)
         self._phase_lists = np.stack([np.sin(2 * np.pi * t / period), np.cos(2 * np.pi * t / period)], 1).tolist()
         self._limits = list(self.params.bionic.torque_limits) + (
             list(self.params.artificial.torque_limits) if actuated == "all" else [])
@@ -285,10 +285,11 @@ class BRHLTrackEnv(gym.Env):
         n_act = 3 if actuated == "bionic" else 6
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         self._action_shape = (n_act,)
-        self.observation_space = gym.spaces.Box(-OBS_BOUNDS, OBS_BOUNDS, dtype=np.float32)
+        bounds = np.concatenate([OBS_BOUNDS, self._rig_obs_bounds()]).astype(np.float32)
+        self.observation_space = gym.spaces.Box(-bounds, bounds, dtype=np.float32)
 
         self.sim = BRHLSim(self.params, physics_dt=physics_dt, substeps=substeps,
-                           solver_iterations=solver_iterations, gui=render_mode == "human")
+                           solver_iterations=solver_iterations, gui=render_mode == "human", rig=self._rig())
         self.knee_actuator = knee_actuator
         self.knee = (DamperKnee(self.params.bionic.fourbar, damper_model, physics_dt)
                      if knee_actuator == "mr_damper" else None)
@@ -318,15 +319,14 @@ class BRHLTrackEnv(gym.Env):
             self._streams = DisturbanceStreams(self.disturbances, root)
             self.iteration = 0
             self.slave.forget()
+            self._new_experiment()
         self.iteration += 1
         self._draw_disturbances()
 
         self.slave.begin_trial()
         if self.knee is not None:
             self.knee.reset()
-        q0 = np.concatenate([self._planned[0][0], self.slave.planned_q[0]]) + self._initial_error
-        qd0 = np.concatenate([self._planned[1][0], self.slave.planned_qd[0]])
-        self.sim.reset_state(q0, qd0)
+        self._start_trial()
         self._n = 0
         self._state = self.sim.read()
         self._measure(0)
@@ -398,7 +398,7 @@ class BRHLTrackEnv(gym.Env):
         self._recorder.record(q, self._q_meas, state.qd, ref, planned, torque, clipped, icr, loop_error,
                               damper_force, n_clipped)
         obs = self._get_obs()
-        reason = self._blow_up(state)
+        reason = self._blow_up(state) or self._rig_step(info)
         terminated = reason is not None
         truncated = n == self.n_steps and not terminated
         if terminated:
@@ -407,7 +407,45 @@ class BRHLTrackEnv(gym.Env):
         if terminated or truncated:
             info["trial"] = trial = self._recorder.finish(reason)
             trial["reference_velocity"] = np.array(self.slave.qd[1:n + 1])
+            self._rig_trial(trial)
         return obs, reward_tracking + reward_effort, terminated, truncated, info
+
+    # -- what the rig changes (the fixed crotch here; BRHL/Walk-v0 overrides them) ---------------------------
+    def _rig(self):
+        """The walking rig's settings (:class:`~brhl_gym.rig.BoomRig`), or None: the crotch is fixed."""
+        return None
+
+    def _make_master(self, gains: MasterGains | None):
+        """The artificial leg's controller: computed torque from the nominal fixed-base model."""
+        return MasterController(self.params.artificial, gains)
+
+    def _new_experiment(self) -> None:
+        """Forget what the rig learned in the last experiment."""
+
+    def _camera_x(self) -> float:
+        """Where along x the camera looks (m)."""
+        return 0.0
+
+    def _start_trial(self) -> None:
+        """Put the robot in the trial's initial state: the planned gait's start, plus the initial error."""
+        q0 = np.concatenate([self._planned[0][0], self.slave.planned_q[0]]) + self._initial_error
+        qd0 = np.concatenate([self._planned[1][0], self.slave.planned_qd[0]])
+        self.sim.reset_state(q0, qd0)
+
+    def _rig_obs_bounds(self) -> np.ndarray:
+        """Bounds of the rig's observations, appended to the robot's."""
+        return np.zeros(0, dtype=np.float32)
+
+    def _rig_obs(self) -> list[float]:
+        """The rig's observations after the current step."""
+        return []
+
+    def _rig_step(self, info: dict) -> str | None:
+        """Add the rig's entries to a step's ``info``; a termination reason of the rig's, or None."""
+        return None
+
+    def _rig_trial(self, trial: dict) -> None:
+        """Add the rig's summary to the finished trial's record."""
 
     def _measure(self, n: int) -> None:
         """The measured angles after step ``n`` (sensor noise added, a list) and the master's record of them."""
@@ -420,7 +458,8 @@ class BRHLTrackEnv(gym.Env):
         if self.render_mode != "rgb_array":
             return None
         cid = self.sim.client
-        view = pb.computeViewMatrix(cameraEyePosition=(0.9, 1.6, 0.8), cameraTargetPosition=(0.0, 0.0, 0.55),
+        x = self._camera_x()
+        view = pb.computeViewMatrix(cameraEyePosition=(x + 0.9, 1.6, 0.8), cameraTargetPosition=(x, 0.0, 0.55),
                                     cameraUpVector=(0, 0, 1), physicsClientId=cid)
         proj = pb.computeProjectionMatrixFOV(fov=45, aspect=4 / 3, nearVal=0.05, farVal=5.0, physicsClientId=cid)
         _, _, rgba, _, _ = pb.getCameraImage(320, 240, viewMatrix=view, projectionMatrix=proj,
@@ -455,6 +494,8 @@ class BRHLTrackEnv(gym.Env):
         if max(values) > _OBS_PI or min(values) < -_OBS_PI:
             values = [b if x > b else -b if x < -b else x for x, b in zip(values, _OBS_BOUND_LIST, strict=True)]
         values += self._phase_lists[n]
+        if self.sim.ground is not None:
+            values += self._rig_obs()
         return np.array(values, dtype=np.float32)
 
     def _check_action(self, action) -> list[float]:

@@ -1,0 +1,217 @@
+"""``BRHL/Walk-v0``: the same robot and task as ``BRHL/Track-v0``, walking on the ground on a boom."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from brhl_gym.envs.track import BRHLTrackEnv
+from brhl_gym.errors import expect
+from brhl_gym.master import LearningMaster, MasterGains, MasterLearning
+from brhl_gym.rig import BoomRig
+from brhl_gym.robot.params import BRHLParams
+
+WALK_OBS = ("crotch_z", "crotch_vx", "crotch_vz", "stance_artificial", "stance_bionic")
+"""The rig's observations, appended to Track-v0's 32 (indices 32-36)."""
+WALK_OBS_BOUNDS = np.array([2.0, 10.0, 10.0, 1.0, 1.0], dtype=np.float32)
+WALKING_TORQUE_LIMITS = {"artificial": (250.0, 200.0, 120.0), "bionic": (250.0, 200.0, 120.0)}
+"""Torque limits (N m) of hip, knee (T2 on the bionic leg) and ankle when walking: the ankle carries the
+body in stance (a human's peak plantarflexion torque is about 1.5 N m/kg, some 110 N m for the documented
+75 kg body; Winter 2009, Ch. 5), which the fixed rig's 30 N m cannot."""
+
+
+def walking_params(params: BRHLParams | None = None) -> BRHLParams:
+    """``params`` (default: the nominal robot) with the walking torque limits."""
+    params = params if params is not None else BRHLParams()
+    return replace(params, artificial=replace(params.artificial, torque_limits=WALKING_TORQUE_LIMITS["artificial"]),
+                   bionic=replace(params.bionic, torque_limits=WALKING_TORQUE_LIMITS["bionic"]))
+
+
+class BRHLWalkEnv(BRHLTrackEnv):
+    r"""The biped robot with heterogeneous legs walking on the ground, its crotch on a planarizing boom.
+
+    ## Description
+
+    Everything of :class:`~brhl_gym.envs.track.BRHLTrackEnv` (robot, gait, master-slave coordination,
+    disturbances, knee actuators, trial record, action space, reward) on another rig: the crotch rides on
+    a boom that leaves its forward (x) and vertical (z) motion free and holds its pitch
+    (:mod:`brhl_gym.rig`), the feet touch a ground plane at the heel and the ball. One episode is one
+    stride (one gait period) and one iteration of learning control.
+
+    The master controller must carry the body in stance, which the fixed-base model cannot foresee: it
+    is PD feedback around a feed-forward torque learned from stride to stride
+    (:class:`~brhl_gym.master.LearningMaster`), starting from the fixed-base model's torque.
+
+    ## Observation Space
+
+    Track-v0's 32 values, then:
+
+    | index | observation | bounds | unit |
+    |-------|-------------|--------|------|
+    | 32 | crotch height | +-2 | m |
+    | 33-34 | crotch velocity, forward and up | +-10 | m/s |
+    | 35-36 | stance flags of the artificial and the bionic foot | 0-1 | 1 |
+
+    ## Starting State
+
+    By default every stride starts from the same state (ILC's identical initial condition): the legs as
+    on Track-v0, the crotch at x = 0 and at the height where the lowest foot touches the ground, moving
+    forward at the gait's speed (:attr:`gait_speed`) with no vertical velocity. With ``continuous=True``
+    each stride after an experiment's first starts where the last one ended, if it ended complete.
+
+    ## Episode End
+
+    As Track-v0, and terminated on a fall (the crotch below ``fall_height``, 0.6 m) or a foot in the ground
+    deeper than ``max_penetration`` (2 cm).
+
+    ## Info
+
+    Track-v0's, plus ``grf`` ((2, 2) N: per foot, artificial then bionic, the mean vertical and
+    horizontal ground reaction over the step), ``stance`` (2 flags), ``crotch`` and ``crotch_velocity``
+    (x, z in m and m/s), ``slip`` (2, m: how far each foot's contact point slid during the step, 0 in
+    swing), ``knee_work`` (J, the bionic knee drive's work in the step). The last step's ``trial`` adds
+    ``stride_length`` (m), ``stride_speed`` (m/s), ``stance_fraction`` (2), ``slip_total`` (2, m),
+    ``mean_grf_ratio`` (the mean vertical ground reaction over the stride divided by the weight that the
+    boom does not carry), ``grf_vertical`` ((steps, 2) N), ``knee_work_positive`` and
+    ``knee_work_negative`` (J).
+
+    ## Arguments
+
+    Every argument of Track-v0 (``params`` defaults to the nominal robot with
+    :data:`WALKING_TORQUE_LIMITS`), and:
+
+    | argument | default | meaning |
+    |----------|---------|---------|
+    | ``body_weight_support`` | 0.0 | fraction of the weight carried by the boom |
+    | ``payload`` | 0.0 | mass on the crotch (kg), the trunk's stand-in |
+    | ``friction`` | 1.0 | friction coefficient of feet and ground |
+    | ``continuous`` | ``False`` | start each stride where the last ended |
+    | ``master_learning`` | ``MasterLearning()`` | the walking master's gains and learning |
+    | ``rig`` | ``None`` | a whole :class:`~brhl_gym.rig.BoomRig` instead of the three above |
+
+    ## Version History
+
+    - v0: first release.
+    """
+
+    def __init__(self, *, body_weight_support: float = 0.0, payload: float = 0.0, friction: float = 1.0,
+                 continuous: bool = False, master_learning: MasterLearning | None = None,
+                 rig: BoomRig | None = None, params: BRHLParams | None = None, **track_arguments: Any) -> None:
+        expect(isinstance(continuous, bool), "continuous", continuous, "True or False")
+        if rig is None:
+            rig = BoomRig(payload=payload, body_weight_support=body_weight_support, friction=friction)
+        expect(isinstance(rig, BoomRig), "rig", rig, "a brhl_gym.rig.BoomRig or None")
+        expect(master_learning is None or isinstance(master_learning, MasterLearning), "master_learning",
+               master_learning, "a brhl_gym.master.MasterLearning or None")
+        self.rig, self.continuous = rig, continuous
+        self._master_learning = master_learning
+        super().__init__(params=walking_params(params) if params is None else params, **track_arguments)
+        self.gait_speed, self._start_height = self._gait_speed_and_height()
+        """The gait's forward speed (m/s): the crotch speed at which the stance foot does not slide."""
+        self._ended_complete = False
+
+    # -- the rig's hooks --------------------------------------------------------------------------------
+    def _rig(self) -> BoomRig:
+        return self.rig
+
+    def _make_master(self, gains: MasterGains | None) -> LearningMaster:
+        return LearningMaster(self.params.artificial, self._planned, self.control_dt, self._master_learning)
+
+    def _rig_obs_bounds(self) -> np.ndarray:
+        return WALK_OBS_BOUNDS
+
+    def _new_experiment(self) -> None:
+        self.master.forget()
+        self._ended_complete = False
+
+    def _start_trial(self) -> None:
+        self.master.begin_trial()
+        ground = self.sim.ground
+        if not (self.continuous and self._ended_complete and self.iteration > 1):
+            q0 = np.concatenate([self._planned[0][0], self.slave.planned_q[0]]) + self._initial_error
+            qd0 = np.concatenate([self._planned[1][0], self.slave.planned_qd[0]])
+            self.sim.reset_state(q0, qd0, (0.0, self._start_height, self.gait_speed, 0.0))
+        ground.end_step()  # clear the contact sums
+        self._contacts = ground.end_step()
+        self._crotch = ground.crotch()
+        self._x_start = self._crotch[0]
+        self._sole = ground.sole_points()
+        self._stride = {"stance": [], "grf": [], "slip": [0.0, 0.0], "work": [0.0, 0.0]}
+
+    def _rig_obs(self) -> list[float]:
+        _, z, vx, vz = self._crotch
+        a, b = self._contacts
+        return [max(-2.0, min(2.0, z)), max(-10.0, min(10.0, vx)), max(-10.0, min(10.0, vz)),
+                float(a.stance), float(b.stance)]
+
+    def _rig_step(self, info: dict) -> str | None:
+        ground = self.sim.ground
+        self._contacts = contacts = ground.end_step()
+        self._crotch = x, z, vx, vz = ground.crotch()
+        sole = ground.sole_points()
+        slip = [0.0, 0.0]
+        for i, foot in enumerate(contacts):
+            if foot.stance:  # the lowest sphere is the one on the ground; its material point's travel
+                point = min(sole[i], key=lambda p: p[1])
+                slip[i] = abs(point[2]) * self.control_dt
+        self._sole = sole
+        state = self._state
+        work = info["torque"][4] * self._drive_ratio(state.q[4]) * state.qd[4] * self.control_dt
+        rec = self._stride
+        rec["stance"].append((contacts[0].stance, contacts[1].stance))
+        rec["grf"].append((contacts[0].normal, contacts[1].normal))
+        rec["slip"] = [s + d for s, d in zip(rec["slip"], slip, strict=True)]
+        rec["work"][0 if work > 0 else 1] += work
+        info.update(grf=np.array([[contacts[0].normal, contacts[0].tangential],
+                                  [contacts[1].normal, contacts[1].tangential]]),
+                    stance=np.array([contacts[0].stance, contacts[1].stance]),
+                    crotch=np.array([x, z]), crotch_velocity=np.array([vx, vz]), slip=np.array(slip),
+                    knee_work=work)
+        if z < self.rig.fall_height:
+            return f"fall: crotch at {z:.3f} m, below {self.rig.fall_height} m"
+        depth = max(contacts[0].penetration, contacts[1].penetration)
+        if depth > self.rig.max_penetration:
+            return f"a foot went through the ground ({depth * 1e3:.0f} mm deep)"
+        return None
+
+    def _rig_trial(self, trial: dict) -> None:
+        rec, ground, steps = self._stride, self.sim.ground, trial["steps"]
+        length = self._crotch[0] - self._x_start
+        grf = np.array(rec["grf"])
+        trial.update(stride_length=length, stride_speed=length / (steps * self.control_dt),
+                     stance_fraction=np.mean(np.array(rec["stance"], dtype=float), axis=0),
+                     slip_total=np.array(rec["slip"]), grf_vertical=grf,
+                     mean_grf_ratio=float(grf.sum(axis=1).mean() / (ground.weight - ground.support_force)),
+                     knee_work_positive=rec["work"][0], knee_work_negative=rec["work"][1])
+        self._ended_complete = bool(trial["completed"])
+        self.master.end_trial(trial["planned"], self._planned[1][1:steps + 1], trial["q_measured"][:, :3],
+                              trial["qd"][:, :3])
+
+    def _camera_x(self) -> float:
+        return self._crotch[0] if getattr(self, "_crotch", None) else 0.0
+
+    # -- set-up -----------------------------------------------------------------------------------------
+    def _gait_speed_and_height(self) -> tuple[float, float]:
+        """The crotch speed (m/s) at which the stance foot rolls without sliding, and the start height (m).
+
+        From the planned gait on the rig: at every step the lowest sole point is the stance contact;
+        the crotch must move at minus that point's forward velocity relative to the hip. The start
+        height puts the lowest point of the initial pose on the ground.
+        """
+        sim, ground = self.sim, self.sim.ground
+        q_a, qd_a = self._planned[0], self._planned[1]
+        q_b = np.array(self.slave.planned_q[:self.n_steps + 1])
+        qd_b = np.array(self.slave.planned_qd[:self.n_steps + 1])
+        speeds, start = [], None
+        for n in range(self.n_steps + 1):
+            q = np.concatenate([q_a[n], q_b[n]])
+            qd = np.concatenate([qd_a[n], qd_b[n]])
+            sim.reset_state(q, qd, (0.0, 0.0, 0.0, 0.0))
+            points = [p for foot in ground.sole_points() for p in foot]
+            lowest = min(points, key=lambda p: p[1])
+            speeds.append(-lowest[2])
+            if start is None:
+                start = -lowest[1]
+        return float(np.mean(speeds)), float(start)
