@@ -397,8 +397,9 @@ class BRHLTrackEnv(gym.Env):
             info["knee_power"] = knee.step_work / self.control_dt
         self._recorder.record(q, self._q_meas, state.qd, ref, planned, torque, clipped, icr, loop_error,
                               damper_force, n_clipped)
+        rig_reason = self._rig_step(info)
         obs = self._get_obs()
-        reason = self._blow_up(state) or self._rig_step(info)
+        reason = self._blow_up(state) or rig_reason
         terminated = reason is not None
         truncated = n == self.n_steps and not terminated
         if terminated:

@@ -1,0 +1,155 @@
+"""``BRHL/Walk-v0``: the rig's physics read back from PyBullet, the Gymnasium contract, learning to walk."""
+
+from __future__ import annotations
+
+import copy
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env, data_equivalence
+
+import brhl_gym  # noqa: F401
+from brhl_baselines.contract import evaluate
+from brhl_baselines.presets import make_ilc
+from brhl_gym.errors import ArgumentError
+from brhl_gym.rig import GRAVITY, BoomRig
+from brhl_gym.robot.params import BRHLParams
+from brhl_gym.sim import BRHLSim
+
+
+@pytest.fixture
+def walk():
+    envs = []
+
+    def make(**kwargs):
+        env = gym.make("BRHL/Walk-v0", **kwargs)
+        envs.append(env)
+        return env
+
+    yield make
+    for env in envs:
+        env.close()
+
+
+def zeros(env):
+    return np.zeros(env.action_space.shape, np.float32)
+
+
+def test_standing_the_ground_carries_the_weight_the_boom_does_not() -> None:
+    """Held still on both feet, the mean vertical ground reaction is the weight minus the boom's support."""
+    for support in (0.0, 0.4):
+        sim = BRHLSim(BRHLParams(), rig=BoomRig(payload=5.0, body_weight_support=support))
+        try:
+            g = sim.ground
+            total_mass = BRHLParams().artificial.mass + BRHLParams().bionic.mass + BRHLParams().crotch_mass + 5.0
+            assert g.mass == pytest.approx(total_mass, rel=1e-9)
+            q = np.radians([10.0, 5.0, 0.0, -10.0, 5.0, 0.0])
+            sim.reset_state(q, np.zeros(6), (0.0, 0.0, 0.0, 0.0))
+            low = min(z for foot in g.sole_points() for _, z, _ in foot)
+            sim.reset_state(q, np.zeros(6), (0.0, -low + 1e-4, 0.0, 0.0))
+            kp, kd = np.array([300, 200, 100, 300, 150, 80.0]), np.array([10, 8, 4, 10, 5, 3.0])
+            normal = []
+            for _ in range(400):  # a PD hold, at gains that stay stable at 5 ms with the lighter load
+                s = sim.read()
+                sim.step(np.clip(kp * (q - np.array(s.q)) - kd * np.array(s.qd), -100, 100).tolist())
+                a, b = g.end_step()
+                normal.append(a.normal + b.normal)
+            assert np.mean(normal[200:]) == pytest.approx((1 - support) * total_mass * GRAVITY, rel=2e-3)
+            assert a.stance and b.stance
+        finally:
+            sim.close()
+
+
+def test_walk_env_passes_the_checkers(walk) -> None:
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = walk()
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(walk(), warn=True)
+    assert env.observation_space.shape == (37,)
+
+
+def test_same_seed_same_actions_bit_identical_and_copies_continue(walk) -> None:
+    rng = np.random.default_rng(0)
+    actions = [rng.uniform(-0.3, 0.3, 3).astype(np.float32) for _ in range(200)]
+
+    def run(env, acts):
+        out = []
+        for a in acts:
+            out.append(env.step(a))
+            if out[-1][2] or out[-1][3]:
+                out.append(env.reset())
+        return out
+
+    a, b = walk(continuous=True), walk(continuous=True)
+    a.reset(seed=1)
+    b.reset(seed=1)
+    assert data_equivalence(run(a, actions), run(b, actions), exact=True)
+    c = copy.deepcopy(a)
+    d = pickle.loads(pickle.dumps(a))
+    more = actions[:150]
+    assert data_equivalence(run(a, more), run(c, more), exact=True)
+    assert data_equivalence(run(c, []), run(d, []), exact=True)
+
+
+def test_info_and_the_stride_summary(walk) -> None:
+    env = walk()
+    env.reset(seed=0)
+    u = env.unwrapped
+    total_x = 0.0
+    while True:
+        obs, _, terminated, truncated, info = env.step(zeros(env))
+        if terminated or truncated:
+            break
+    for key in ("grf", "stance", "crotch", "crotch_velocity", "slip", "knee_work"):
+        assert key in info
+    np.testing.assert_array_equal(obs[35:37], info["stance"].astype(np.float32))
+    assert obs[32] == pytest.approx(info["crotch"][1], abs=1e-6)
+    trial = info["trial"]
+    total_x = info["crotch"][0]
+    assert trial["stride_length"] == pytest.approx(total_x, abs=1e-9)  # the stride started at x = 0
+    assert trial["stride_speed"] == pytest.approx(total_x / (trial["steps"] * u.control_dt))
+    assert trial["grf_vertical"].shape == (trial["steps"], 2)
+    assert 0.0 <= trial["stance_fraction"].min() <= trial["stance_fraction"].max() <= 1.0
+
+
+def test_a_fall_and_a_foot_in_the_ground_terminate_with_their_reasons(walk) -> None:
+    """Thresholds set where the start already crosses them: the first step ends the trial, saying why."""
+    env = walk(rig=BoomRig(fall_height=0.95))  # the crotch starts at about 0.92 m
+    env.reset(seed=0)
+    *_, terminated, truncated, info = env.step(zeros(env))
+    assert terminated and not truncated and info["termination_reason"].startswith("fall: crotch at 0.9")
+    assert not info["trial"]["completed"] and info["trial"]["steps"] == 1
+    env = walk(rig=BoomRig(max_penetration=1e-7))  # PyBullet's contacts sit about 1e-5 m deep
+    env.reset(seed=0)
+    for _ in range(160):
+        *_, terminated, truncated, info = env.step(zeros(env))
+        if terminated or truncated:
+            break
+    assert terminated and info["termination_reason"].startswith("a foot went through the ground")
+    env.reset()  # the next stride starts again
+
+
+def test_bad_arguments_are_refused_by_name(walk) -> None:
+    for kwargs, name in (({"body_weight_support": 1.0}, "body_weight_support"), ({"payload": -1}, "payload"),
+                         ({"friction": 0}, "friction"), ({"continuous": "yes"}, "continuous"),
+                         ({"rig": "boom"}, "rig")):
+        with pytest.raises(ArgumentError, match=name):
+            walk(**kwargs)
+
+
+@pytest.mark.slow
+def test_it_learns_to_walk_with_the_tuned_open_closed_ilc(walk) -> None:
+    """Identical initial state every stride: 15 strides without a fall; the master and the bionic knee learn."""
+    env = walk()
+    records = evaluate(make_ilc(env, "open_closed", "tuned"), env, 15, seed=0)
+    assert all(r.status == "ok" for r in records)
+    assert np.mean([r.rms_deg for r in records[-3:]]) < 0.5 * records[0].rms_deg
+    master = [r.trial["master_rms_deg_joints"]["knee"] for r in records]
+    assert np.mean(master[-3:]) < 0.5 * master[0]
+    speed = env.unwrapped.gait_speed
+    assert all(abs(r.trial["stride_speed"] - speed) < 0.3 * speed for r in records[-5:])
+    ratio = [r.trial["mean_grf_ratio"] for r in records[-5:]]
+    assert np.all(np.abs(np.array(ratio) - 1.0) < 0.1), ratio
