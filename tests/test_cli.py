@@ -73,7 +73,7 @@ def user_dir(tmp_path) -> Path:
 def test_a_successful_run_exits_0_with_the_report_alone_on_stdout(tmp_path) -> None:
     res = bench(["--entries", "pd", *TINY, "--out", str(tmp_path / "x")], cwd=tmp_path)
     assert res.returncode == 0, res.stderr
-    assert res.stdout.startswith("# BRHL/Track-v0 leaderboard")
+    assert res.stdout.startswith("# BRHL leaderboard")
     assert "`pd`" in res.stdout and "cells" not in res.stdout.splitlines()[-1]
     assert "'markdown'" not in res.stderr and "Traceback" not in res.stderr
     assert re.search(r"brhl-bench: 1 cells \(0 resumed, 1 run\)", res.stderr)
@@ -87,7 +87,7 @@ def test_a_failed_cell_exits_1_and_names_the_cell_on_stderr(user_dir) -> None:
     assert res.returncode == 1
     assert "1 cell(s) failed" in res.stderr
     assert "user_entries:make_broken__nominal__0: failed: RuntimeError: the user's controller exploded" in res.stderr
-    assert res.stdout.startswith("# BRHL/Track-v0 leaderboard")  # the others are still reported
+    assert res.stdout.startswith("# BRHL leaderboard")  # the others are still reported
     assert [r["status"] for r in rows(out) if r["entry"] == "pd"] == ["ok", "ok"]
 
 
@@ -224,7 +224,7 @@ def test_the_readmes_user_controller_example_runs_as_written(tmp_path) -> None:
 def test_python_m_brhl_benchmarks_is_the_same_command(tmp_path) -> None:
     res = subprocess.run([sys.executable, "-m", "brhl_benchmarks", "--entries", "pd", *TINY, "--out",
                           str(tmp_path / "x")], cwd=tmp_path, capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0 and res.stdout.startswith("# BRHL/Track-v0 leaderboard")
+    assert res.returncode == 0 and res.stdout.startswith("# BRHL leaderboard")
     res = subprocess.run([sys.executable, "-m", "brhl_benchmarks", "--iterations", "0"], cwd=tmp_path,
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 2

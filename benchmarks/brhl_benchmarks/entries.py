@@ -65,6 +65,19 @@ ENTRY_POINT_GROUP = "brhl_gym.entries"
 """The entry-point group in which installed distributions register named entries."""
 
 
+TRACK_ONLY = (*RL_AGENTS, "norm_optimal_ilc")
+"""Entries that run on ``BRHL/Track-v0`` only: the shipped RL agents (their networks take Track-v0's 32
+observations) and norm-optimal ILC (its lifted model assumes the fixed crotch, on which the artificial
+leg does not move the bionic one)."""
+
+
+def applies(entry: str, scenario: str) -> bool:
+    """Whether ``entry`` runs in ``scenario``: every entry does, but those of :data:`TRACK_ONLY` only there."""
+    from brhl_benchmarks.scenarios import env_id
+
+    return entry not in TRACK_ONLY or env_id(scenario) == "BRHL/Track-v0"
+
+
 def installed_entries() -> dict[str, str]:
     """Named entries registered by installed distributions: name -> ``module:callable`` (not imported)."""
     return {ep.name: ep.value for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name not in ENTRIES}

@@ -149,7 +149,7 @@ def markdown(aggregates: list[dict], protocol, head: dict) -> str:
     k = protocol.iterations
     ten = min(10, k)
     mid = f" @{ten} |" if 1 < ten < k else ""
-    lines = ["# BRHL/Track-v0 leaderboard", "",
+    lines = ["# BRHL leaderboard", "",
              f"brhl-gym {head['brhl_gym']}, commit {head['commit']}, {head['date']}, {head['cpu']}, "
              f"Python {head['python']}; {head['wall_s']} s.", "", f"Command: `{head['command']}`", "",
              f"Seeds {list(protocol.seeds)}, K = {k} iterations. E_RMS: the bionic knee's RMS error on the 0.02 s "

@@ -82,9 +82,13 @@ class Protocol:
     """Further ``gym.make`` arguments for every scenario, as canonical JSON (:func:`canonical_env_kwargs`)."""
 
     def cells(self) -> list[Cell]:
-        """Every cell, in report order."""
+        """Every cell, in report order; an entry only in the scenarios it applies to (:func:`~brhl_benchmarks.
+        entries.applies`).
+        """
+        from brhl_benchmarks.entries import applies
+
         return [Cell(e, s, seed, self.iterations, self.env_kwargs)
-                for e in self.entries for s in self.scenarios for seed in self.seeds]
+                for e in self.entries for s in self.scenarios if applies(e, s) for seed in self.seeds]
 
 
 def canonical_env_kwargs(kwargs: dict) -> str:

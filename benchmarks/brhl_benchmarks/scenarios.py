@@ -14,6 +14,9 @@ of the bionic knee's RMS drive torque along the gait), new in every iteration.
 | ``mismatch`` | plant masses +-10 %, lengths +-3 % (std) against the nominal model | yes (per experiment) |
 | ``combined`` | white_noise + sensor_noise + initial_error + mismatch | as above |
 | ``mr_damper`` | none; the bionic knee driven by a semi-active MR damper (Bingham model) | - |
+| ``walk_nominal`` | none, on ``BRHL/Walk-v0`` (the robot walking on the ground) | - |
+| ``walk_white_noise`` | as ``white_noise``, on ``BRHL/Walk-v0`` | no |
+| ``walk_mr_damper`` | as ``mr_damper``, on ``BRHL/Walk-v0`` | - |
 
 ``mr_damper`` changes the actuator, not the disturbances: the controllers' knee action is realized by
 the damper (``knee_actuator="mr_damper"``, :mod:`brhl_gym.knee_actuator`), which can only dissipate.
@@ -46,19 +49,30 @@ SCENARIOS: dict[str, tuple[Disturbance, ...]] = {
     "combined": (TorqueNoise(WHITE_NOISE_STD_NM), SensorNoise(SENSOR_NOISE_STD_RAD),
                  InitialStateError(INITIAL_ERROR_STD_RAD), ParameterMismatch(MASS_MISMATCH_STD, LENGTH_MISMATCH_STD)),
     "mr_damper": (),
+    "walk_nominal": (),
+    "walk_white_noise": (TorqueNoise(WHITE_NOISE_STD_NM),),
+    "walk_mr_damper": (),
 }
 """Scenario name -> the disturbances of the environment (see the table above)."""
-ENV_OPTIONS: dict[str, dict] = {"mr_damper": {"knee_actuator": "mr_damper", "damper_model": "bingham"}}
+ENV_OPTIONS: dict[str, dict] = {"mr_damper": {"knee_actuator": "mr_damper", "damper_model": "bingham"},
+                                "walk_mr_damper": {"knee_actuator": "mr_damper", "damper_model": "bingham"}}
 """Scenario name -> further ``gym.make`` arguments, where a scenario has them."""
+ENV_IDS: dict[str, str] = {name: "BRHL/Walk-v0" for name in SCENARIOS if name.startswith("walk_")}
+"""Scenario name -> the registered environment, where it is not ``BRHL/Track-v0``."""
+
+
+def env_id(scenario: str) -> str:
+    """The registered environment of ``scenario``."""
+    return ENV_IDS.get(scenario, "BRHL/Track-v0")
 
 
 def make_env(scenario: str, **kwargs):
-    """``gym.make("BRHL/Track-v0")`` for ``scenario``; ``kwargs`` add to (or override) its arguments."""
+    """``gym.make`` of the scenario's environment (:func:`env_id`); ``kwargs`` add to (or override) its arguments."""
     import gymnasium as gym
 
     import brhl_gym  # noqa: F401
     from brhl_gym.errors import expect
 
     expect(scenario in SCENARIOS, "scenario", scenario, f"one of {list(SCENARIOS)}")
-    return gym.make("BRHL/Track-v0", **{"disturbances": SCENARIOS[scenario], **ENV_OPTIONS.get(scenario, {}),
-                                        **kwargs})
+    return gym.make(env_id(scenario), **{"disturbances": SCENARIOS[scenario], **ENV_OPTIONS.get(scenario, {}),
+                                         **kwargs})
