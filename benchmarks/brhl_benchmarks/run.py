@@ -82,8 +82,9 @@ class Protocol:
     """Further ``gym.make`` arguments for every scenario, as canonical JSON (:func:`canonical_env_kwargs`)."""
 
     def cells(self) -> list[Cell]:
-        """Every cell, in report order; an entry only in the scenarios it applies to (:func:`~brhl_benchmarks.
-        entries.applies`).
+        """Every cell, in report order.
+
+        An entry runs only in the scenarios it applies to (:func:`brhl_benchmarks.entries.applies`).
         """
         from brhl_benchmarks.entries import applies
 
