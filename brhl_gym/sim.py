@@ -8,6 +8,18 @@ Three facts the code depends on (measured on this model): a constraint's frame p
 to each link's centre-of-mass frame; link indices follow the URDF tree depth-first, so joints are found
 by name; and a ``TORQUE_CONTROL`` command lasts for one ``stepSimulation`` only, so it is sent before
 every substep.
+
+The knee's end stops act on its relative angle (:mod:`brhl_gym.robot.knee_stop`): near a stop, the two
+joints of the shank's tree path get speculative velocity motors at every substep. Whether a step checks
+the stop is decided by the last :meth:`BRHLSim.read`, so a state restored behind PyBullet's back must go
+through :meth:`BRHLSim.restore`, which makes the next step check (``pybullet.restoreState`` restores the
+joints but neither that decision nor the motors).
+
+The solver's error reduction parameter stays PyBullet's (0.2). With 0.8 the loop closed tighter when the
+bars turn fast (0.56 mm at most instead of 1.46 mm under random actions, ``python -m
+brhl_benchmarks.loop_error``), but the lifted model identified about the computed-torque trial no longer
+predicted norm-optimal ILC's first trial (12.3 deg predicted, 5.36 deg measured) and the ILC ended at
+0.52 deg after 4 trials instead of 0.16 deg.
 """
 
 from __future__ import annotations
@@ -23,6 +35,7 @@ import pybullet as pb
 
 from brhl_gym.errors import expect
 from brhl_gym.robot import fourbar
+from brhl_gym.robot.knee_stop import KneeStop
 from brhl_gym.robot.params import BRHLParams
 from brhl_gym.robot.urdf import PREFIX, build_urdf
 
@@ -30,6 +43,10 @@ ACTUATED = ("a_hip", "a_knee", "a_ankle", "b_hip", "b_knee_anterior", "b_ankle")
 """Actuated joints in action order: artificial hip, knee, ankle; bionic hip, four-bar drive (T2), ankle."""
 PASSIVE = ("b_knee_coupler", "b_knee_posterior")
 """Unactuated joints of the four-bar."""
+MAX_JOINT_RATE = 1000.0
+"""PyBullet's bound on the joints' rates (rad/s), raised from its default of 100 for the four-bar's bars."""
+STOP_FORCE = 1e4
+"""Bound (N m) of the knee stop's velocity motors: far above what the drive and the legs can exert."""
 
 
 class SimState(NamedTuple):
@@ -98,6 +115,10 @@ class BRHLSim:
         self.link = {pb.getJointInfo(self.body, j, physicsClientId=cid)[12].decode(): j for j in range(n)}
         for j in range(-1, n):
             pb.changeDynamics(self.body, j, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+        # PyBullet clamps every joint's rate at 100 rad/s by default; the four-bar's bars turn up to 4.5 times
+        # as fast as the knee near extension, and a clamped bar breaks the loop (the env's MAX_JOINT_SPEED
+        # still ends a trial whose leg joints pass 100 rad/s)
+        pb.changeDynamics(self.body, -1, maxJointVelocity=MAX_JOINT_RATE, physicsClientId=cid)
         pb.setJointMotorControlArray(self.body, list(range(n)), pb.VELOCITY_CONTROL, forces=[0.0] * n,
                                      physicsClientId=cid)
         self.actuated = [self.joint[name] for name in ACTUATED]
@@ -118,6 +139,10 @@ class BRHLSim:
             self.body, self.link[f"{b}posterior_bar"], self.body, self.link[f"{b}shank"], pb.JOINT_POINT2POINT,
             (0, 1, 0), (bar_d[0], 0.0, bar_d[1]), (shank_d[0], 0.0, shank_d[1]), physicsClientId=cid)
         pb.changeConstraint(self.constraint, maxForce=1e5, physicsClientId=cid)
+        self.stop = KneeStop.for_leg(leg)
+        self._stop_joints = [self.joint[f"{b}knee_anterior"], self.joint[f"{b}knee_coupler"]]
+        self._stop_engaged = False
+        self._near_stop = True  # until a read says otherwise
 
     def reload(self, params: BRHLParams) -> None:
         """Rebuild the simulation for new plant parameters (used by parameter mismatch)."""
@@ -168,6 +193,26 @@ class BRHLSim:
         for j, (angle, rate) in enumerate(state["joints"]):
             pb.resetJointState(self.body, j, angle, rate, physicsClientId=self.client)
 
+    # -- saved states ---------------------------------------------------------------------------------
+    def save(self) -> int:
+        """Save the physics state in PyBullet's memory (``pybullet.saveState``); returns its id for :meth:`restore`."""
+        return pb.saveState(physicsClientId=self.client)
+
+    def restore(self, state: int) -> None:
+        """Return to a state of :meth:`save`: the joints as they were, and the knee stop released and rechecked.
+
+        ``pybullet.restoreState`` alone would leave the stop's velocity motors as the last step set them and
+        keep the last read's verdict that the knee was far from its stops, so the next step could skip a stop
+        that the saved state is about to reach.
+        """
+        pb.restoreState(state, physicsClientId=self.client)
+        self._release_stop()
+        self._near_stop = True
+
+    def remove(self, state: int) -> None:
+        """Free a state of :meth:`save`."""
+        pb.removeState(state, physicsClientId=self.client)
+
     # -- state ----------------------------------------------------------------------------------------
     def reset_state(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Place both legs at angles ``q`` (6,) rad and velocities ``qd`` (6,) rad/s, in leg coordinates.
@@ -196,11 +241,19 @@ class BRHLSim:
         ``knee``: an actuator that sets the four-bar drive's brake (index 4) at every physics step from the
         drive joint's rate, such as :class:`brhl_gym.knee_actuator.DamperKnee`; ``torques[4]`` then acts
         beside it (a disturbance).
+
+        The knee's stops (:attr:`stop`) are checked before every substep when the last :meth:`read` found
+        the knee near one, or when no read came since the last step.
         """
         cid, body, joints = self.client, self.body, self.actuated
         forces = torques if isinstance(torques, list) else np.asarray(torques, dtype=float).tolist()
+        check, self._near_stop = self._near_stop, True  # the next read says whether the next step checks
+        if not check and self._stop_engaged:
+            self._release_stop()
         if knee is None:
             for _ in range(self.substeps):
+                if check:
+                    self._stop_substep()
                 pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
                 pb.stepSimulation(physicsClientId=cid)
             return
@@ -208,15 +261,42 @@ class BRHLSim:
         rate = pb.getJointState(body, drive, physicsClientId=cid)[1]
         for _ in range(self.substeps):
             brake = knee.substep(rate)
-            # a damper only resists motion: a velocity motor with target 0 and the damper's torque as its
-            # bound, solved implicitly with the constraints, so that it cannot reverse the joint's motion
-            pb.setJointMotorControl2(body, drive, pb.VELOCITY_CONTROL, targetVelocity=0.0, force=abs(brake),
-                                     physicsClientId=cid)
+            stopped = check and self._stop_substep() is not None
+            if not stopped:
+                # a damper only resists motion: a velocity motor with target 0 and the damper's torque as its
+                # bound, solved implicitly with the constraints, so that it cannot reverse the joint's motion
+                pb.setJointMotorControl2(body, drive, pb.VELOCITY_CONTROL, targetVelocity=0.0, force=abs(brake),
+                                         physicsClientId=cid)
             pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
             pb.stepSimulation(physicsClientId=cid)
             _, rate, _, reported = pb.getJointState(body, drive, physicsClientId=cid)
             bound = abs(brake)  # PyBullet reports the motor's last torque even when its bound is now 0
-            knee.applied(min(max(reported, -bound), bound), rate)
+            if stopped:  # the stop's motor held the drive joint; the damper resisted at its bound beside it
+                knee.applied(-math.copysign(bound, rate) if rate else 0.0, rate)
+            else:
+                knee.applied(min(max(reported, -bound), bound), rate)
+
+    def _stop_substep(self) -> float | None:
+        """Set the knee stop's motors for the next physics step; the rate imposed on the drive joint, or None."""
+        cid, body, stop_joints = self.client, self.body, self._stop_joints
+        (qa, va, *_), (qc, vc, *_) = pb.getJointStates(body, stop_joints, physicsClientId=cid)
+        ta, tc = self.stop.targets(qa, va, qc, vc, self.physics_dt)
+        if ta is None and tc is None:
+            if self._stop_engaged:
+                self._release_stop()
+            return None
+        rates = [0.0 if ta is None else ta, 0.0 if tc is None else tc]
+        bounds = [0.0 if ta is None else STOP_FORCE, 0.0 if tc is None else STOP_FORCE]
+        pb.setJointMotorControlArray(body, stop_joints, pb.VELOCITY_CONTROL, targetVelocities=rates, forces=bounds,
+                                     physicsClientId=cid)
+        self._stop_engaged = True
+        return ta
+
+    def _release_stop(self) -> None:
+        """Turn the knee stop's motors off (no force), as after loading."""
+        pb.setJointMotorControlArray(self.body, self._stop_joints, pb.VELOCITY_CONTROL, targetVelocities=[0.0, 0.0],
+                                     forces=[0.0, 0.0], physicsClientId=self.client)
+        self._stop_engaged = False
 
     def read(self) -> SimState:
         """Joint angles and velocities, the knee's ICR and the loop-closure error, from PyBullet.
@@ -257,4 +337,5 @@ class BRHLSim:
             t = ((bx - ax) * vz - (bz - az) * vx) / den
             rx, rz = ax + t * ux - kx, az + t * uz - kz
             icr = [ct * rx - st * rz, st * rx + ct * rz]
+        self._near_stop = self.stop.near(q[4], qd[4], self.substeps * self.physics_dt)
         return SimState(q, qd, icr, math.hypot(ex, ez))

@@ -84,7 +84,9 @@ def identify(env, u0: np.ndarray, delta: float = 0.05) -> LiftedModel:
     """Identify the lifted model by finite differences of PyBullet trials about ``u0``.
 
     Each column perturbs one joint's torque at one step by ``delta`` N m and replays the rest of the
-    trial from a saved state (``pybullet.saveState``), so the identification costs about 3 N^2 / 2 steps.
+    trial from a saved state (:meth:`brhl_gym.sim.BRHLSim.save`, which wraps ``pybullet.saveState``; its
+    :meth:`~brhl_gym.sim.BRHLSim.restore` also resets the knee stop's state, which ``pybullet.restoreState``
+    does not), so the identification costs about 3 N^2 / 2 steps.
     The artificial leg gets no torque: on the rig (fixed crotch) it is dynamically independent of the
     bionic leg, and the bionic reference is taken from the environment's nominal trial.
     """
@@ -95,11 +97,10 @@ def identify(env, u0: np.ndarray, delta: float = 0.05) -> LiftedModel:
     u0 = np.clip(np.asarray(u0, dtype=float), -limits, limits)
     first = evaluate_reference(env)
     raw.reset(seed=0)
-    cid = sim.client
     zeros = [0.0, 0.0, 0.0]
     saved, y0, v0 = [], np.zeros((n, 3)), np.zeros((n, 3))
     for j in range(n):
-        saved.append(pb.saveState(physicsClientId=cid))
+        saved.append(sim.save())
         sim.step(zeros + u0[j].tolist())
         s = sim.read()
         y0[j], v0[j] = s.q[3:], s.qd[3:]
@@ -107,7 +108,7 @@ def identify(env, u0: np.ndarray, delta: float = 0.05) -> LiftedModel:
     pv = np.zeros((3 * n, 3 * n))
     for j in range(n):
         for i in range(3):
-            pb.restoreState(saved[j], physicsClientId=cid)
+            sim.restore(saved[j])
             # a saturated input is perturbed inwards, as the environment would clip it
             step = delta if u0[j, i] + delta <= limits[i] else -delta
             for t in range(j, n):
@@ -119,7 +120,7 @@ def identify(env, u0: np.ndarray, delta: float = 0.05) -> LiftedModel:
                 p[3 * t:3 * t + 3, 3 * j + i] = (s.q[3:] - y0[t]) / step
                 pv[3 * t:3 * t + 3, 3 * j + i] = (s.qd[3:] - v0[t]) / step
     for state in saved:
-        pb.removeState(state, physicsClientId=cid)
+        sim.remove(state)
     raw.reset(seed=0)
     return LiftedModel(p=p, pv=pv, u0=u0, y0=y0, v0=v0, r=first["reference"], rv=first["reference_velocity"],
                        control_dt=raw.control_dt, grid=first["grid"])

@@ -48,8 +48,9 @@ RMS_GRID = 0.02
 """The paper's sampling interval (s): the grid on which E_RMS is computed."""
 MAX_JOINT_SPEED = 100.0
 """A joint faster than this (rad/s) is a physics blow-up."""
-MAX_LOOP_ERROR = 0.010
-"""A four-bar loop opened wider than this (m) is a broken constraint."""
+MAX_LOOP_ERROR = 0.003
+"""A four-bar loop opened wider than this (m) is a broken constraint: about twice the most that any action
+sequence of ``python -m brhl_benchmarks.loop_error`` opens it with the knee's stops (1.46 mm), 6 % of a bar."""
 _PI3, _V3 = [math.pi] * 3, [MAX_JOINT_SPEED] * 3
 OBS_BOUNDS = np.array(_PI3 + _V3 + _PI3 + _V3 + _PI3 * 3 + _PI3 + _V3 + _PI3 + [1.0, 1.0], dtype=np.float32)
 """Symmetric bounds of the observation, see the class docstring."""
@@ -143,7 +144,7 @@ class BRHLTrackEnv(gym.Env):
     :class:`~brhl_gym.errors.TrialOverError`.
 
     Termination on a physics blow-up: a non-finite state, a joint faster than 100 rad/s, or the
-    four-bar's loop opened by more than 10 mm; ``info["termination_reason"]`` says which.
+    four-bar's loop opened by more than 3 mm; ``info["termination_reason"]`` says which.
 
     ## Info
 
