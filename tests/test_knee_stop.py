@@ -57,6 +57,9 @@ def test_targets_reach_the_stop_values_in_one_step_and_release_otherwise():
     assert stop.targets(stop.anterior_mid, 50.0, -0.4, 1.0, dt) == (None, None)  # mid-range: free
     ta, tc = stop.targets(a_flex - 0.1, 0.0, c_flex, 10.0, dt)  # C alone passes its bound
     assert ta is None and c_flex + tc * dt == pytest.approx(c_flex)
+    # an open loop: A short of its stop value, but the knee A + C would pass the extension stop
+    ta, tc = stop.targets(a_ext + 0.005, -1.0, c_ext - 0.01, -1.0, dt)
+    assert a_ext + 0.005 + ta * dt == pytest.approx(a_ext) and c_ext - 0.01 + tc * dt == pytest.approx(c_ext)
 
 
 def test_near_is_conservative():

@@ -85,15 +85,17 @@ class KneeStop:
                 dt: float) -> tuple[float | None, float | None]:
         """Rates (rad/s) to impose on A and C over the next physics step of ``dt`` s; None leaves a joint free.
 
-        If A would pass its stop value within the step, both joints get the rates that reach their stop
-        values at its end; else C alone, if it would pass its bound.
+        If A, or the knee A + C, would pass its stop within the step, both joints get the rates that reach
+        their stop values at its end; else C alone, if it would pass its bound. The knee's own check catches
+        a loop opened by fast bars, where the knee passes its stop before A does.
         """
         (a_ext, a_flex), (c_ext, c_flex) = self.anterior, self.coupler
         a_next = anterior + anterior_rate * dt
+        knee_next = a_next + coupler + coupler_rate * dt  # the knee is A + C, also while the loop is open
         c_stop = c_flex if anterior > self.anterior_mid else c_ext
-        if a_next > a_flex:
+        if a_next > a_flex or knee_next > self.flexion[1]:
             return (a_flex - anterior) / dt, (c_flex - coupler) / dt
-        if a_next < a_ext:
+        if a_next < a_ext or knee_next < self.flexion[0]:
             return (a_ext - anterior) / dt, (c_ext - coupler) / dt
         if coupler + coupler_rate * dt > c_stop:
             return None, (c_stop - coupler) / dt
