@@ -6,6 +6,7 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
+import pybullet as pb
 
 from brhl_gym.envs.track import BRHLTrackEnv
 from brhl_gym.errors import expect
@@ -20,6 +21,12 @@ WALKING_TORQUE_LIMITS = {"artificial": (250.0, 200.0, 120.0), "bionic": (250.0, 
 """Torque limits (N m) of hip, knee (T2 on the bionic leg) and ankle when walking: the ankle carries the
 body in stance (a human's peak plantarflexion torque is about 1.5 N m/kg, some 110 N m for the documented
 75 kg body; Winter 2009, Ch. 5), which the fixed rig's 30 N m cannot."""
+
+
+FOOT_CONTACT = (1e5, 5e3)
+"""The feet's contact stiffness (N/m) and damping (N s/m) on Walk-v0: a heel pad that gives about 3 mm
+under the robot's weight. Rigid contacts gave heel-strike peaks of 15-35 body weights in a prototype;
+this pair gave the fewest bounces of those tried (damping 3e3 and 1e4 too)."""
 
 
 def walking_params(params: BRHLParams | None = None) -> BRHLParams:
@@ -91,6 +98,8 @@ class BRHLWalkEnv(BRHLTrackEnv):
     | ``master_learning`` | ``MasterLearning()`` | the walking master's gains and learning |
     | ``rig`` | ``None`` | a whole :class:`~brhl_gym.rig.BoomRig` instead of the three above |
 
+    Without ``rig``, the feet's contact is the compliant one of :data:`FOOT_CONTACT`.
+
     ## Version History
 
     - v0: first release.
@@ -101,7 +110,8 @@ class BRHLWalkEnv(BRHLTrackEnv):
                  rig: BoomRig | None = None, params: BRHLParams | None = None, **track_arguments: Any) -> None:
         expect(isinstance(continuous, bool), "continuous", continuous, "True or False")
         if rig is None:
-            rig = BoomRig(payload=payload, body_weight_support=body_weight_support, friction=friction)
+            rig = BoomRig(payload=payload, body_weight_support=body_weight_support, friction=friction,
+                          contact_stiffness=FOOT_CONTACT[0], contact_damping=FOOT_CONTACT[1])
         expect(isinstance(rig, BoomRig), "rig", rig, "a brhl_gym.rig.BoomRig or None")
         expect(master_learning is None or isinstance(master_learning, MasterLearning), "master_learning",
                master_learning, "a brhl_gym.master.MasterLearning or None")
@@ -139,6 +149,12 @@ class BRHLWalkEnv(BRHLTrackEnv):
         self._x_start = self._crotch[0]
         self._sole = ground.sole_points()
         self._stride = {"stance": [], "grf": [], "slip": [0.0, 0.0], "work": [0.0, 0.0]}
+        self._drive = self._drive_angle()
+
+    def _drive_angle(self) -> float:
+        """The four-bar's drive joint angle (rad), read back from PyBullet."""
+        sim = self.sim
+        return pb.getJointState(sim.body, sim.actuated[4], physicsClientId=sim.client)[0]
 
     def _rig_obs(self) -> list[float]:
         _, z, vx, vz = self._crotch
@@ -157,8 +173,9 @@ class BRHLWalkEnv(BRHLTrackEnv):
                 point = min(sole[i], key=lambda p: p[1])
                 slip[i] = abs(point[2]) * self.control_dt
         self._sole = sole
-        state = self._state
-        work = info["torque"][4] * self._drive_ratio(state.q[4]) * state.qd[4] * self.control_dt
+        drive = self._drive_angle()
+        work = info["torque"][4] * (drive - self._drive)  # T2 is held over the step: its work, exactly
+        self._drive = drive
         rec = self._stride
         rec["stance"].append((contacts[0].stance, contacts[1].stance))
         rec["grf"].append((contacts[0].normal, contacts[1].normal))

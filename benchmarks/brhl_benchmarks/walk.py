@@ -1,0 +1,88 @@
+"""How ``BRHL/Walk-v0`` walks: strides of the tuned open-closed ILC, their gait, ground reaction and cost.
+
+Three runs of K strides with the master controller and the tuned open-closed ILC on the bionic leg:
+every stride from the same state (ILC's identical initial condition), each stride where the last
+ended (``continuous=True``), and the MR-damper knee from the same state. For every stride it prints
+the speed against the gait's, the master's and the bionic knee's RMS errors, the mean vertical ground
+reaction over the weight the boom does not carry, each foot's slip and stance fraction and the bionic
+knee drive's work by sign. It also times a Walk-v0 step against a Track-v0 step in the same run (the
+PD controller, five trials each).
+
+    python -m brhl_benchmarks.walk [--strides 20] [--out benchmarks/results/walk.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from brhl_baselines.contract import evaluate
+from brhl_baselines.feedback import PDController
+from brhl_baselines.presets import make_ilc
+from brhl_benchmarks.report import save_json
+from brhl_benchmarks.scenarios import make_env
+
+RUNS = {"same_start": ("walk_nominal", {}), "continuous": ("walk_nominal", {"continuous": True}),
+        "mr_damper": ("walk_mr_damper", {})}
+
+
+def stride_rows(records) -> list[dict]:
+    """One row of gait measures per stride."""
+    rows = []
+    for r in records:
+        t = r.trial
+        rows.append({"stride": r.iteration, "status": r.status, "speed_m_s": t["stride_speed"],
+                     "master_rms_deg": [t["master_rms_deg_joints"][j] for j in ("hip", "knee", "ankle")],
+                     "bionic_knee_rms_deg": r.rms_deg, "mean_grf_ratio": t["mean_grf_ratio"],
+                     "slip_mm": (t["slip_total"] * 1e3).tolist(), "stance_fraction": t["stance_fraction"].tolist(),
+                     "knee_work_j": [t["knee_work_positive"], t["knee_work_negative"]],
+                     "max_loop_error_mm": t["max_loop_error"] * 1e3})
+    return rows
+
+
+def step_cost(scenario: str, trials: int = 5) -> float:
+    """Wall time of one control step (s) with the PD controller."""
+    env = make_env(scenario)
+    try:
+        controller = PDController.for_env(env)
+        start = time.perf_counter()
+        evaluate(controller, env, trials, seed=0)
+        return (time.perf_counter() - start) / (trials * env.unwrapped.n_steps)
+    finally:
+        env.close()
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description="how BRHL/Walk-v0 walks with the tuned open-closed ILC")
+    parser.add_argument("--strides", type=int, default=20)
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/walk.json"))
+    args = parser.parse_args(argv)
+    result: dict = {"strides": args.strides}
+    for name, (scenario, kwargs) in RUNS.items():
+        env = make_env(scenario, **kwargs)
+        try:
+            rows = stride_rows(evaluate(make_ilc(env, "open_closed", "tuned"), env, args.strides, seed=0))
+            result[name] = {"gait_speed_m_s": env.unwrapped.gait_speed, "rows": rows}
+        finally:
+            env.close()
+        print(f"\n{name} ({scenario}, {kwargs or 'same start'}): gait speed {result[name]['gait_speed_m_s']:.2f} m/s")
+        print("stride | status | speed | master RMS hip/knee/ankle | bionic knee | GRF/W | slip a/b mm | "
+              "stance a/b | knee work +/- J | loop mm")
+        for r in rows:
+            print(f"{r['stride']:>3} | {r['status'][:24]:<24} | {r['speed_m_s']:5.2f} | "
+                  + "/".join(f"{v:.2f}" for v in r["master_rms_deg"])
+                  + f" | {r['bionic_knee_rms_deg']:.2f} | {r['mean_grf_ratio']:.3f} | "
+                  + "/".join(f"{v:.0f}" for v in r["slip_mm"]) + " | "
+                  + "/".join(f"{v:.2f}" for v in r["stance_fraction"])
+                  + f" | {r['knee_work_j'][0]:.1f}/{r['knee_work_j'][1]:.1f} | {r['max_loop_error_mm']:.2f}")
+    track, walk = step_cost("nominal"), step_cost("walk_nominal")
+    result["step_cost"] = {"track_s": track, "walk_s": walk, "ratio": walk / track}
+    print(f"\nstep cost (PD, 5 trials each): Track-v0 {track * 1e6:.0f} us, Walk-v0 {walk * 1e6:.0f} us, "
+          f"ratio {walk / track:.2f}")
+    save_json(args.out, result)
+    return result
+
+
+if __name__ == "__main__":
+    main()
