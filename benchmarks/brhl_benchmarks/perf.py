@@ -113,25 +113,41 @@ def memory_growth(episodes: int) -> dict:
             "target_mb": 20.0}
 
 
-KNEES = {"ideal": {}, "mr_damper_bingham": {"knee_actuator": "mr_damper", "damper_model": "bingham"},
-         "mr_damper_bouc_wen": {"knee_actuator": "mr_damper", "damper_model": "bouc_wen"}}
-"""The knee actuators timed by :func:`knee_actuator_cost`."""
+KNEES = {"ideal": ("BRHL/Track-v0", {}),
+         "mr_damper_bingham": ("BRHL/Track-v0", {"knee_actuator": "mr_damper", "damper_model": "bingham"}),
+         "mr_damper_bouc_wen": ("BRHL/Track-v0", {"knee_actuator": "mr_damper", "damper_model": "bouc_wen"})}
+"""The knee actuators timed by :func:`variant_cost`."""
+RIGS = {"track": ("BRHL/Track-v0", {}), "walk": ("BRHL/Walk-v0", {})}
+"""The rigs timed by :func:`variant_cost`: the fixed crotch and the walking boom."""
 
 
-def knee_actuator_cost(blocks: int = 5) -> dict:
-    """``env.step`` (us) with each knee actuator under the same random actions, blocks alternating."""
-    envs = {name: gym.make("BRHL/Track-v0", **kwargs) for name, kwargs in KNEES.items()}
-    actions = np.random.default_rng(0).uniform(-0.5, 0.5, (160, 3)).astype(np.float32)
+def variant_cost(variants: dict[str, tuple[str, dict]], blocks: int = 5, scale: float = 0.5) -> dict:
+    """``env.step`` (us) of each variant (env id, arguments) under the same random actions, blocks alternating.
+
+    A trial that ends early (a fall on the walking rig) is reset untimed and the timing goes on.
+    """
+    envs = {name: gym.make(env_id, **kwargs) for name, (env_id, kwargs) in variants.items()}
+    actions = np.random.default_rng(0).uniform(-scale, scale, (160, 3)).astype(np.float32)
     times: dict[str, list[float]] = {name: [] for name in envs}
     for env in envs.values():
         env.reset(seed=0)
     for _ in range(blocks):
         for name, env in envs.items():
-            times[name].append(step_cost.env_trial(env, actions) / len(actions))
+            env.reset()
+            elapsed, steps = 0.0, 0
+            for a in actions:
+                start = time.perf_counter()
+                *_, terminated, truncated, _ = env.step(a)
+                elapsed += time.perf_counter() - start
+                steps += 1
+                if terminated or truncated:
+                    env.reset()
+            times[name].append(elapsed / steps)
     for env in envs.values():
         env.close()
     us = {name: float(np.median(t) * 1e6) for name, t in times.items()}
-    return {"us_per_step": us, "ratio_to_ideal": {name: us[name] / us["ideal"] for name in us}}
+    first = next(iter(us))
+    return {"us_per_step": us, f"ratio_to_{first}": {name: us[name] / us[first] for name in us}}
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -149,7 +165,8 @@ def main(argv: list[str] | None = None) -> dict:
         "make_vec_steps_per_s": {"1": vector_throughput(1), "2": vector_throughput(2)},
         "runner": runner_speedup(),
         "memory": memory_growth(args.episodes),
-        "knee_actuator": knee_actuator_cost(),
+        "knee_actuator": variant_cost(KNEES),
+        "rig": variant_cost(RIGS, scale=0.1) | {"target_walk_ratio": 1.5},
     }
     ilc, runner, mem = result["ilc"], result["runner"], result["memory"]
     print(f"ILC iteration {ilc['iteration_s'] * 1e3:.1f} ms, controller share {ilc['controller_share']:.1%} "
@@ -163,6 +180,8 @@ def main(argv: list[str] | None = None) -> dict:
     knee = result["knee_actuator"]["ratio_to_ideal"]
     print(f"knee actuator: MR damper step {knee['mr_damper_bingham']:.2f}x the ideal knee's (Bingham), "
           f"{knee['mr_damper_bouc_wen']:.2f}x (Bouc-Wen)")
+    rig = result["rig"]["ratio_to_track"]
+    print(f"rig: a Walk-v0 step {rig['walk']:.2f}x a Track-v0 step (target <= 1.5)")
     save_json(args.out, result)
     return result
 
