@@ -27,11 +27,11 @@ def sim(params: BRHLParams) -> Iterator[BRHLSim]:
 
 @pytest.fixture
 def make_env() -> Iterator[Callable[..., gym.Env]]:
-    """``make_env(**kwargs)``: ``gym.make("BRHL/Track-v0", **kwargs)``, every env closed after the test."""
+    """``make_env(**kwargs)``: ``gym.make("BRHL/Track-v0", **kwargs)`` (or ``env_id``), closed after the test."""
     envs: list[gym.Env] = []
 
-    def make(**kwargs) -> gym.Env:
-        env = gym.make("BRHL/Track-v0", **kwargs)
+    def make(env_id: str = "BRHL/Track-v0", **kwargs) -> gym.Env:
+        env = gym.make(env_id, **kwargs)
         envs.append(env)
         return env
 

@@ -9,26 +9,14 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import data_equivalence
+from rollout import random_actions as actions
+from rollout import run
 
 import brhl_gym  # noqa: F401
 from brhl_gym.noise import InitialStateError, ParameterMismatch, SensorNoise, TorqueNoise
 from brhl_gym.sim import BRHLSim
 
 NOISY = (TorqueNoise(3.0), SensorNoise(0.005), InitialStateError(0.02))
-
-
-def actions(n: int, seed: int, shape=(3,)) -> list[np.ndarray]:
-    rng = np.random.default_rng(seed)
-    return [rng.uniform(-0.6, 0.6, shape).astype(np.float32) for _ in range(n)]
-
-
-def run(env, acts) -> list:
-    out = []
-    for a in acts:
-        out.append(env.step(a))
-        if out[-1][2] or out[-1][3]:
-            out.append(env.reset())
-    return out
 
 
 @pytest.mark.parametrize("copier", [lambda e: pickle.loads(pickle.dumps(e)), copy.deepcopy],

@@ -5,10 +5,10 @@ from __future__ import annotations
 import copy
 import pickle
 
-import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env, data_equivalence
+from rollout import random_actions, run
 
 import brhl_gym  # noqa: F401
 from brhl_baselines.contract import evaluate
@@ -20,17 +20,9 @@ from brhl_gym.sim import BRHLSim
 
 
 @pytest.fixture
-def walk():
-    envs = []
-
-    def make(**kwargs):
-        env = gym.make("BRHL/Walk-v0", **kwargs)
-        envs.append(env)
-        return env
-
-    yield make
-    for env in envs:
-        env.close()
+def walk(make_env):
+    """``walk(**kwargs)``: ``gym.make("BRHL/Walk-v0", **kwargs)``, closed after the test."""
+    return lambda **kwargs: make_env(env_id="BRHL/Walk-v0", **kwargs)
 
 
 def zeros(env):
@@ -72,17 +64,7 @@ def test_walk_env_passes_the_checkers(walk) -> None:
 
 
 def test_same_seed_same_actions_bit_identical_and_copies_continue(walk) -> None:
-    rng = np.random.default_rng(0)
-    actions = [rng.uniform(-0.3, 0.3, 3).astype(np.float32) for _ in range(200)]
-
-    def run(env, acts):
-        out = []
-        for a in acts:
-            out.append(env.step(a))
-            if out[-1][2] or out[-1][3]:
-                out.append(env.reset())
-        return out
-
+    actions = random_actions(200, 0, scale=0.3)
     a, b = walk(continuous=True), walk(continuous=True)
     a.reset(seed=1)
     b.reset(seed=1)
