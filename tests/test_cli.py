@@ -228,3 +228,13 @@ def test_python_m_brhl_benchmarks_is_the_same_command(tmp_path) -> None:
     res = subprocess.run([sys.executable, "-m", "brhl_benchmarks", "--iterations", "0"], cwd=tmp_path,
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 2
+
+
+def test_without_matplotlib_the_run_succeeds_without_figures(tmp_path) -> None:
+    """A plain install has no matplotlib: the results and the report are written, the figures skipped."""
+    code = ("import sys; sys.modules['matplotlib'] = None; from brhl_benchmarks.run import main; "
+            f"sys.exit(main(['--entries', 'pd', *{TINY!r}, '--out', {str(tmp_path / 'x')!r}]))")
+    res = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert "no figures: they need matplotlib" in res.stderr
+    assert (tmp_path / "x" / "leaderboard.md").is_file() and not (tmp_path / "x" / "figures").exists()

@@ -14,6 +14,7 @@ import json
 import math
 import platform
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -195,8 +196,15 @@ def markdown(aggregates: list[dict], protocol, head: dict) -> str:
 
 
 def figures(aggregates: list[dict], protocol, out: Path) -> list[Path]:
-    """The paper's Fig. 2 (knee tracking, first and last iteration), Fig. 3 and Fig. 4 (E_RMS curves)."""
-    import matplotlib
+    """The paper's Fig. 2 (knee tracking, first and last iteration), Fig. 3 and Fig. 4 (E_RMS curves).
+
+    Without matplotlib (a plain ``pip install brhl-gym``), no figures: a line on stderr says so.
+    """
+    try:
+        import matplotlib
+    except ImportError:
+        print("brhl-bench: no figures: they need matplotlib (pip install 'brhl-gym[bench]')", file=sys.stderr)
+        return []
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
