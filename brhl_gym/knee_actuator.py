@@ -72,8 +72,13 @@ class DriveRatio:
         self._values = [-fourbar.joint_rates(geometry, float(phi), 1.0).anterior for phi in phis]
 
     def __call__(self, phi: float) -> float:
-        """The ratio at knee flexion ``phi`` (rad), held constant beyond the table's ends."""
+        """The ratio at knee flexion ``phi`` (rad), held constant beyond the table's ends; NaN for a NaN angle.
+
+        A blown-up state reaches here before the environment ends the trial; it must not raise.
+        """
         x = (phi - self._lo) / self._step
+        if x != x:  # NaN
+            return math.nan
         i = min(max(int(x), 0), len(self._values) - 2)
         f = min(max(x - i, 0.0), 1.0)
         return self._values[i] + f * (self._values[i + 1] - self._values[i])

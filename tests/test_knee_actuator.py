@@ -267,3 +267,13 @@ def test_each_model_resists_the_piston_both_ways(model: str, phi_dot: float) -> 
         p = damper.params
         accumulator = p.k1 * (knee.x - p.x0)
         assert accumulator < 0 and (damper.model_force - accumulator) * xdot > 0
+
+
+def test_the_drive_ratio_of_a_nan_angle_is_nan_not_an_error(params) -> None:
+    """A blown-up state reaches the ratio before the environment ends the trial."""
+    import math
+
+    from brhl_gym.knee_actuator import DriveRatio
+
+    ratio = DriveRatio(params.bionic.fourbar)
+    assert math.isnan(ratio(math.nan)) and math.isfinite(ratio(0.3))
