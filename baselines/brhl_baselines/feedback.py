@@ -70,7 +70,7 @@ class ComputedTorqueController(TrialController):
         """The controller for a ``BRHL/Track-v0`` environment, from its nominal parameters and gait."""
         raw = env.unwrapped
         t = np.arange(raw.n_steps + 1) * raw.control_dt - raw.delay
-        return cls(raw.params.bionic, raw.gait.accelerations(t), gains)
+        return cls(raw.params.bionic, raw.bionic_gait.accelerations(t), gains)
 
     def act(self, observation: np.ndarray, step: int) -> np.ndarray:
         """The computed torques, normalized and clipped."""

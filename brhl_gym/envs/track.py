@@ -270,10 +270,16 @@ class BRHLTrackEnv(gym.Env):
         self.render_mode = render_mode
         self.disturbances = tuple(d for d in disturbances if d.active)
         self.gait = GaitReference.from_name_or_path(gait, period)
-        self.slave = SlaveReference(self.gait, control_dt, self.n_steps, delay_steps, reference,
-                                    max(PREVIEW_STEPS))
+        """The gait that the ``gait`` argument names, time-scaled to the period."""
+        planned, bionic = self._planned_gaits()
+        self.planned_gait = planned
+        """theta*(t), the artificial leg's planned gait: :attr:`gait` here (Walk-v0 may fit it to its rig)."""
+        self.bionic_gait = planned if bionic is None else bionic
+        """The bionic leg's planned gait at the artificial leg's phase (its reference is this at t - dT)."""
+        self.slave = SlaveReference(planned, control_dt, self.n_steps, delay_steps, reference,
+                                    max(PREVIEW_STEPS), bionic)
         t = np.arange(self.n_steps + 1) * control_dt
-        self._planned = self.gait.sample(t)  # angles, velocities, accelerations (n_steps + 1, 3) each
+        self._planned = planned.sample(t)  # angles, velocities, accelerations (n_steps + 1, 3) each
         self._planned_lists = [tuple(x[n].tolist() for x in self._planned) for n in range(self.n_steps + 1)]
         self.master = self._make_master(master_gains)
         self._phase_lists = np.stack([np.sin(2 * np.pi * t / period), np.cos(2 * np.pi * t / period)], 1).tolist()
@@ -416,6 +422,10 @@ class BRHLTrackEnv(gym.Env):
     def _rig(self):
         """The walking rig's settings (:class:`~brhl_gym.rig.BoomRig`), or None: the crotch is fixed."""
         return None
+
+    def _planned_gaits(self):
+        """The planned gaits of the artificial and the bionic leg (None: the artificial leg's), from :attr:`gait`."""
+        return self.gait, None
 
     def _make_master(self, gains: MasterGains | None):
         """The artificial leg's controller: computed torque from the nominal fixed-base model."""

@@ -10,6 +10,7 @@ import pybullet as pb
 
 from brhl_gym.envs.track import BRHLTrackEnv
 from brhl_gym.errors import expect
+from brhl_gym.gait_fit import FitSettings, FittedGait, fit_gait_cached
 from brhl_gym.master import LearningMaster, MasterGains, MasterLearning
 from brhl_gym.rig import BoomRig
 from brhl_gym.robot.params import BRHLParams
@@ -95,10 +96,19 @@ class BRHLWalkEnv(BRHLTrackEnv):
     | ``payload`` | 0.0 | mass on the crotch (kg), the trunk's stand-in |
     | ``friction`` | 1.0 | friction coefficient of feet and ground |
     | ``continuous`` | ``False`` | start each stride where the last ended |
+    | ``gait_fit`` | ``True`` | plan the gait fitted to the rig (True or a ``FitSettings``), or the ``gait`` as is |
     | ``master_learning`` | ``MasterLearning()`` | the walking master's gains and learning |
     | ``rig`` | ``None`` | a whole :class:`~brhl_gym.rig.BoomRig` instead of the three above |
 
     Without ``rig``, the feet's contact is the compliant one of :data:`FOOT_CONTACT`.
+
+    With ``gait_fit`` (the default), the planned gait theta* is the ``gait`` fitted to the rig
+    (:mod:`brhl_gym.gait_fit`: the stance foot's contact moves backward at a constant speed relative to
+    the hip, so it need not slide under a crotch at that speed): it replaces the ``gait`` everywhere the
+    environment plans (the master's reference and feed-forward, the bionic reference before the master is
+    measured, the start state, :attr:`gait_speed`), and the bionic reference adds to the master's
+    measured angles the fit's offset (the bionic leg's angles minus the artificial leg's along the same
+    foot path, :attr:`fitted`). :attr:`gait` stays the gait as loaded.
 
     ## Version History
 
@@ -106,9 +116,12 @@ class BRHLWalkEnv(BRHLTrackEnv):
     """
 
     def __init__(self, *, body_weight_support: float = 0.0, payload: float = 0.0, friction: float = 1.0,
-                 continuous: bool = False, master_learning: MasterLearning | None = None,
-                 rig: BoomRig | None = None, params: BRHLParams | None = None, **track_arguments: Any) -> None:
+                 continuous: bool = False, gait_fit: bool | FitSettings = True,
+                 master_learning: MasterLearning | None = None, rig: BoomRig | None = None,
+                 params: BRHLParams | None = None, **track_arguments: Any) -> None:
         expect(isinstance(continuous, bool), "continuous", continuous, "True or False")
+        expect(isinstance(gait_fit, bool | FitSettings), "gait_fit", gait_fit,
+               "True, False or a brhl_gym.gait_fit.FitSettings")
         if rig is None:
             rig = BoomRig(payload=payload, body_weight_support=body_weight_support, friction=friction,
                           contact_stiffness=FOOT_CONTACT[0], contact_damping=FOOT_CONTACT[1])
@@ -116,6 +129,9 @@ class BRHLWalkEnv(BRHLTrackEnv):
         expect(master_learning is None or isinstance(master_learning, MasterLearning), "master_learning",
                master_learning, "a brhl_gym.master.MasterLearning or None")
         self.rig, self.continuous = rig, continuous
+        self._fit_settings = (FitSettings() if gait_fit is True else gait_fit) if gait_fit is not False else None
+        self.fitted: FittedGait | None = None
+        """The gait fitted to the rig (:class:`~brhl_gym.gait_fit.FittedGait`), or None without ``gait_fit``."""
         self._master_learning = master_learning
         super().__init__(params=walking_params(params) if params is None else params, **track_arguments)
         self.gait_speed, self._start_height = self._gait_speed_and_height()
@@ -125,6 +141,12 @@ class BRHLWalkEnv(BRHLTrackEnv):
     # -- the rig's hooks --------------------------------------------------------------------------------
     def _rig(self) -> BoomRig:
         return self.rig
+
+    def _planned_gaits(self):
+        if self._fit_settings is None:
+            return self.gait, None
+        self.fitted = fit_gait_cached(self.gait, self.params, self.rig.links, settings=self._fit_settings)
+        return self.fitted.artificial, self.fitted.bionic
 
     def _make_master(self, gains: MasterGains | None) -> LearningMaster:
         return LearningMaster(self.params.artificial, self._planned, self.control_dt, self._master_learning)
@@ -143,6 +165,7 @@ class BRHLWalkEnv(BRHLTrackEnv):
             q0 = np.concatenate([self._planned[0][0], self.slave.planned_q[0]]) + self._initial_error
             qd0 = np.concatenate([self._planned[1][0], self.slave.planned_qd[0]])
             self.sim.reset_state(q0, qd0, (0.0, self._start_height, self.gait_speed, 0.0))
+            self.master.loaded = False
         ground.end_step()  # clear the contact sums
         self._contacts = ground.end_step()
         self._crotch = ground.crotch()
@@ -165,6 +188,7 @@ class BRHLWalkEnv(BRHLTrackEnv):
     def _rig_step(self, info: dict) -> str | None:
         ground = self.sim.ground
         self._contacts = contacts = ground.end_step()
+        self.master.loaded = contacts[0].normal > self.master.settings.stance_load
         self._crotch = x, z, vx, vz = ground.crotch()
         sole = ground.sole_points()
         slip = [0.0, 0.0]
