@@ -94,6 +94,10 @@ class MasterLearning:
         learning_gain: L (1); 0 keeps the model's feed-forward.
         lead: m, control steps.
         q_filter_hz: the Q-filter's cut-off (Hz, Butterworth of order 2 run forwards and backwards).
+        stance_gain_scale: factors on the PD gains (hip, knee, ankle) while the leg's foot carries more
+            than ``stance_load``: a stiff PD loop on a loaded leg fights the ground contact.
+        stance_load: N, the mean vertical ground reaction over the last control step above which the
+            foot counts as loaded.
     """
 
     kp: tuple[float, float, float] = (600.0, 400.0, 200.0)
@@ -101,6 +105,8 @@ class MasterLearning:
     learning_gain: float = 0.2
     lead: int = 3
     q_filter_hz: float = 5.0
+    stance_gain_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    stance_load: float = 20.0
 
     def __post_init__(self) -> None:
         """Validate the gains."""
@@ -113,6 +119,10 @@ class MasterLearning:
         expect(isinstance(self.lead, int) and self.lead >= 0, "lead", self.lead, "a number of steps >= 0")
         expect(math.isfinite(self.q_filter_hz) and self.q_filter_hz > 0, "q_filter_hz", self.q_filter_hz,
                "a positive frequency in Hz")
+        expect(len(self.stance_gain_scale) == 3 and all(math.isfinite(v) and v >= 0 for v in self.stance_gain_scale),
+               "stance_gain_scale", self.stance_gain_scale, "three factors >= 0 (hip, knee, ankle)")
+        expect(math.isfinite(self.stance_load) and self.stance_load >= 0, "stance_load", self.stance_load,
+               "a force >= 0 in N")
 
 
 class LearningMaster:
@@ -142,7 +152,11 @@ class LearningMaster:
         nyquist = 0.5 / control_dt
         self._filter = butter(2, min(s.q_filter_hz / nyquist, 0.99))
         self._kp, self._kd = list(s.kp), list(s.kd)
+        self._stance_kp = [k * f for k, f in zip(s.kp, s.stance_gain_scale, strict=True)]
+        self._stance_kd = [k * f for k, f in zip(s.kd, s.stance_gain_scale, strict=True)]
         self.n = 0
+        self.loaded = False
+        """Whether the leg's foot carries more than ``stance_load`` (set by the environment every step)."""
 
     def forget(self) -> None:
         """A new experiment: back to the model's feed-forward."""
@@ -157,7 +171,7 @@ class LearningMaster:
         """Joint torques (3,) N m at the current step of the stride (the signature of :class:`MasterController`)."""
         ff = self._ff[min(self.n, len(self._ff) - 1)]
         self.n += 1
-        kp, kd = self._kp, self._kd
+        kp, kd = (self._stance_kp, self._stance_kd) if self.loaded else (self._kp, self._kd)
         out = []
         for j in range(3):
             t = ff[j] + kp[j] * (q_ref[j] - q[j]) + kd[j] * (qd_ref[j] - qd[j])

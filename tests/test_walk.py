@@ -135,3 +135,17 @@ def test_it_learns_to_walk_with_the_tuned_open_closed_ilc(walk) -> None:
     assert all(abs(r.trial["stride_speed"] - speed) < 0.3 * speed for r in records[-5:])
     ratio = [r.trial["mean_grf_ratio"] for r in records[-5:]]
     assert np.all(np.abs(np.array(ratio) - 1.0) < 0.1), ratio
+
+
+def test_the_walking_master_scales_its_pd_gains_while_its_foot_is_loaded() -> None:
+    from brhl_gym.master import LearningMaster, MasterLearning
+
+    leg = BRHLParams().artificial
+    planned = [np.zeros((3, 3))] * 3
+    master = LearningMaster(leg, planned, 0.005, MasterLearning(stance_gain_scale=(0.5, 0.25, 1.0)))
+    q_ref = [0.01, 0.01, 0.01]
+    free = np.array(master.torque([0.0] * 3, [0.0] * 3, q_ref, [0.0] * 3, [0.0] * 3))
+    master.loaded = True
+    loaded = np.array(master.torque([0.0] * 3, [0.0] * 3, q_ref, [0.0] * 3, [0.0] * 3))
+    ff = master.model_feedforward[0]
+    np.testing.assert_allclose(loaded - ff, (free - ff) * [0.5, 0.25, 1.0], atol=1e-12)
