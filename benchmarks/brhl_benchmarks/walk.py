@@ -9,11 +9,16 @@ knee drive's work by sign. It also times a Walk-v0 step against a Track-v0 step 
 PD controller, five trials each).
 
     python -m brhl_benchmarks.walk [--strides 20] [--out benchmarks/results/walk.json]
+        [--env-kwargs '{"gait_fit": false, "master_learning": {"q_filter_hz": 5.0}}'] [--runs same_start ...]
+
+``--env-kwargs`` (JSON) goes to every run's ``gym.make`` (a ``master_learning`` object becomes a
+:class:`~brhl_gym.master.MasterLearning`); ``--runs`` picks some of the three runs.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from pathlib import Path
 
@@ -22,6 +27,7 @@ from brhl_baselines.feedback import PDController
 from brhl_baselines.presets import make_ilc
 from brhl_benchmarks.report import save_json
 from brhl_benchmarks.scenarios import make_env
+from brhl_gym.master import MasterLearning
 
 RUNS = {"same_start": ("walk_nominal", {}), "continuous": ("walk_nominal", {"continuous": True}),
         "mr_damper": ("walk_mr_damper", {})}
@@ -41,9 +47,9 @@ def stride_rows(records) -> list[dict]:
     return rows
 
 
-def step_cost(scenario: str, trials: int = 5) -> float:
+def step_cost(scenario: str, trials: int = 5, **kwargs) -> float:
     """Wall time of one control step (s) with the PD controller."""
-    env = make_env(scenario)
+    env = make_env(scenario, **kwargs)
     try:
         controller = PDController.for_env(env)
         start = time.perf_counter()
@@ -53,14 +59,27 @@ def step_cost(scenario: str, trials: int = 5) -> float:
         env.close()
 
 
+def env_kwargs(text: str) -> dict:
+    """The ``--env-kwargs`` JSON as keyword arguments of ``gym.make``."""
+    kwargs = json.loads(text)
+    if isinstance(kwargs.get("master_learning"), dict):
+        kwargs["master_learning"] = MasterLearning(**{k: tuple(v) if isinstance(v, list) else v
+                                                      for k, v in kwargs["master_learning"].items()})
+    return kwargs
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description="how BRHL/Walk-v0 walks with the tuned open-closed ILC")
     parser.add_argument("--strides", type=int, default=20)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/walk.json"))
+    parser.add_argument("--env-kwargs", default="{}", help="JSON keyword arguments for every run's environment")
+    parser.add_argument("--runs", nargs="+", choices=list(RUNS), default=list(RUNS))
     args = parser.parse_args(argv)
-    result: dict = {"strides": args.strides}
-    for name, (scenario, kwargs) in RUNS.items():
-        env = make_env(scenario, **kwargs)
+    extra = env_kwargs(args.env_kwargs)
+    result: dict = {"strides": args.strides, "env_kwargs": json.loads(args.env_kwargs)}
+    for name in args.runs:
+        scenario, kwargs = RUNS[name]
+        env = make_env(scenario, **kwargs, **extra)
         try:
             rows = stride_rows(evaluate(make_ilc(env, "open_closed", "tuned"), env, args.strides, seed=0))
             result[name] = {"gait_speed_m_s": env.unwrapped.gait_speed, "rows": rows}
@@ -76,7 +95,7 @@ def main(argv: list[str] | None = None) -> dict:
                   + "/".join(f"{v:.0f}" for v in r["slip_mm"]) + " | "
                   + "/".join(f"{v:.2f}" for v in r["stance_fraction"])
                   + f" | {r['knee_work_j'][0]:.1f}/{r['knee_work_j'][1]:.1f} | {r['max_loop_error_mm']:.2f}")
-    track, walk = step_cost("nominal"), step_cost("walk_nominal")
+    track, walk = step_cost("nominal"), step_cost("walk_nominal", **extra)
     result["step_cost"] = {"track_s": track, "walk_s": walk, "ratio": walk / track}
     print(f"\nstep cost (PD, 5 trials each): Track-v0 {track * 1e6:.0f} us, Walk-v0 {walk * 1e6:.0f} us, "
           f"ratio {walk / track:.2f}")
