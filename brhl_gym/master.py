@@ -93,7 +93,9 @@ class MasterLearning:
         kd: PD velocity gains (N m s/rad).
         learning_gain: L (1); 0 keeps the model's feed-forward.
         lead: m, control steps.
-        q_filter_hz: the Q-filter's cut-off (Hz, Butterworth of order 2 run forwards and backwards).
+        q_filter_hz: the Q-filter's cut-off (Hz, Butterworth of order 2 run forwards and backwards); 15 Hz
+            with the fitted gait of Walk-v0 gave a smaller master and bionic-knee error than the earlier
+            5 Hz in ``python -m brhl_benchmarks.walk``.
         stance_gain_scale: factors on the PD gains (hip, knee, ankle) while the leg's foot carries more
             than ``stance_load``: a stiff PD loop on a loaded leg fights the ground contact.
         stance_load: N, the mean vertical ground reaction over the last control step above which the
@@ -104,7 +106,7 @@ class MasterLearning:
     kd: tuple[float, float, float] = (30.0, 20.0, 8.0)
     learning_gain: float = 0.2
     lead: int = 3
-    q_filter_hz: float = 5.0
+    q_filter_hz: float = 15.0
     stance_gain_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     stance_load: float = 20.0
 
