@@ -101,6 +101,7 @@ def test_a_failed_cell_exits_1_and_names_the_cell_on_stderr(user_dir) -> None:
     (["--env-kwargs", "{not json"], "JSON object"),
     (["--env-kwargs", '{"delay": -0.1}'], "delay"),
     (["--env-kwargs", '{"no_such_argument": 1}'], "no_such_argument"),
+    (["--env-kwargs", '{"gait": "no_such_gait.csv"}'], "no_such_gait.csv"),
 ])
 def test_usage_errors_exit_2_with_a_message_and_no_traceback(user_dir, args, message) -> None:
     full = ["--entries", "pd", *TINY, "--out", str(user_dir / "x"), *args]
@@ -191,7 +192,7 @@ def test_env_kwargs_reach_every_scenario_and_the_report(tmp_path) -> None:
     # the cells of another env are other files, so a resume into the same folder cannot mix them
     res = bench([*base, "--out", str(plain), "--resume", "--env-kwargs", '{"delay": 0.2, "reference": "planned"}'],
                 cwd=tmp_path)
-    assert "(0 resumed, 2 run)" in res.stderr
+    assert res.returncode == 0 and "(0 resumed, 2 run)" in res.stderr
 
 
 def readme_example() -> tuple[str, str]:

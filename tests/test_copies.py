@@ -58,12 +58,12 @@ def test_a_copy_taken_mid_trial_continues_the_experiment_bit_for_bit(kwargs) -> 
 def test_stepping_a_copy_leaves_the_original_as_a_fresh_env_would_be() -> None:
     env, fresh = gym.make("BRHL/Track-v0", disturbances=NOISY), gym.make("BRHL/Track-v0", disturbances=NOISY)
     first, rest = actions(60, 0), actions(200, 2)
+    env.reset(seed=5)
+    fresh.reset(seed=5)
+    run(env, first)
+    run(fresh, first)
+    copied = copy.deepcopy(env)
     try:
-        env.reset(seed=5)
-        fresh.reset(seed=5)
-        run(env, first)
-        run(fresh, first)
-        copied = copy.deepcopy(env)
         run(copied, actions(250, 9))  # a different future for the copy, across a reset
         copied.reset()
         assert data_equivalence(run(env, rest), run(fresh, rest), exact=True)

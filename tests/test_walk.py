@@ -6,6 +6,7 @@ import copy
 import pickle
 
 import numpy as np
+import pybullet as pb
 import pytest
 from gymnasium.utils.env_checker import check_env, data_equivalence
 from rollout import random_actions, run
@@ -14,6 +15,7 @@ import brhl_gym  # noqa: F401
 from brhl_baselines.contract import evaluate
 from brhl_baselines.presets import make_ilc
 from brhl_gym.errors import ArgumentError
+from brhl_gym.noise import ParameterMismatch
 from brhl_gym.rig import GRAVITY, BoomRig
 from brhl_gym.robot.params import BRHLParams
 from brhl_gym.sim import BRHLSim
@@ -71,30 +73,108 @@ def test_same_seed_same_actions_bit_identical_and_copies_continue(walk) -> None:
     assert data_equivalence(run(a, actions), run(b, actions), exact=True)
     c = copy.deepcopy(a)
     d = pickle.loads(pickle.dumps(a))
-    more = actions[:150]
-    assert data_equivalence(run(a, more), run(c, more), exact=True)
-    assert data_equivalence(run(c, []), run(d, []), exact=True)
+    try:
+        more = actions[:150]
+        ours = run(a, more)
+        assert data_equivalence(ours, run(c, more), exact=True)
+        assert data_equivalence(ours, run(d, more), exact=True)
+    finally:
+        c.close()
+        d.close()
 
 
 def test_info_and_the_stride_summary(walk) -> None:
     env = walk()
     env.reset(seed=0)
     u = env.unwrapped
-    total_x = 0.0
+    vx, x = [], []
     while True:
         obs, _, terminated, truncated, info = env.step(zeros(env))
+        vx.append(info["crotch_velocity"][0])
+        x.append(info["crotch"][0])
         if terminated or truncated:
             break
-    for key in ("grf", "stance", "crotch", "crotch_velocity", "slip", "knee_work"):
-        assert key in info
     np.testing.assert_array_equal(obs[35:37], info["stance"].astype(np.float32))
     assert obs[32] == pytest.approx(info["crotch"][1], abs=1e-6)
     trial = info["trial"]
-    total_x = info["crotch"][0]
-    assert trial["stride_length"] == pytest.approx(total_x, abs=1e-9)  # the stride started at x = 0
-    assert trial["stride_speed"] == pytest.approx(total_x / (trial["steps"] * u.control_dt))
+    assert trial["stride_length"] == pytest.approx(x[-1], abs=1e-9)  # the stride started at x = 0
+    # the distance over the stride agrees with the crotch's velocity read back at every step
+    assert trial["stride_length"] == pytest.approx(np.sum(vx) * u.control_dt, rel=0.02)
+    assert trial["stride_speed"] == pytest.approx(trial["stride_length"] / (trial["steps"] * u.control_dt))
     assert trial["grf_vertical"].shape == (trial["steps"], 2)
     assert 0.0 <= trial["stance_fraction"].min() <= trial["stance_fraction"].max() <= 1.0
+    assert trial["slip_total"].shape == (2,) and np.all(trial["slip_total"] >= 0)
+
+
+def test_every_stride_from_the_same_start_observes_the_same_first_state(walk) -> None:
+    """The identical initial condition, stance flags included (PyBullet's contacts lag a reset state)."""
+    env = walk()
+    first, _ = env.reset(seed=0)
+    for _ in range(2):
+        while not any(env.step(zeros(env))[2:4]):
+            pass
+        again, _ = env.reset()
+        np.testing.assert_array_equal(again, first)
+    # the flags against PyBullet's own distance query at the start state, which needs no step
+    sim = env.unwrapped.sim
+    near = [bool(pb.getClosestPoints(sim.body, sim.ground.plane, 1e-3, linkIndexA=foot, physicsClientId=sim.client))
+            for foot in sim.ground.feet]
+    assert first[35:37].tolist() == [float(f) for f in near]
+
+
+def test_continuous_strides_continue_only_from_a_complete_stride_on_the_same_plant(walk) -> None:
+    env = walk(continuous=True)
+    env.reset(seed=0)
+    while not any(env.step(zeros(env))[2:4]):
+        pass
+    env.reset()  # stride 2 continues: the crotch is where stride 1 ended
+    x_continued = env.unwrapped.sim.ground.crotch()[0]
+    assert x_continued > 0.3
+    for _ in range(50):
+        env.step(zeros(env))
+    env.reset()  # stride 2 was abandoned at step 50: stride 3 starts from the start state
+    assert env.unwrapped.sim.ground.crotch()[0] == 0.0
+    drawn = walk(continuous=True, disturbances=(ParameterMismatch(0.1, 0.03, repetitive=False),))
+    drawn.reset(seed=0)
+    while not any(drawn.step(zeros(drawn))[2:4]):
+        pass
+    drawn.reset()  # a new plant every stride: the simulator was rebuilt, so the stride starts afresh
+    assert drawn.unwrapped.sim.ground.crotch()[0] == 0.0
+
+
+def test_the_damper_knee_only_absorbs_work_in_walking(walk) -> None:
+    env = walk(knee_actuator="mr_damper")
+    obs, _ = env.reset(seed=0)
+    controller = make_ilc(env, "open_closed", "tuned")
+    controller.begin_trial()
+    work = []
+    while True:
+        action, _ = controller.predict(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        work.append(info["knee_work"])
+        if terminated or truncated:
+            break
+    # never positive beyond the solver's integration error: 0.1 % of what the stride absorbs, as on the rig
+    absorbed = -info["trial"]["knee_work_negative"]
+    assert absorbed > 1.0 and max(work) <= 1e-3 * absorbed
+    assert info["trial"]["knee_work_positive"] <= 1e-3 * absorbed
+
+
+def test_the_master_learns_the_error_a_lead_later() -> None:
+    """ff_{k+1}[n] = ff_k[n] + L (Kp e[n + m] + Kd de[n + m]) with no Q-filter effect on a constant error."""
+    from brhl_gym.master import LearningMaster, MasterLearning
+
+    n, lead = 160, 3
+    planned = (np.zeros((n + 1, 3)), np.zeros((n + 1, 3)), np.zeros((n + 1, 3)))
+    settings = MasterLearning(kp=(100.0, 50.0, 10.0), kd=(0.0, 0.0, 0.0), learning_gain=0.5, lead=lead,
+                              q_filter_hz=15.0)
+    master = LearningMaster(BRHLParams().artificial, planned, 0.005, settings)
+    before = master.feedforward.copy()
+    error = np.full((n, 3), 0.01)  # planned - measured after every step: a constant error
+    master.end_trial(np.zeros((n, 3)) + error, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)))
+    step = master.feedforward - before
+    # rows whose lead falls inside the stride learn L Kp e; the last lead - 1 rows see no error
+    np.testing.assert_allclose(step[n // 2], 0.5 * np.array([100.0, 50.0, 10.0]) * 0.01, rtol=1e-3)
 
 
 def test_a_fall_and_a_foot_in_the_ground_terminate_with_their_reasons(walk) -> None:
@@ -115,7 +195,10 @@ def test_a_fall_and_a_foot_in_the_ground_terminate_with_their_reasons(walk) -> N
 
 
 def test_bad_arguments_are_refused_by_name(walk) -> None:
+    from brhl_gym.master import MasterGains
+
     for kwargs, name in (({"body_weight_support": 1.0}, "body_weight_support"), ({"payload": -1}, "payload"),
+                         ({"master_gains": MasterGains()}, "master_gains"),
                          ({"friction": 0}, "friction"), ({"continuous": "yes"}, "continuous"),
                          ({"rig": "boom"}, "rig")):
         with pytest.raises(ArgumentError, match=name):

@@ -396,9 +396,9 @@ def _check_env_kwargs(kwargs: dict, scenarios: tuple[str, ...]) -> None:
     for scenario in scenarios:
         try:
             env = make_env(scenario, **kwargs)
-        except TypeError as exc:  # an argument the environment does not have
-            raise ArgumentError(f"--env-kwargs: {exc}") from exc
-        except ValueError as exc:  # ArgumentError and the other checks of the env's arguments
+        except TypeError as exc:  # an argument the environment does not have (Walk-v0 has more)
+            raise ArgumentError(f"--env-kwargs (scenario {scenario}): {exc}") from exc
+        except (ValueError, OSError) as exc:  # the env's checks of its arguments; a gait file that is not there
             raise ArgumentError(f"--env-kwargs (scenario {scenario}): {exc}") from exc
         env.close()
 

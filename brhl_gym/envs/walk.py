@@ -12,9 +12,11 @@ from brhl_gym.envs.track import BRHLTrackEnv
 from brhl_gym.errors import expect
 from brhl_gym.gait_fit import FitSettings, FittedGait, fit_gait_cached
 from brhl_gym.master import LearningMaster, MasterGains, MasterLearning
-from brhl_gym.rig import BoomRig
+from brhl_gym.rig import BoomRig, FootContact
 from brhl_gym.robot.params import BRHLParams
 
+START_CONTACT = 1e-3
+"""A foot whose lowest point is at most this high (m) when a stride starts counts as in stance."""
 WALK_OBS = ("crotch_z", "crotch_vx", "crotch_vz", "stance_artificial", "stance_bionic")
 """The rig's observations, appended to Track-v0's 32 (indices 32-36)."""
 WALK_OBS_BOUNDS = np.array([2.0, 10.0, 10.0, 1.0, 1.0], dtype=np.float32)
@@ -62,12 +64,17 @@ class BRHLWalkEnv(BRHLTrackEnv):
     | 33-34 | crotch velocity, forward and up | +-10 | m/s |
     | 35-36 | stance flags of the artificial and the bionic foot | 0-1 | 1 |
 
+    The stance flags say whether the foot touched the ground in the last physics step; at the start of a
+    stride, whether its lowest point is within 1 mm of the ground.
+
     ## Starting State
 
     By default every stride starts from the same state (ILC's identical initial condition): the legs as
     on Track-v0, the crotch at x = 0 and at the height where the lowest foot touches the ground, moving
     forward at the gait's speed (:attr:`gait_speed`) with no vertical velocity. With ``continuous=True``
-    each stride after an experiment's first starts where the last one ended, if it ended complete.
+    each stride after an experiment's first starts where the last one ended, if it ended complete and
+    the plant was not redrawn (a non-repetitive ``ParameterMismatch`` starts from the start state). The
+    damper knee's state (coil current, Bouc-Wen) starts afresh in every stride either way.
 
     ## Episode End
 
@@ -78,8 +85,10 @@ class BRHLWalkEnv(BRHLTrackEnv):
 
     Track-v0's, plus ``grf`` ((2, 2) N: per foot, artificial then bionic, the mean vertical and
     horizontal ground reaction over the step), ``stance`` (2 flags), ``crotch`` and ``crotch_velocity``
-    (x, z in m and m/s), ``slip`` (2, m: how far each foot's contact point slid during the step, 0 in
-    swing), ``knee_work`` (J, the bionic knee drive's work in the step). The last step's ``trial`` adds
+    (x, z in m and m/s), ``slip`` (2, m: how far each foot's contact point slid during the step, by the
+    trapezoid rule on its material point's speed at the step's two ends; 0 in swing), ``knee_work`` (J,
+    the bionic knee drive's work in the step; with the MR damper, the damper's own work over the physics
+    steps, never positive, plus the torque noise's). The last step's ``trial`` adds
     ``stride_length`` (m), ``stride_speed`` (m/s), ``stance_fraction`` (2), ``slip_total`` (2, m),
     ``mean_grf_ratio`` (the mean vertical ground reaction over the stride divided by the weight that the
     boom does not carry), ``grf_vertical`` ((steps, 2) N), ``knee_work_positive`` and
@@ -87,7 +96,7 @@ class BRHLWalkEnv(BRHLTrackEnv):
 
     ## Arguments
 
-    Every argument of Track-v0 (``params`` defaults to the nominal robot with
+    Every argument of Track-v0 but ``master_gains`` (``params`` defaults to the nominal robot with
     :data:`WALKING_TORQUE_LIMITS`), and:
 
     | argument | default | meaning |
@@ -128,6 +137,8 @@ class BRHLWalkEnv(BRHLTrackEnv):
         expect(isinstance(rig, BoomRig), "rig", rig, "a brhl_gym.rig.BoomRig or None")
         expect(master_learning is None or isinstance(master_learning, MasterLearning), "master_learning",
                master_learning, "a brhl_gym.master.MasterLearning or None")
+        expect(track_arguments.get("master_gains") is None, "master_gains", track_arguments.get("master_gains"),
+               "None on Walk-v0, whose master is set by master_learning")
         self.rig, self.continuous = rig, continuous
         self._fit_settings = (FitSettings() if gait_fit is True else gait_fit) if gait_fit is not False else None
         self.fitted: FittedGait | None = None
@@ -137,6 +148,7 @@ class BRHLWalkEnv(BRHLTrackEnv):
         self.gait_speed, self._start_height = self._gait_speed_and_height()
         """The gait's forward speed (m/s): the crotch speed at which the stance foot does not slide."""
         self._ended_complete = False
+        self._stride_plant = None
 
     # -- the rig's hooks --------------------------------------------------------------------------------
     def _rig(self) -> BoomRig:
@@ -161,16 +173,22 @@ class BRHLWalkEnv(BRHLTrackEnv):
     def _start_trial(self) -> None:
         self.master.begin_trial()
         ground = self.sim.ground
-        if not (self.continuous and self._ended_complete and self.iteration > 1):
+        continuing = (self.continuous and self._ended_complete and self.iteration > 1
+                      and self._plant is self._stride_plant)  # a reloaded plant starts from the start state
+        self._ended_complete = False  # until this stride ends complete
+        if not continuing:
             q0 = np.concatenate([self._planned[0][0], self.slave.planned_q[0]]) + self._initial_error
             qd0 = np.concatenate([self._planned[1][0], self.slave.planned_qd[0]])
             self.sim.reset_state(q0, qd0, (0.0, self._start_height, self.gait_speed, 0.0))
             self.master.loaded = False
         ground.end_step()  # clear the contact sums
-        self._contacts = ground.end_step()
+        self._sole = ground.sole_points()
+        # PyBullet's contact list still describes the last physics step, not a state just set: the stance
+        # flags at the start come from the feet's heights
+        self._contacts = tuple(FootContact(0.0, 0.0, min(p[1] for p in foot) <= START_CONTACT, 0.0)
+                               for foot in self._sole)
         self._crotch = ground.crotch()
         self._x_start = self._crotch[0]
-        self._sole = ground.sole_points()
         self._stride = {"stance": [], "grf": [], "slip": [0.0, 0.0], "work": [0.0, 0.0]}
         self._drive = self._drive_angle()
 
@@ -193,12 +211,15 @@ class BRHLWalkEnv(BRHLTrackEnv):
         sole = ground.sole_points()
         slip = [0.0, 0.0]
         for i, foot in enumerate(contacts):
-            if foot.stance:  # the lowest sphere is the one on the ground; its material point's travel
-                point = min(sole[i], key=lambda p: p[1])
-                slip[i] = abs(point[2]) * self.control_dt
+            if foot.stance:  # the lowest sphere is on the ground: its material point's travel, trapezoid rule
+                k = min(range(len(sole[i])), key=lambda j: sole[i][j][1])
+                slip[i] = 0.5 * (abs(self._sole[i][k][2]) + abs(sole[i][k][2])) * self.control_dt
         self._sole = sole
         drive = self._drive_angle()
-        work = info["torque"][4] * (drive - self._drive)  # T2 is held over the step: its work, exactly
+        if self.knee is None:
+            work = info["torque"][4] * (drive - self._drive)  # T2 is held over the step: its work, exactly
+        else:  # the damper's work, integrated over the physics steps, and the torque noise's beside it
+            work = self.knee.step_work + (info["torque"][4] - self.knee.mean_torque) * (drive - self._drive)
         self._drive = drive
         rec = self._stride
         rec["stance"].append((contacts[0].stance, contacts[1].stance))
@@ -227,6 +248,7 @@ class BRHLWalkEnv(BRHLTrackEnv):
                      mean_grf_ratio=float(grf.sum(axis=1).mean() / (ground.weight - ground.support_force)),
                      knee_work_positive=rec["work"][0], knee_work_negative=rec["work"][1])
         self._ended_complete = bool(trial["completed"])
+        self._stride_plant = self._plant
         self.master.end_trial(trial["planned"], self._planned[1][1:steps + 1], trial["q_measured"][:, :3],
                               trial["qd"][:, :3])
 
