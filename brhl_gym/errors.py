@@ -7,6 +7,9 @@ which argument was wrong, what it was and what is allowed.
 
 from __future__ import annotations
 
+import math
+import numbers
+
 
 class BRHLError(Exception):
     """Base class of every error raised on purpose by brhl-gym."""
@@ -47,3 +50,8 @@ def expect(condition: bool, name: str, value: object, allowed: str) -> None:
     """
     if not condition:
         raise ArgumentError(f"{name} must be {allowed}; got {value!r}")
+
+
+def is_real(value: object) -> bool:
+    """Whether ``value`` is a finite real number (numpy scalars included, ``bool`` not)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)

@@ -42,7 +42,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from brhl_gym.errors import expect
+from brhl_gym.errors import expect, is_real
 from brhl_gym.gait import GaitReference
 from brhl_gym.robot import fourbar
 from brhl_gym.robot.params import BRHLParams, LegParams
@@ -74,7 +74,7 @@ class FitSettings:
         for name, lo, hi in (("stride_length", 0.1, 2.0), ("hip_height", 0.3, 1.5), ("bob", 0.0, 0.1),
                              ("toe_off", 0.5, 0.8), ("heel_off", 0.1, 0.6)):
             value = getattr(self, name)
-            expect(isinstance(value, int | float) and lo <= value <= hi, name, value, f"a number in [{lo}, {hi}]")
+            expect(is_real(value) and lo <= value <= hi, name, value, f"a number in [{lo}, {hi}]")
         expect(self.heel_off < self.toe_off, "heel_off", self.heel_off, "before toe_off")
         expect(isinstance(self.harmonics, int) and self.harmonics >= 1, "harmonics", self.harmonics,
                "a positive integer")

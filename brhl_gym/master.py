@@ -13,6 +13,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+from scipy.signal import butter, filtfilt
+
 from brhl_gym.errors import expect
 from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics_list
 from brhl_gym.robot.params import LegParams
@@ -138,9 +141,6 @@ class LearningMaster:
     """
 
     def __init__(self, leg: LegParams, planned, control_dt: float, settings: MasterLearning | None = None) -> None:
-        import numpy as np
-        from scipy.signal import butter
-
         self.settings = s = settings or MasterLearning()
         self.limits = tuple(float(t) for t in leg.torque_limits)
         self.control_dt = control_dt
@@ -149,8 +149,7 @@ class LearningMaster:
         self.model_feedforward = np.array([inverse_dynamics_list(chain, q[n], qd[n], qdd[n])
                                            for n in range(len(q) - 1)])
         """The fixed-base model's torque along theta* (steps, 3) N m: where learning starts."""
-        self.feedforward = self.model_feedforward.copy()
-        self._ff = self.feedforward.tolist()
+        self._set_feedforward(self.model_feedforward.copy())
         nyquist = 0.5 / control_dt
         self._filter = butter(2, min(s.q_filter_hz / nyquist, 0.99))
         self._kp, self._kd = list(s.kp), list(s.kd)
@@ -162,8 +161,12 @@ class LearningMaster:
 
     def forget(self) -> None:
         """A new experiment: back to the model's feed-forward."""
-        self.feedforward = self.model_feedforward.copy()
-        self._ff = self.feedforward.tolist()
+        self._set_feedforward(self.model_feedforward.copy())
+
+    def _set_feedforward(self, feedforward: np.ndarray) -> None:
+        """The feed-forward (steps, 3) N m, and its rows as lists for the per-step :meth:`torque`."""
+        self.feedforward = feedforward
+        self._ff = feedforward.tolist()
 
     def begin_trial(self) -> None:
         """Start a stride."""
@@ -183,9 +186,6 @@ class LearningMaster:
 
     def end_trial(self, planned_q, planned_qd, q_measured, qd) -> None:
         """Learn from a stride: the planned and measured angles and rates after each step, (steps, 3) each."""
-        import numpy as np
-        from scipy.signal import filtfilt
-
         s = self.settings
         if s.learning_gain == 0.0:
             return
@@ -202,5 +202,4 @@ class LearningMaster:
         updated = self.feedforward + s.learning_gain * correction
         b, a = self._filter
         padded = np.concatenate([updated, updated, updated])  # the stride repeats: filter it as periodic
-        self.feedforward = filtfilt(b, a, padded, axis=0)[n:2 * n]
-        self._ff = self.feedforward.tolist()
+        self._set_feedforward(filtfilt(b, a, padded, axis=0)[n:2 * n])

@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import pybullet as pb
 
-from brhl_gym.errors import expect
+from brhl_gym.errors import expect, is_real
 from brhl_gym.robot.urdf import BoomLinks, foot_contact_centres
 
 GRAVITY = 9.81
@@ -60,24 +60,20 @@ class BoomRig:
         """Validate the settings; the errors name the field and what it must be."""
         def check(name: str, ok: bool, what: str) -> None:
             expect(ok, name, getattr(self, name), what)
-
-        def real(v) -> bool:
-            return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-
-        check("payload", real(self.payload) and self.payload >= 0, "a mass >= 0 in kg")
-        check("body_weight_support", real(self.body_weight_support) and 0 <= self.body_weight_support < 1,
+        check("payload", is_real(self.payload) and self.payload >= 0, "a mass >= 0 in kg")
+        check("body_weight_support", is_real(self.body_weight_support) and 0 <= self.body_weight_support < 1,
               "a fraction of the weight in [0, 1)")
-        check("friction", real(self.friction) and self.friction > 0, "a positive friction coefficient")
-        check("contact_radius", real(self.contact_radius) and 0 < self.contact_radius <= 0.05,
+        check("friction", is_real(self.friction) and self.friction > 0, "a positive friction coefficient")
+        check("contact_radius", is_real(self.contact_radius) and 0 < self.contact_radius <= 0.05,
               "a radius in (0, 0.05] m")
-        check("ball_fraction", real(self.ball_fraction) and 0.3 <= self.ball_fraction <= 1,
+        check("ball_fraction", is_real(self.ball_fraction) and 0.3 <= self.ball_fraction <= 1,
               "a fraction of the foot's length in [0.3, 1]")
-        check("slider_mass", real(self.slider_mass) and self.slider_mass > 0, "a positive mass in kg")
-        check("fall_height", real(self.fall_height) and self.fall_height > 0, "a positive height in m")
-        check("max_penetration", real(self.max_penetration) and self.max_penetration > 0, "a positive depth in m")
+        check("slider_mass", is_real(self.slider_mass) and self.slider_mass > 0, "a positive mass in kg")
+        check("fall_height", is_real(self.fall_height) and self.fall_height > 0, "a positive height in m")
+        check("max_penetration", is_real(self.max_penetration) and self.max_penetration > 0, "a positive depth in m")
         for name in ("contact_stiffness", "contact_damping"):
             value = getattr(self, name)
-            check(name, value is None or (real(value) and value > 0), "None or a positive number")
+            check(name, value is None or (is_real(value) and value > 0), "None or a positive number")
         expect((self.contact_stiffness is None) == (self.contact_damping is None), "contact_damping",
                self.contact_damping, "given together with contact_stiffness (both or neither)")
 
@@ -138,6 +134,7 @@ class Ground:
         self.contact_centres = [foot_contact_centres(leg, rig.links) for leg in legs]
         self._impulse = [[0.0, 0.0], [0.0, 0.0]]
         self._depth = [0.0, 0.0]
+        self._touching = [False, False]  # whether each foot touched the ground in the last physics step
         self._substeps = 0
 
     # -- per physics step -----------------------------------------------------------------------------
@@ -146,6 +143,7 @@ class Ground:
         cid, body, plane = self.client, self.body, self.plane
         for i, foot in enumerate(self.feet):
             points = pb.getContactPoints(body, plane, foot, -1, physicsClientId=cid)
+            self._touching[i] = bool(points)
             if not points:
                 continue
             imp = self._impulse[i]
@@ -161,12 +159,8 @@ class Ground:
     def end_step(self) -> tuple[FootContact, FootContact]:
         """The feet's contacts over the control step just done (means over its physics steps); starts the next."""
         n = max(self._substeps, 1)
-        cid, body, plane = self.client, self.body, self.plane
-        out = []
-        for i, foot in enumerate(self.feet):
-            stance = bool(pb.getContactPoints(body, plane, foot, -1, physicsClientId=cid))
-            normal, tangential = self._impulse[i]
-            out.append(FootContact(normal / n, tangential / n, stance, self._depth[i]))
+        out = [FootContact(imp[0] / n, imp[1] / n, touching, depth)
+               for imp, touching, depth in zip(self._impulse, self._touching, self._depth, strict=True)]
         self._impulse = [[0.0, 0.0], [0.0, 0.0]]
         self._depth = [0.0, 0.0]
         self._substeps = 0

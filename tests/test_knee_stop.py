@@ -16,7 +16,7 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from brhl_benchmarks.loop_error import FAMILIES, RANDOM_TRIALS, _policy
+from brhl_benchmarks.loop_error import FAMILIES, family_env, family_steps
 from brhl_benchmarks.scenarios import make_env
 from brhl_gym.envs.track import MAX_LOOP_ERROR
 from brhl_gym.robot import fourbar
@@ -85,23 +85,13 @@ def _icr_from_joints(anterior: float, posterior: float) -> np.ndarray:
 def family(request):
     """Every step of one action family: info and the four-bar's joint angles read back from PyBullet."""
     name = request.param
-    env = make_env("nominal", actuated="all" if name == "random_all" else "bionic")
+    env = family_env(name)
     sim = env.unwrapped.sim
     joints = [sim.joint[f"b_knee_{j}"] for j in ("anterior", "coupler", "posterior")]
-    policy = _policy(name, env.action_space.shape[0], np.random.default_rng(0))
     steps = []
-    env.reset(seed=0)
-    for k in range(RANDOM_TRIALS if name.startswith("random") else 1):
-        if k:
-            env.reset()
-        n = 0
-        while True:
-            _, _, terminated, truncated, info = env.step(policy(n))
-            n += 1
-            tree = [s[0] for s in pb.getJointStates(sim.body, joints, physicsClientId=sim.client)]
-            steps.append((info, tree, terminated))
-            if terminated or truncated:
-                break
+    for info, terminated in family_steps(env, name, seed=0):
+        tree = [s[0] for s in pb.getJointStates(sim.body, joints, physicsClientId=sim.client)]
+        steps.append((info, tree, terminated))
     lever = env.unwrapped._damper_lever
     env.close()
     return name, steps, lever

@@ -47,7 +47,7 @@ def test_the_console_scripts_point_at_installed_modules(wheel) -> None:
 
 @pytest.mark.parametrize("package", ["brhl_gym", "brhl_baselines", "brhl_benchmarks"])
 def test_every_module_imports(package) -> None:
-    """Every module of the installed packages imports (a stale import name fails here, not in a user's run)."""
+    """Every module of the three packages imports (a stale import name fails here, not in a user's run)."""
     import importlib
     import pkgutil
 

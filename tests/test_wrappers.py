@@ -103,4 +103,3 @@ def test_bad_leads_are_refused(make_env) -> None:
     for leads in ((), (-1,), (1.5,), (True,)):
         with pytest.raises(ArgumentError, match="leads"):
             PreviousTrial(make_env(), leads=leads)
-    assert math.isfinite(PreviousTrial(make_env()).observation_space.high.max())

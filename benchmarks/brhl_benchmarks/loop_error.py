@@ -59,32 +59,49 @@ def _policy(family: str, n_actions: int, rng: np.random.Generator):
     raise ValueError(f"unknown family {family!r}; expected one of {FAMILIES}")
 
 
-def run_family(family: str, seed: int = 0) -> dict:
-    """Drive one family's trials and summarize loop error (mm), knee angle (deg) and ICR error (mm)."""
-    env = make_env("nominal", actuated="all" if family == "random_all" else "bionic")
-    raw = env.unwrapped
-    leg = raw.params.bionic
-    lo, hi = leg.joint_limits[1]
-    geom = leg.fourbar
-    rng = np.random.default_rng(seed)
-    policy = _policy(family, env.action_space.shape[0], rng)
-    trials = RANDOM_TRIALS if family.startswith("random") else 1
-    loop, knee, icr_error, reasons = [], [], [], []
+def trials_of(family: str) -> int:
+    """How many trials a family runs."""
+    return RANDOM_TRIALS if family.startswith("random") else 1
+
+
+def family_env(family: str):
+    """The registered environment that a family drives (``actuated="all"`` for ``random_all``)."""
+    return make_env("nominal", actuated="all" if family == "random_all" else "bionic")
+
+
+def family_steps(env, family: str, seed: int = 0):
+    """Drive ``env`` through the family's trials; yield ``(info, terminated)`` after every step.
+
+    While the caller holds a step, the simulator is in that step's state (read PyBullet there if need be).
+    """
+    policy = _policy(family, env.action_space.shape[0], np.random.default_rng(seed))
     env.reset(seed=seed)
-    for k in range(trials):
+    for k in range(trials_of(family)):
         if k:
             env.reset()
         n = 0
         while True:
             _, _, terminated, truncated, info = env.step(policy(n))
             n += 1
-            phi = info["knee_angle"]
-            loop.append(info["loop_error"])
-            knee.append(phi)
-            icr_error.append(float(np.linalg.norm(info["icr"] - fourbar.icr(geom, phi))))
+            yield info, terminated
             if terminated or truncated:
-                reasons.append(info.get("termination_reason"))
                 break
+
+
+def run_family(family: str, seed: int = 0) -> dict:
+    """Drive one family's trials and summarize loop error (mm), knee angle (deg) and ICR error (mm)."""
+    env = family_env(family)
+    leg = env.unwrapped.params.bionic
+    lo, hi = leg.joint_limits[1]
+    trials = trials_of(family)
+    loop, knee, icr_error, reasons = [], [], [], []
+    for info, _ in family_steps(env, family, seed):
+        phi = info["knee_angle"]
+        loop.append(info["loop_error"])
+        knee.append(phi)
+        icr_error.append(float(np.linalg.norm(info["icr"] - fourbar.icr(leg.fourbar, phi))))
+        if "trial" in info:
+            reasons.append(info.get("termination_reason"))
     env.close()
     loop_mm, knee_deg = np.array(loop) * 1e3, np.degrees(knee)
     beyond = max(0.0, float(np.max(np.array(knee) - hi)), float(np.max(lo - np.array(knee))))

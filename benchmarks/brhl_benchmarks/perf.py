@@ -122,10 +122,7 @@ RIGS = {"track": ("BRHL/Track-v0", {}), "walk": ("BRHL/Walk-v0", {})}
 
 
 def variant_cost(variants: dict[str, tuple[str, dict]], blocks: int = 5, scale: float = 0.5) -> dict:
-    """``env.step`` (us) of each variant (env id, arguments) under the same random actions, blocks alternating.
-
-    A trial that ends early (a fall on the walking rig) is reset untimed and the timing goes on.
-    """
+    """``env.step`` (us) of each variant (env id, arguments) under the same random actions, blocks alternating."""
     envs = {name: gym.make(env_id, **kwargs) for name, (env_id, kwargs) in variants.items()}
     actions = np.random.default_rng(0).uniform(-scale, scale, (160, 3)).astype(np.float32)
     times: dict[str, list[float]] = {name: [] for name in envs}
@@ -133,16 +130,7 @@ def variant_cost(variants: dict[str, tuple[str, dict]], blocks: int = 5, scale: 
         env.reset(seed=0)
     for _ in range(blocks):
         for name, env in envs.items():
-            env.reset()
-            elapsed, steps = 0.0, 0
-            for a in actions:
-                start = time.perf_counter()
-                *_, terminated, truncated, _ = env.step(a)
-                elapsed += time.perf_counter() - start
-                steps += 1
-                if terminated or truncated:
-                    env.reset()
-            times[name].append(elapsed / steps)
+            times[name].append(step_cost.env_trial(env, actions))
     for env in envs.values():
         env.close()
     us = {name: float(np.median(t) * 1e6) for name, t in times.items()}

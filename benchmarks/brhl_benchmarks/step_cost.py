@@ -42,12 +42,18 @@ def raw_trial(sim, torques: np.ndarray) -> float:
 
 
 def env_trial(env, actions: np.ndarray) -> float:
-    """Seconds for the ``step`` calls of one trial (the reset is not timed)."""
+    """Seconds per ``step`` call over one trial (the reset is not timed).
+
+    A trial that ends early (a fall on the walking rig) ends the timing there.
+    """
     env.reset()
+    steps = 0
     start = time.perf_counter()
     for a in actions:
-        env.step(a)
-    return time.perf_counter() - start
+        steps += 1
+        if any(env.step(a)[2:4]):
+            break
+    return (time.perf_counter() - start) / steps
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -71,12 +77,12 @@ def main(argv: list[str] | None = None) -> dict:
             for _ in range(args.trials):
                 if name == "raw":
                     env.reset()
-                    total += raw_trial(env.sim, torques)
+                    total += raw_trial(env.sim, torques) / n
                 elif name == "unwrapped":
                     total += env_trial(env, actions)
                 else:
                     total += env_trial(wrapped, actions)
-            times[name].append(total / (args.trials * n))
+            times[name].append(total / args.trials)
     raw = np.array(times["raw"])
     result = {
         "machine": {"cpu": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(),

@@ -1,12 +1,12 @@
-"""How ``BRHL/Walk-v0`` walks: strides of the tuned open-closed ILC, their gait, ground reaction and cost.
+"""How ``BRHL/Walk-v0`` walks: strides of the tuned open-closed ILC, their gait and ground reaction.
 
 Three runs of K strides with the master controller and the tuned open-closed ILC on the bionic leg:
 every stride from the same state (ILC's identical initial condition), each stride where the last
 ended (``continuous=True``), and the MR-damper knee from the same state. For every stride it prints
 the speed against the gait's, the master's and the bionic knee's RMS errors, the mean vertical ground
 reaction over the weight the boom does not carry, each foot's slip and stance fraction and the bionic
-knee drive's work by sign. It also times a Walk-v0 step against a Track-v0 step in the same run (the
-PD controller, five trials each).
+knee drive's work by sign, and the fitted gait's planned swing clearance. The step cost of Walk-v0
+against Track-v0 is measured by ``python -m brhl_benchmarks.perf``.
 
     python -m brhl_benchmarks.walk [--strides 20] [--out benchmarks/results/walk.json]
         [--env-kwargs '{"gait_fit": false, "master_learning": {"q_filter_hz": 5.0}}'] [--runs same_start ...]
@@ -19,11 +19,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 from pathlib import Path
 
 from brhl_baselines.contract import evaluate
-from brhl_baselines.feedback import PDController
 from brhl_baselines.presets import make_ilc
 from brhl_benchmarks.report import save_json
 from brhl_benchmarks.scenarios import make_env
@@ -45,18 +43,6 @@ def stride_rows(records) -> list[dict]:
                      "knee_work_j": [t["knee_work_positive"], t["knee_work_negative"]],
                      "max_loop_error_mm": t["max_loop_error"] * 1e3})
     return rows
-
-
-def step_cost(scenario: str, trials: int = 5, **kwargs) -> float:
-    """Wall time of one control step (s) with the PD controller."""
-    env = make_env(scenario, **kwargs)
-    try:
-        controller = PDController.for_env(env)
-        start = time.perf_counter()
-        evaluate(controller, env, trials, seed=0)
-        return (time.perf_counter() - start) / (trials * env.unwrapped.n_steps)
-    finally:
-        env.close()
 
 
 def env_kwargs(text: str) -> dict:
@@ -82,10 +68,14 @@ def main(argv: list[str] | None = None) -> dict:
         env = make_env(scenario, **kwargs, **extra)
         try:
             rows = stride_rows(evaluate(make_ilc(env, "open_closed", "tuned"), env, args.strides, seed=0))
-            result[name] = {"gait_speed_m_s": env.unwrapped.gait_speed, "rows": rows}
+            fitted = env.unwrapped.fitted
+            result[name] = {"gait_speed_m_s": env.unwrapped.gait_speed, "rows": rows,
+                            "swing_clearance_mm": None if fitted is None else fitted.info["swing_clearance_m"] * 1e3}
         finally:
             env.close()
-        print(f"\n{name} ({scenario}, {kwargs or 'same start'}): gait speed {result[name]['gait_speed_m_s']:.2f} m/s")
+        clearance = result[name]["swing_clearance_mm"]
+        print(f"\n{name} ({scenario}, {kwargs or 'same start'}): gait speed {result[name]['gait_speed_m_s']:.2f} m/s"
+              + ("" if clearance is None else f", planned swing clearance {clearance:.1f} mm"))
         print("stride | status | speed | master RMS hip/knee/ankle | bionic knee | GRF/W | slip a/b mm | "
               "stance a/b | knee work +/- J | loop mm")
         for r in rows:
@@ -95,10 +85,6 @@ def main(argv: list[str] | None = None) -> dict:
                   + "/".join(f"{v:.0f}" for v in r["slip_mm"]) + " | "
                   + "/".join(f"{v:.2f}" for v in r["stance_fraction"])
                   + f" | {r['knee_work_j'][0]:.1f}/{r['knee_work_j'][1]:.1f} | {r['max_loop_error_mm']:.2f}")
-    track, walk = step_cost("nominal"), step_cost("walk_nominal", **extra)
-    result["step_cost"] = {"track_s": track, "walk_s": walk, "ratio": walk / track}
-    print(f"\nstep cost (PD, 5 trials each): Track-v0 {track * 1e6:.0f} us, Walk-v0 {walk * 1e6:.0f} us, "
-          f"ratio {walk / track:.2f}")
     save_json(args.out, result)
     return result
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import numbers
 import os
 import sys
 import warnings
@@ -15,7 +14,7 @@ import pybullet as pb
 
 from brhl_gym import STEPS_PER_TRIAL
 from brhl_gym.coordination import REFERENCE_MODES, SlaveReference
-from brhl_gym.errors import ActionError, ArgumentError, TrialOverError, expect
+from brhl_gym.errors import ActionError, ArgumentError, TrialOverError, expect, is_real
 from brhl_gym.gait import GaitReference
 from brhl_gym.knee_actuator import KNEE_ACTUATORS, DamperKnee, DriveRatio, equivalent_damper_force
 from brhl_gym.master import MasterController, MasterGains
@@ -439,10 +438,14 @@ class BRHLTrackEnv(gym.Env):
         return 0.0
 
     def _start_trial(self) -> None:
-        """Put the robot in the trial's initial state: the planned gait's start, plus the initial error."""
+        """Put the robot in the trial's initial state (:meth:`_initial_state`)."""
+        self.sim.reset_state(*self._initial_state())
+
+    def _initial_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Angles (6, rad) and rates (6, rad/s) at a trial's start: the planned gait's, plus the initial error."""
         q0 = np.concatenate([self._planned[0][0], self.slave.planned_q[0]]) + self._initial_error
         qd0 = np.concatenate([self._planned[1][0], self.slave.planned_qd[0]])
-        self.sim.reset_state(q0, qd0)
+        return q0, qd0
 
     def _rig_obs_bounds(self) -> np.ndarray:
         """Bounds of the rig's observations, appended to the robot's."""
@@ -506,8 +509,7 @@ class BRHLTrackEnv(gym.Env):
         if max(values) > _OBS_PI or min(values) < -_OBS_PI:
             values = [b if x > b else -b if x < -b else x for x, b in zip(values, _OBS_BOUND_LIST, strict=True)]
         values += self._phase_lists[n]
-        if self.sim.ground is not None:
-            values += self._rig_obs()
+        values += self._rig_obs()
         return np.array(values, dtype=np.float32)
 
     def _check_action(self, action) -> list[float]:
@@ -575,7 +577,7 @@ class BRHLTrackEnv(gym.Env):
 
 
 def _positive(name: str, value: float, unit: str) -> None:
-    expect(isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value) and value > 0,
+    expect(is_real(value) and value > 0,
            name, value, f"a positive number of {unit}")
 
 

@@ -17,9 +17,8 @@ from brhl_gym.robot.params import BRHLParams
 
 START_CONTACT = 1e-3
 """A foot whose lowest point is at most this high (m) when a stride starts counts as in stance."""
-WALK_OBS = ("crotch_z", "crotch_vx", "crotch_vz", "stance_artificial", "stance_bionic")
-"""The rig's observations, appended to Track-v0's 32 (indices 32-36)."""
 WALK_OBS_BOUNDS = np.array([2.0, 10.0, 10.0, 1.0, 1.0], dtype=np.float32)
+"""Bounds of the rig's observations (crotch z, vx, vz, two stance flags), appended to Track-v0's 32."""
 WALKING_TORQUE_LIMITS = {"artificial": (250.0, 200.0, 120.0), "bionic": (250.0, 200.0, 120.0)}
 """Torque limits (N m) of hip, knee (T2 on the bionic leg) and ankle when walking: the ankle carries the
 body in stance (a human's peak plantarflexion torque is about 1.5 N m/kg, some 110 N m for the documented
@@ -28,8 +27,8 @@ body in stance (a human's peak plantarflexion torque is about 1.5 N m/kg, some 1
 
 FOOT_CONTACT = (1e5, 5e3)
 """The feet's contact stiffness (N/m) and damping (N s/m) on Walk-v0: a heel pad that gives about 3 mm
-under the robot's weight. Rigid contacts gave heel-strike peaks of 15-35 body weights in a prototype;
-this pair gave the fewest bounces of those tried (damping 3e3 and 1e4 too)."""
+under the robot's weight (321 N / 1e5 N/m). A prototype outside the environment tried damping 3e3 and
+1e4 too and rigid contacts; this pair bounced least there."""
 
 
 def walking_params(params: BRHLParams | None = None) -> BRHLParams:
@@ -177,9 +176,7 @@ class BRHLWalkEnv(BRHLTrackEnv):
                       and self._plant is self._stride_plant)  # a reloaded plant starts from the start state
         self._ended_complete = False  # until this stride ends complete
         if not continuing:
-            q0 = np.concatenate([self._planned[0][0], self.slave.planned_q[0]]) + self._initial_error
-            qd0 = np.concatenate([self._planned[1][0], self.slave.planned_qd[0]])
-            self.sim.reset_state(q0, qd0, (0.0, self._start_height, self.gait_speed, 0.0))
+            self.sim.reset_state(*self._initial_state(), (0.0, self._start_height, self.gait_speed, 0.0))
             self.master.loaded = False
         ground.end_step()  # clear the contact sums
         self._sole = ground.sole_points()
