@@ -95,3 +95,68 @@ def test_bad_names_are_refused() -> None:
         budget_steps(Settings(episodes=0), 160)
     assert budget_steps(Settings(episodes=3), 160) == 480
     assert budget_steps(Settings(steps=100), 160) == 100
+
+
+def test_memory_controller_on_the_plain_env_acts_as_the_model_on_the_training_env(tmp_path: Path) -> None:
+    """One code path for the previous trial: the evaluator's controller keeps the record PreviousTrial keeps.
+
+    An untrained PPO model with the memory variant's spaces drives (a) the training env (ExperimentCycle,
+    PreviousTrial, the incremental action) and (b) the plain env through RLController; over three
+    iterations the applied actions agree to float32 rounding.
+    """
+    from brhl_baselines.rl import MEMORY_ITERATIONS
+
+    train = make_training_env("memory", disturbances=())
+    model = algorithm_class("ppo")("MlpPolicy", train, seed=0, device="cpu", n_steps=160, batch_size=80)
+    plain = gym.make("BRHL/Track-v0")
+    controller = RLController(model, "memory", n_steps=plain.unwrapped.n_steps)
+    assert train.observation_space.shape == (32 + 13,) and MEMORY_ITERATIONS == 30
+    records = evaluate(controller, plain, 3, seed=7)
+    obs, _ = train.reset(seed=7)
+    applied = []
+    for k in range(3):
+        if k:
+            obs, _ = train.reset()
+        row = []
+        while True:
+            change, _ = model.predict(obs, deterministic=True)
+            row.append(train.action(change))
+            obs, _, terminated, truncated, _ = train.step(change)
+            if terminated or truncated:
+                break
+        applied.append(np.array(row))
+    for rec, actions in zip(records, applied, strict=True):
+        np.testing.assert_allclose(rec.trial["action"], actions, atol=1e-6)
+    # the law learns across trials: the second trial's actions are not the first's
+    assert not np.allclose(applied[0], applied[1])
+    train.close()
+    plain.close()
+
+
+def test_memory_training_env_starts_a_new_plant_every_experiment() -> None:
+    from brhl_gym.wrappers import ExperimentCycle
+
+    env = ExperimentCycle(gym.make("BRHL/Track-v0"), iterations=2)
+    seen = []
+    for _ in range(5):
+        _, info = env.reset()
+        seen.append(info["iteration"])
+    assert seen == [1, 2, 1, 2, 1]
+    _, info = env.reset(seed=3)
+    assert info["iteration"] == 1
+    with pytest.raises(ArgumentError, match="iterations"):
+        ExperimentCycle(gym.make("BRHL/Track-v0"), iterations=0)
+
+
+@pytest.mark.slow
+def test_memory_training_checkpoints_and_resumes(tmp_path: Path) -> None:
+    save = tmp_path / "ppo_memory.zip"
+    common = dict(algo="ppo", variant="memory", eval_every=1, eval_seeds=(100,), eval_iterations=2, out=tmp_path,
+                  save=save, progress=False, extra=TINY["ppo"])
+    first = main(Settings(steps=160, **common))
+    assert first["complete"] and first["total_steps"] == 160
+    point = first["curve"][-1]
+    assert point["iterations"] == 2 and np.isfinite(point["rms_deg_first"])
+    resumed = main(Settings(steps=320, resume=save, **common))
+    assert resumed["total_steps"] == 320 and resumed["run"] == first["run"]
+    assert [c["episode"] for c in resumed["curve"]] == [0, 1, 2]

@@ -1,13 +1,18 @@
 """Reinforcement-learning baselines: stable-baselines3 PPO, SAC and TD3 on ``BRHL/Track-v0``.
 
-Two variants per algorithm, with the same observation and reward: ``torque`` (the agent's action is
-the bionic leg's normalized torque) and ``residual`` (the action, scaled by :data:`RESIDUAL_SCALE`, is
-added to the PD baseline's). Hyperparameters come from ``rl_hyperparameters.yaml``; a trained model
-becomes a controller of the common contract through :class:`RLController`. Needs the ``[rl]`` extra.
+Three variants per algorithm, with the same reward: ``torque`` (the agent's action is the bionic leg's
+normalized torque), ``residual`` (the action, scaled by :data:`RESIDUAL_SCALE`, is added to the PD
+baseline's) and ``memory`` (the agent sees the previous trial through
+:class:`brhl_gym.wrappers.PreviousTrial` and its action is the change of the bionic action from the
+previous trial's at the same step: a learned trial-to-trial update law, trained across experiments of
+:data:`MEMORY_ITERATIONS` iterations with randomized plants and noise). Hyperparameters come from
+``rl_hyperparameters.yaml``; a trained model becomes a controller of the common contract through
+:class:`RLController`. Needs the ``[rl]`` extra.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -16,11 +21,23 @@ import numpy as np
 
 from brhl_baselines.feedback import PDController
 from brhl_gym.errors import ArgumentError
+from brhl_gym.noise import InitialStateError, ParameterMismatch, SensorNoise, TorqueNoise
+from brhl_gym.wrappers import ExperimentCycle, PreviousTrial, TrialMemory, bionic_error, memory_observation_space
 
 ALGORITHMS = ("ppo", "sac", "td3")
-VARIANTS = ("torque", "residual")
+VARIANTS = ("torque", "residual", "memory")
 RESIDUAL_SCALE = 0.3
 """The residual variant's action is this fraction of the torque limits, added to the PD action."""
+MEMORY_LEADS = (0, 3)
+"""Leads j of the memory variant's :class:`~brhl_gym.wrappers.PreviousTrial` (j = 3: the tuned ILC's lead m)."""
+MEMORY_ITERATIONS = 30
+"""Iterations per training experiment of the memory variant (the leaderboard's K)."""
+MEMORY_TRAINING_DISTURBANCES = (TorqueNoise(5.0), SensorNoise(math.radians(0.5)), InitialStateError(math.radians(2.0)),
+                                ParameterMismatch(0.10, 0.03))
+"""What the memory variant trains under: the levels of the benchmark's ``combined`` scenario (a new plant
+per experiment, new noise per iteration)."""
+MEMORY_TRAINING_SEED = 10_000
+"""Training experiments of seed s use env seeds 10 000 + 1000 s, ... (apart from the benchmark's seeds)."""
 HYPERPARAMETERS = Path(__file__).with_name("rl_hyperparameters.yaml")
 MODELS = Path(__file__).with_name("models")
 """Where the shipped models live (``<algo>_<variant>.zip``, with a ``.json`` record beside each)."""
@@ -82,11 +99,42 @@ class ResidualActionWrapper(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
+class IncrementalAction:
+    """The memory variant's action: a = clip(u_{k-1}[n] + d, -1, 1), the previous trial's action plus a change."""
+
+    def __call__(self, previous: np.ndarray, change: np.ndarray) -> np.ndarray:
+        """The applied normalized action."""
+        return np.clip(np.asarray(previous, dtype=np.float64) + np.asarray(change, dtype=np.float64),
+                       -1.0, 1.0).astype(np.float32)
+
+
+class IncrementalActionWrapper(gym.ActionWrapper):
+    """Training wrapper of the memory variant, around :class:`PreviousTrial`: the agent's action is the change."""
+
+    def __init__(self, env: PreviousTrial) -> None:
+        super().__init__(env)
+        self.combine = IncrementalAction()
+
+    def action(self, action):
+        """The previous trial's action at this step plus the agent's change."""
+        return self.combine(self.env.memory.previous_action(), action)
+
+
 def make_training_env(variant: str, **env_kwargs) -> gym.Env:
-    """``BRHL/Track-v0`` as the agent of ``variant`` sees it."""
+    """``BRHL/Track-v0`` as the agent of ``variant`` sees it.
+
+    The memory variant trains under :data:`MEMORY_TRAINING_DISTURBANCES` unless ``disturbances`` is given,
+    in experiments of :data:`MEMORY_ITERATIONS` iterations.
+    """
     check_choice("variant", variant, VARIANTS)
+    if variant == "memory":
+        env_kwargs.setdefault("disturbances", MEMORY_TRAINING_DISTURBANCES)
     env = gym.make("BRHL/Track-v0", **env_kwargs)
-    return ResidualActionWrapper(env) if variant == "residual" else env
+    if variant == "residual":
+        return ResidualActionWrapper(env)
+    if variant == "memory":
+        return IncrementalActionWrapper(PreviousTrial(ExperimentCycle(env, MEMORY_ITERATIONS), MEMORY_LEADS))
+    return env
 
 
 class RLController:
@@ -94,17 +142,26 @@ class RLController:
 
     Args:
         model: a trained SB3 model.
-        variant: ``"torque"`` or ``"residual"``.
+        variant: ``"torque"``, ``"residual"`` or ``"memory"``.
         torque_limits: the bionic leg's torque limits (N m), needed by the residual variant.
+        n_steps: steps per trial, for the memory variant's record of the previous trial.
+
+    The memory variant keeps the previous trial itself (a :class:`~brhl_gym.wrappers.TrialMemory`, as
+    :class:`~brhl_gym.wrappers.PreviousTrial` does in training), so it runs on the plain environment and
+    learns across the iterations of the evaluator: ``forget`` / ``end_trial`` as the ILC controllers.
     """
 
-    def __init__(self, model, variant: str, torque_limits=None) -> None:
+    def __init__(self, model, variant: str, torque_limits=None, n_steps: int = 160) -> None:
         check_choice("variant", variant, VARIANTS)
         self.model, self.variant = model, variant
         if variant == "residual":
             if torque_limits is None:
                 raise ArgumentError("torque_limits must be given for variant='residual'")
             self.combine = ResidualPD(torque_limits)
+        if variant == "memory":
+            self.memory = TrialMemory(n_steps, MEMORY_LEADS)
+            self.combine = IncrementalAction()
+            self._space: gym.spaces.Box | None = None
 
     @classmethod
     def load(cls, path: str | Path, variant: str, env: gym.Env | None = None) -> RLController:
@@ -113,13 +170,40 @@ class RLController:
         algo = path.stem.split("_")[0]
         model = algorithm_class(algo).load(path, device="cpu")
         limits = env.unwrapped.params.bionic.torque_limits if env is not None else None
-        return cls(model, variant, limits)
+        return cls(model, variant, limits, env.unwrapped.n_steps if env is not None else 160)
+
+    def forget(self) -> None:
+        """A new experiment: the memory variant forgets the previous trial."""
+        if self.variant == "memory":
+            self.memory.forget()
+
+    def end_trial(self, trial: dict) -> None:
+        """The memory variant completes the trial's errors (the one after the last step) and keeps it."""
+        if self.variant == "memory":
+            n = trial["steps"]
+            self.memory.record_error(trial["reference"][-1] - trial["q_measured"][-1, 3:], step=n)
+            self.memory.finish()
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        """The model's action (plus PD in the residual variant)."""
+        """The model's action (plus PD in the residual variant, plus the previous trial's in the memory one)."""
+        if self.variant == "memory":
+            return self._predict_memory(observation, deterministic), state
         action, state = self.model.predict(observation, state=state, episode_start=episode_start,
                                            deterministic=deterministic)
         if self.variant == "residual":
             action = self.combine(observation, action)
         return np.asarray(action, dtype=np.float32), state
+
+    def _predict_memory(self, observation: np.ndarray, deterministic: bool) -> np.ndarray:
+        """Record the error, show the model the previous trial as :class:`PreviousTrial` would, record the action."""
+        if self._space is None:
+            low = np.full(len(observation), -np.inf, dtype=np.float32)
+            self._space = memory_observation_space(gym.spaces.Box(low, -low), MEMORY_LEADS)
+        self.memory.record_error(bionic_error(observation))
+        full = np.concatenate([np.asarray(observation, dtype=np.float32), self.memory.features().astype(np.float32)])
+        full = np.clip(full, self._space.low, self._space.high)
+        change, _ = self.model.predict(full, deterministic=deterministic)
+        action = self.combine(self.memory.previous_action(), change)
+        self.memory.record_action(action)
+        return action

@@ -2,8 +2,9 @@
 # Plain values only: nothing here is evaluated. Keys are stable-baselines3 constructor arguments;
 # `policy_kwargs.net_arch` is a list of layer sizes, `action_noise_std` (TD3 only) the std of Gaussian
 # exploration noise on the normalized action.
-# Variants: `torque` (the agent's action is the bionic torque) and `residual` (the action is added,
-# scaled by 0.3, to the PD baseline's; see baselines/brhl_baselines/rl.py).
+# Variants: `torque` (the agent's action is the bionic torque), `residual` (the action is added,
+# scaled by 0.3, to the PD baseline's) and `memory` (the previous trial in the observation, the action
+# the change from the previous trial's); see baselines/brhl_baselines/rl.py.
 ppo:
   torque:
     learning_rate: 0.0003
@@ -25,6 +26,16 @@ ppo:
     clip_range: 0.2
     ent_coef: 0.0
     policy_kwargs: {net_arch: [64, 64]}
+  memory:                 # the change from the previous trial's action; a small initial spread, since
+    learning_rate: 0.0003  # exploration noise accumulates from trial to trial
+    n_steps: 4800          # one experiment of 30 trials per rollout
+    batch_size: 480
+    n_epochs: 10
+    gamma: 0.98
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    policy_kwargs: {net_arch: [64, 64], log_std_init: -1.5}
 sac:
   torque:
     learning_rate: 0.0003
@@ -37,6 +48,16 @@ sac:
     gradient_steps: 1
     policy_kwargs: {net_arch: [64, 64]}
   residual:
+    learning_rate: 0.0003
+    buffer_size: 100000
+    learning_starts: 800
+    batch_size: 256
+    tau: 0.005
+    gamma: 0.98
+    train_freq: 1
+    gradient_steps: 1
+    policy_kwargs: {net_arch: [64, 64]}
+  memory:
     learning_rate: 0.0003
     buffer_size: 100000
     learning_starts: 800
@@ -59,6 +80,17 @@ td3:
     action_noise_std: 0.1
     policy_kwargs: {net_arch: [64, 64]}
   residual:
+    learning_rate: 0.001
+    buffer_size: 100000
+    learning_starts: 800
+    batch_size: 256
+    tau: 0.005
+    gamma: 0.98
+    train_freq: 1
+    gradient_steps: 1
+    action_noise_std: 0.1
+    policy_kwargs: {net_arch: [64, 64]}
+  memory:
     learning_rate: 0.001
     buffer_size: 100000
     learning_starts: 800

@@ -3,10 +3,15 @@
 Reads top to bottom: settings, environments, model, the evaluation callback, training, saving. The
 iteration axis of RL is the training episode: every ``eval_every`` episodes the current policy runs one
 trial per evaluation seed through :func:`brhl_baselines.contract.evaluate` (the evaluator of the ILC
-controllers), so RL and ILC curves of E_RMS share one axis. The budget is given in episodes (trials) or
-steps. Models are saved as SB3 zip files with a JSON record (command, budget, curve) beside them.
+controllers), so RL and ILC curves of E_RMS share one axis. The memory variant, which learns across
+iterations, is evaluated instead over ``eval_iterations`` iterations of the ``mismatch`` plant (a new
+plant per seed): each point has E_RMS at the first and the last iteration. The budget is given in
+episodes (trials) or steps. Models are saved as SB3 zip files with a JSON record (command, budget,
+curve) beside them; at every evaluation the model and its record so far are saved (``"complete":
+false``), so a run stopped early leaves a checkpoint that ``--resume`` continues.
 
     python -m brhl_baselines.train_rl --algo ppo --variant residual --episodes 500
+    python -m brhl_baselines.train_rl --algo ppo --variant memory --steps 1000000 --eval-every 200
 """
 
 from __future__ import annotations
@@ -22,9 +27,21 @@ import numpy as np
 
 import brhl_gym  # noqa: F401  (registers BRHL/Track-v0)
 from brhl_baselines.contract import evaluate
-from brhl_baselines.rl import ALGORITHMS, VARIANTS, RLController, algorithm_class, check_choice, hyperparameters
+from brhl_baselines.rl import (
+    ALGORITHMS,
+    MEMORY_TRAINING_SEED,
+    VARIANTS,
+    RLController,
+    algorithm_class,
+    check_choice,
+    hyperparameters,
+)
 from brhl_baselines.rl import make_training_env as make_env
 from brhl_gym.errors import ArgumentError
+from brhl_gym.noise import ParameterMismatch
+
+MEMORY_EVAL_DISTURBANCES = (ParameterMismatch(0.10, 0.03),)
+"""The memory variant's evaluation plant: the levels of the benchmark's ``mismatch`` scenario."""
 
 
 @dataclass
@@ -45,6 +62,10 @@ class Settings:
     """training episodes between evaluations of the current policy"""
     eval_seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
     """seeds of the evaluation trials (the leaderboard's)"""
+    eval_iterations: int = 10
+    """iterations per evaluation experiment of the memory variant (the others run one)"""
+    resume: Path | None = None
+    """a saved model zip (with its record beside it) to continue training from"""
     out: Path = Path("runs")
     """folder of the run (model, record, TensorBoard logs)"""
     save: Path | None = None
@@ -70,27 +91,40 @@ def budget_steps(settings: Settings, steps_per_episode: int) -> int:
     return settings.episodes * steps_per_episode
 
 
-def make_callback(settings: Settings, eval_env, curve: list[dict]):
+def evaluation_point(model, settings: Settings, eval_env, episodes: int, steps: int) -> dict:
+    """E_RMS of the current policy on the evaluation seeds (for memory: at its first and last iteration)."""
+    raw = eval_env.unwrapped
+    controller = RLController(model, settings.variant, raw.params.bionic.torque_limits, raw.n_steps)
+    iterations = settings.eval_iterations if settings.variant == "memory" else 1
+    runs = [[r.rms_deg for r in evaluate(controller, eval_env, iterations, seed=s)] for s in settings.eval_seeds]
+    point = {"episode": episodes, "steps": steps, "rms_deg": float(np.mean([r[-1] for r in runs])),
+             "rms_deg_seeds": [r[-1] for r in runs]}
+    if iterations > 1:
+        point |= {"iterations": iterations, "rms_deg_first": float(np.mean([r[0] for r in runs])),
+                  "rms_deg_seeds_first": [r[0] for r in runs]}
+    return point
+
+
+def make_callback(settings: Settings, eval_env, curve: list[dict], checkpoint):
     """An SB3 callback that evaluates the policy every ``eval_every`` finished training episodes.
 
     Each point is the policy as it stood when that episode ended; the last point is the saved model.
+    After each point ``checkpoint()`` saves the model and the record so far.
     """
     from stable_baselines3.common.callbacks import BaseCallback
 
     class EvaluateOnTheILCAxis(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
-            self.episodes = 0
+            self.episodes = curve[-1]["episode"] if curve else 0
 
         def _evaluate(self) -> None:
-            controller = RLController(self.model, settings.variant, eval_env.unwrapped.params.bionic.torque_limits)
-            rms = [evaluate(controller, eval_env, 1, seed=s)[0].rms_deg for s in settings.eval_seeds]
-            curve.append({"episode": self.episodes, "steps": self.num_timesteps, "rms_deg": float(np.mean(rms)),
-                          "rms_deg_seeds": rms})
-            self.logger.record("eval/rms_deg", float(np.mean(rms)))
+            curve.append(evaluation_point(self.model, settings, eval_env, self.episodes, self.num_timesteps))
+            self.logger.record("eval/rms_deg", curve[-1]["rms_deg"])
 
         def _on_training_start(self) -> None:
-            self._evaluate()  # episode 0: the untrained policy
+            if not curve:
+                self._evaluate()  # episode 0: the untrained policy
 
         def _on_training_end(self) -> None:
             # the saved model: it replaces a point taken at the same episode before the last update
@@ -104,6 +138,7 @@ def make_callback(settings: Settings, eval_env, curve: list[dict]):
                     self.episodes += 1
                     if self.episodes % settings.eval_every == 0:
                         self._evaluate()
+                        checkpoint()
             return True
 
     return EvaluateOnTheILCAxis()
@@ -114,82 +149,108 @@ def main(args: Settings | list[str] | None = None) -> dict:
     settings = args if isinstance(args, Settings) else parse(args)
     check_choice("algo", settings.algo, ALGORITHMS)
     check_choice("variant", settings.variant, VARIANTS)
+    if settings.eval_iterations < 1:
+        raise ArgumentError(f"eval_iterations must be a positive integer; got {settings.eval_iterations}")
     run_name = f"BRHL-Track-v0__{settings.algo}-{settings.variant}__{settings.seed}__{int(time.time())}"
     run_dir = settings.out / run_name
+    save = settings.save or (settings.resume if settings.resume is not None else run_dir / "model.zip")
+    command = settings.command or " ".join(["python -m brhl_baselines.train_rl",
+                                            *(args if isinstance(args, list) else sys.argv[1:])])
 
     # environments: one to train on, one for evaluation (never stepped by the agent)
     env = make_env(settings.variant)
-    env.reset(seed=settings.seed)
+    env.reset(seed=MEMORY_TRAINING_SEED + 1000 * settings.seed if settings.variant == "memory" else settings.seed)
     env.action_space.seed(settings.seed)
-    eval_env = make_env("torque")
+    eval_env = (make_env("torque", disturbances=MEMORY_EVAL_DISTURBANCES) if settings.variant == "memory"
+                else make_env("torque"))
     steps_per_episode = env.unwrapped.n_steps
     total = budget_steps(settings, steps_per_episode)
 
-    # the model, from the YAML table
+    # the model, from the YAML table, or the checkpoint to resume
     params = hyperparameters(settings.algo, settings.variant) | settings.extra
-    noise_std = params.pop("action_noise_std", None)
-    if noise_std is not None:
-        from stable_baselines3.common.noise import NormalActionNoise
+    curve: list[dict] = []
+    previous_wall = 0.0
+    if settings.resume is not None:
+        model = algorithm_class(settings.algo).load(settings.resume, env=env, device="cpu")
+        before = json.loads(settings.resume.with_suffix(".json").read_text())
+        curve, previous_wall = before["curve"], before["wall_s"]
+        run_name, command = before["run"], before["command"]
+    else:
+        noise_std = params.pop("action_noise_std", None)
+        if noise_std is not None:
+            from stable_baselines3.common.noise import NormalActionNoise
 
-        n = env.action_space.shape[0]
-        params["action_noise"] = NormalActionNoise(np.zeros(n), noise_std * np.ones(n))
-    model = algorithm_class(settings.algo)(
-        "MlpPolicy", env, seed=settings.seed, device="cpu", verbose=0,
-        tensorboard_log=str(run_dir / "tb") if settings.tensorboard else None, **params)
+            n = env.action_space.shape[0]
+            params["action_noise"] = NormalActionNoise(np.zeros(n), noise_std * np.ones(n))
+        model = algorithm_class(settings.algo)(
+            "MlpPolicy", env, seed=settings.seed, device="cpu", verbose=0,
+            tensorboard_log=str(run_dir / "tb") if settings.tensorboard else None, **params)
+
+    start = time.perf_counter()
+
+    def record(complete: bool) -> dict:
+        wall = previous_wall + time.perf_counter() - start
+        below = [c["episode"] for c in curve if c["rms_deg"] < 2.0]
+        return {
+            "run": run_name,
+            "command": command,
+            "complete": complete,
+            "settings": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(settings).items()},
+            "hyperparameters": hyperparameters(settings.algo, settings.variant) | settings.extra,
+            "budget_steps": total,
+            "total_steps": int(model.num_timesteps),
+            "episodes": int(model.num_timesteps // steps_per_episode),
+            "wall_s": wall,
+            "steps_per_second": model.num_timesteps / wall if wall > 0 else float("nan"),
+            "curve": curve,
+            "best_rms_deg": min(c["rms_deg"] for c in curve),
+            "final_rms_deg": curve[-1]["rms_deg"],
+            "episodes_to_2deg": below[0] if below else None,
+        }
+
+    def checkpoint(complete: bool = False) -> dict:
+        save.parent.mkdir(parents=True, exist_ok=True)
+        model.save(save)
+        rec = record(complete)
+        save.with_suffix(".json").write_text(json.dumps(rec, indent=1) + "\n")
+        return rec
 
     # training, with the policy evaluated on the ILC axis
-    curve: list[dict] = []
-    start = time.perf_counter()
-    model.learn(total_timesteps=total, callback=make_callback(settings, eval_env, curve),
-                progress_bar=settings.progress, tb_log_name=run_name)
-    wall = time.perf_counter() - start
-
-    # saving: the model and its record
-    save = settings.save or run_dir / "model.zip"
-    save.parent.mkdir(parents=True, exist_ok=True)
-    model.save(save)
-    below = [c["episode"] for c in curve if c["rms_deg"] < 2.0]
-    record = {
-        "run": run_name,
-        "command": settings.command or " ".join(["python -m brhl_baselines.train_rl", *(args if isinstance(args, list)
-                                                                                   else sys.argv[1:])]),
-        "settings": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(settings).items()},
-        "hyperparameters": hyperparameters(settings.algo, settings.variant) | settings.extra,
-        "total_steps": int(model.num_timesteps),
-        "episodes": int(model.num_timesteps // steps_per_episode),
-        "wall_s": wall,
-        "steps_per_second": model.num_timesteps / wall,
-        "curve": curve,
-        "best_rms_deg": min(c["rms_deg"] for c in curve),
-        "final_rms_deg": curve[-1]["rms_deg"],
-        "episodes_to_2deg": below[0] if below else None,
-    }
-    save.with_suffix(".json").write_text(json.dumps(record, indent=1) + "\n")
+    remaining = total - model.num_timesteps
+    if remaining > 0:
+        model.learn(total_timesteps=remaining, callback=make_callback(settings, eval_env, curve, checkpoint),
+                    progress_bar=settings.progress, tb_log_name=run_name,
+                    reset_num_timesteps=settings.resume is None)
+    rec = checkpoint(complete=True)
     env.close()
     eval_env.close()
-    print(f"{run_name}: {record['total_steps']} steps in {wall:.0f} s ({record['steps_per_second']:.0f} steps/s); "
-          f"best E_RMS {record['best_rms_deg']:.2f} deg, final {record['final_rms_deg']:.2f} deg, "
-          f"below 2 deg from episode {record['episodes_to_2deg']}; saved {save}")
-    return record
+    print(f"{run_name}: {rec['total_steps']} steps in {rec['wall_s']:.0f} s ({rec['steps_per_second']:.0f} steps/s); "
+          f"best E_RMS {rec['best_rms_deg']:.2f} deg, final {rec['final_rms_deg']:.2f} deg, "
+          f"below 2 deg from episode {rec['episodes_to_2deg']}; saved {save}")
+    return rec
 
 
 def parse(argv: list[str] | None) -> Settings:
     """Command-line flags from the fields of :class:`Settings` (their docstrings are the help)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--algo", choices=ALGORITHMS, default="ppo", help="algorithm")
-    parser.add_argument("--variant", choices=VARIANTS, default="torque", help="torque or residual")
+    parser.add_argument("--variant", choices=VARIANTS, default="torque", help="torque, residual or memory")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--episodes", type=int, default=200, help="budget in training episodes (trials)")
     parser.add_argument("--steps", type=int, default=None, help="budget in steps (overrides --episodes)")
     parser.add_argument("--eval-every", type=int, default=20, help="episodes between evaluations")
     parser.add_argument("--eval-seeds", type=lambda s: tuple(int(x) for x in s.split(",")), default=(0, 1, 2, 3, 4))
+    parser.add_argument("--eval-iterations", type=int, default=10,
+                        help="iterations per evaluation experiment (memory variant)")
+    parser.add_argument("--resume", type=Path, default=None, help="continue from this saved model zip")
     parser.add_argument("--out", type=Path, default=Path("runs"))
     parser.add_argument("--save", type=Path, default=None, help="model zip path")
     parser.add_argument("--tensorboard", action="store_true")
     parser.add_argument("--no-progress", dest="progress", action="store_false")
     a = parser.parse_args(argv)
     return Settings(algo=a.algo, variant=a.variant, seed=a.seed, episodes=a.episodes, steps=a.steps,
-                    eval_every=a.eval_every, eval_seeds=a.eval_seeds, out=a.out, save=a.save,
+                    eval_every=a.eval_every, eval_seeds=a.eval_seeds,
+                    eval_iterations=a.eval_iterations, resume=a.resume, out=a.out, save=a.save,
                     tensorboard=a.tensorboard, progress=a.progress)
 
 
