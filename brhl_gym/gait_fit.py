@@ -20,9 +20,14 @@ relative to the hip and solves each leg's inverse kinematics for it:
 
 Hip, knee and ankle follow from the leg's planar kinematics (:func:`leg_kinematics`: the revolute knee of
 the artificial leg, the four-bar of the bionic leg through :func:`brhl_gym.robot.fourbar.shank_pose`).
-In swing the joint-space correction (fitted minus Winter's angles) is blended back by a cubic Hermite
-from its value and slope at toe-off to its value and slope at the next heel strike, so swing is Winter's
-swing plus a smooth correction. The samples are then smoothed by a truncated periodic Fourier series
+Over the last ``landing`` of the cycle before heel strike the swing foot lands: its heel sphere's centre
+already moves backward at v relative to the hip (it stands still over a crotch moving at v), at Winter's
+heel-strike pitch, and comes down at constant speed from ``landing_height`` above the stance contact to
+it. A foot that touches the ground a little early (the feet's compliant pads let the stance foot sink a
+few millimetres) then meets it without sliding instead of in the middle of its forward swing. Between
+toe-off and the landing the joint-space correction (fitted minus Winter's angles) is blended by a cubic
+Hermite from its value and slope at toe-off to its value and slope where the landing starts, so swing is
+Winter's swing plus a smooth correction. The samples are then smoothed by a truncated periodic Fourier series
 (``harmonics``), which gives smooth periodic velocities and accelerations.
 
 The bionic leg's foot follows the same path: its angles are its own inverse kinematics of the artificial
@@ -59,6 +64,8 @@ class FitSettings:
         bob: A, the amplitude of the hip's vertical motion, twice per cycle (m).
         toe_off: the end of the stance, as a fraction of the cycle.
         heel_off: where the heel rises (the ball rocker starts), as a fraction of the cycle.
+        landing: the swing foot's landing before heel strike, as a fraction of the cycle (0: none).
+        landing_height: the heel sphere's height above the stance contact where the landing starts (m).
         harmonics: Fourier harmonics kept in the smoothing.
     """
 
@@ -67,12 +74,15 @@ class FitSettings:
     bob: float = 0.01
     toe_off: float = 0.58
     heel_off: float = 0.40
+    landing: float = 0.04
+    landing_height: float = 0.01
     harmonics: int = 25
 
     def __post_init__(self) -> None:
         """Validate the settings."""
         for name, lo, hi in (("stride_length", 0.1, 2.0), ("hip_height", 0.3, 1.5), ("bob", 0.0, 0.1),
-                             ("toe_off", 0.5, 0.8), ("heel_off", 0.1, 0.6)):
+                             ("toe_off", 0.5, 0.8), ("heel_off", 0.1, 0.6), ("landing", 0.0, 0.2),
+                             ("landing_height", 0.0, 0.05)):
             value = getattr(self, name)
             expect(is_real(value) and lo <= value <= hi, name, value, f"a number in [{lo}, {hi}]")
         expect(self.heel_off < self.toe_off, "heel_off", self.heel_off, "before toe_off")
@@ -197,7 +207,8 @@ class FittedGait:
         settings: the constants used.
         info: what the fit measured: ``ik_residual_m`` (the largest inverse-kinematics residual, m),
             ``max_correction_deg`` ((2, 3): the largest |fitted - Winter| per leg and joint, deg),
-            ``swing_clearance_m`` (the swing foot's lowest point above the ground, m, artificial leg).
+            ``swing_clearance_m`` (the swing foot's lowest point above the ground between toe-off and the
+            landing, m, artificial leg).
     """
 
     artificial: PeriodicGait
@@ -252,6 +263,7 @@ def _fit(gait: GaitReference, params: BRHLParams, links: BoomLinks, n: int, s: F
     v = s.stride_length / period
     r = links.contact_radius
     n_off, n_ho = round(s.toe_off * n), round(s.heel_off * n)
+    n_land = n - round(s.landing * n)  # the landing starts at this sample (n: no landing)
     height = s.hip_height - s.bob * np.cos(4.0 * math.pi * np.arange(n + 1) * dt / period)
     art = params.artificial
     (heel_x, heel_z), (ball_x, ball_z) = foot_contact_centres(art, links)
@@ -289,18 +301,31 @@ def _fit(gait: GaitReference, params: BRHLParams, links: BoomLinks, n: int, s: F
             if k < n:
                 q_fit[k] = q_k
             q_prev = q_k
+        # the landing: the heel sphere still over the ground, coming down at Winter's heel-strike pitch
+        q_prev = q_fit[0]
+        for k in range(n - 1, n_land - 1, -1):
+            c, sn = math.cos(pitch_w[0]), math.sin(pitch_w[0])
+            drop = s.landing_height * (n - k) / (n - n_land)
+            target = (x_heel0 + v * (n - k) * dt, -height[k] + r + drop)
+            ankle = target - np.array([c * heel_x + sn * heel_z, -sn * heel_x + c * heel_z])
+            q_k, res = _solve_leg(leg, q_prev, ankle, pitch_w[0])
+            residual = max(residual, res)
+            q_fit[k] = q_prev = q_k
         d = q_fit - winter
-        slope_off, slope_on = (d[n_off] - d[n_off - 1]) / dt, (d[1] - d[0]) / dt
-        swing = (n - n_off) * dt
-        for k in range(n_off + 1, n):
-            d[k] = _hermite(d[n_off], slope_off, d[0], slope_on, (k - n_off) / (n - n_off), swing)
+        slope_off = (d[n_off] - d[n_off - 1]) / dt
+        end = d[n_land % n]
+        slope_on = (d[(n_land + 1) % n] - end) / dt
+        swing = (n_land - n_off) * dt
+        for k in range(n_off + 1, n_land):
+            d[k] = _hermite(d[n_off], slope_off, end, slope_on, (k - n_off) / (n_land - n_off), swing)
         q_fit = winter + d
         corrections.append(np.degrees(np.abs(d).max(axis=0)).tolist())
         fits.append(PeriodicGait(q_fit, period, s.harmonics))
 
     smooth = fits[0].angles(t)
     lowest = [min(_sole_centre(art, q, p)[1] for p in ((heel_x, heel_z), (ball_x, ball_z))) - r for q in smooth]
-    clearance = float(min(z + h for z, h in zip(lowest[n_off + 2:n - 2], height[n_off + 2:n - 2], strict=True)))
+    swing = slice(n_off + 2, n_land if n_land < n else n - 2)
+    clearance = float(min(z + h for z, h in zip(lowest[swing], height[swing], strict=True)))
     info = {"ik_residual_m": residual, "max_correction_deg": corrections, "swing_clearance_m": clearance}
     return FittedGait(fits[0], fits[1], v, s, info)
 

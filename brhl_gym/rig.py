@@ -89,7 +89,7 @@ class FootContact(NamedTuple):
     Attributes:
         normal: mean vertical ground reaction (N).
         tangential: mean horizontal ground reaction, + along the walking direction (N).
-        stance: whether the foot touched the ground at the end of the step.
+        stance: whether the foot bore load (a contact with a positive normal force) in a physics step of the step.
         penetration: the deepest the foot went into the ground during the step (m, >= 0).
     """
 
@@ -134,7 +134,7 @@ class Ground:
         self.contact_centres = [foot_contact_centres(leg, rig.links) for leg in legs]
         self._impulse = [[0.0, 0.0], [0.0, 0.0]]
         self._depth = [0.0, 0.0]
-        self._touching = [False, False]  # whether each foot touched the ground in the last physics step
+        self._touching = [False, False]  # whether each foot bore load in a physics step of this control step
         self._substeps = 0
 
     # -- per physics step -----------------------------------------------------------------------------
@@ -143,7 +143,9 @@ class Ground:
         cid, body, plane = self.client, self.body, self.plane
         for i, foot in enumerate(self.feet):
             points = pb.getContactPoints(body, plane, foot, -1, physicsClientId=cid)
-            self._touching[i] = bool(points)
+            # PyBullet reports points within its contact margin too, at zero force: a foot bears load (stance)
+            # only where the solver pushed
+            self._touching[i] = self._touching[i] or any(p[9] > 0.0 for p in points)
             if not points:
                 continue
             imp = self._impulse[i]
@@ -163,6 +165,7 @@ class Ground:
                for imp, touching, depth in zip(self._impulse, self._touching, self._depth, strict=True)]
         self._impulse = [[0.0, 0.0], [0.0, 0.0]]
         self._depth = [0.0, 0.0]
+        self._touching = [False, False]
         self._substeps = 0
         return out[0], out[1]
 

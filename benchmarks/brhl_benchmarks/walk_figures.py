@@ -9,8 +9,8 @@ the last one is drawn:
   weight the ground carries), beside the landmarks of human level walking from Perry and Burnfield
   (2010), *Gait Analysis*, 2nd ed., as summarized in ``data/README.md`` section 6: a first peak of
   1.1-1.2 at 12-18 % of the cycle, a trough of 0.7-0.8 near 30 %, a second peak of about 1.1 at 45-50 %,
-  toe-off at 60-62 %. It also prints the stride's first peak, trough and second peak of the
-  artificial foot, measured the same way.
+  toe-off at 60-62 %. It also prints the artificial foot's heel-strike impact, first peak, trough and
+  second peak (:func:`landmarks`).
 
     python -m brhl_benchmarks.walk_figures [--strides 20] [--out benchmarks/results/walk]
 """
@@ -59,16 +59,41 @@ def leg_points(env) -> dict[str, list[tuple[float, float]]]:
 
 
 def landmarks(grf_bw: np.ndarray, start: int) -> dict:
-    """First peak, trough and second peak (body weights, % of the stride) of a stance starting at ``start``."""
+    """Impact, first peak, trough and second peak (body weights, % of the stride) of a stance starting at ``start``.
+
+    Windows (% of the stride from heel strike): the heel strike's impact transient 0-15, the first peak
+    15-25, the trough 25-40, the second peak 40-60.
+    """
     n = len(grf_bw)
     pct = (np.arange(n) - start) % n * 100.0 / n
-    windows = {"first_peak": (0, 25, np.argmax), "trough": (20, 40, np.argmin), "second_peak": (35, 60, np.argmax)}
+    windows = {"impact": (0, 15, np.argmax), "first_peak": (15, 25, np.argmax), "trough": (25, 40, np.argmin),
+               "second_peak": (40, 60, np.argmax)}
     out = {}
     for name, (lo, hi, pick) in windows.items():
         idx = np.flatnonzero((pct >= lo) & (pct < hi))
         k = idx[pick(grf_bw[idx])]
         out[name] = {"bw": float(grf_bw[k]), "percent": float(pct[k])}
     return out
+
+
+def heel_strike(on: np.ndarray) -> int:
+    """The step where the stride's longest stance begins (cyclically: a stance may run over the stride's end).
+
+    The longest, so that a brief touch in swing (the swing foot grazing the ground) is not taken for it.
+    """
+    on = np.asarray(on, dtype=bool)
+    n = len(on)
+    if on.all() or not on.any():
+        return 0
+    starts = np.flatnonzero(on & ~np.roll(on, 1))
+
+    def length(k: int) -> int:
+        m = 0
+        while m < n and on[(k + m) % n]:
+            m += 1
+        return m
+
+    return int(max(starts, key=length))
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -119,10 +144,7 @@ def main(argv: list[str] | None = None) -> dict:
     fig.savefig(stride_png, dpi=110)
     plt.close(fig)
 
-    # artificial heel strike: the first step of stance after swing
-    on = stance[:, 0]
-    starts = np.flatnonzero(on & ~np.roll(on, 1))
-    start = int(starts[0]) if len(starts) else 0
+    start = heel_strike(stance[:, 0])
     n = len(grf_bw)
     pct = (np.arange(n) - start) % n * 100.0 / n
     order = np.argsort(pct)
@@ -144,10 +166,10 @@ def main(argv: list[str] | None = None) -> dict:
     marks = landmarks(grf_bw[:, 0], start)
     print("artificial foot, vertical ground reaction (body weights, % of the stride): "
           + ", ".join(f"{k} {v['bw']:.2f} at {v['percent']:.0f} %" for k, v in marks.items()))
-    print(f"peak over the stride {grf_bw[:, 0].max():.2f}; stance fraction {on.mean():.2f}; wrote {stride_png}, "
-          f"{grf_png}")
+    print(f"peak over the stride {grf_bw[:, 0].max():.2f}; stance fraction {stance[:, 0].mean():.2f}; "
+          f"wrote {stride_png}, {grf_png}")
     result = {"strides": args.strides, "landmarks": marks, "peak_bw": float(grf_bw[:, 0].max()),
-              "stance_fraction": float(on.mean()), "heel_strike_step": start}
+              "stance_fraction": float(stance[:, 0].mean()), "heel_strike_step": start}
     save_json(args.out / "walk_figures.json", result)
     return result
 

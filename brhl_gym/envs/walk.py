@@ -63,8 +63,9 @@ class BRHLWalkEnv(BRHLTrackEnv):
     | 33-34 | crotch velocity, forward and up | +-10 | m/s |
     | 35-36 | stance flags of the artificial and the bionic foot | 0-1 | 1 |
 
-    The stance flags say whether the foot touched the ground in the last physics step; at the start of a
-    stride, whether its lowest point is within 1 mm of the ground.
+    The stance flags say whether the foot bore load (a contact with a positive normal force; PyBullet also
+    lists unloaded points within its contact margin) in a physics step of the last control step; at the
+    start of a stride, whether its lowest point is within 1 mm of the ground.
 
     ## Starting State
 
@@ -184,6 +185,7 @@ class BRHLWalkEnv(BRHLTrackEnv):
         # flags at the start come from the feet's heights
         self._contacts = tuple(FootContact(0.0, 0.0, min(p[1] for p in foot) <= START_CONTACT, 0.0)
                                for foot in self._sole)
+        self._loaded = [c.stance for c in self._contacts]
         self._crotch = ground.crotch()
         self._x_start = self._crotch[0]
         self._stride = {"stance": [], "grf": [], "slip": [0.0, 0.0], "work": [0.0, 0.0]}
@@ -208,9 +210,11 @@ class BRHLWalkEnv(BRHLTrackEnv):
         sole = ground.sole_points()
         slip = [0.0, 0.0]
         for i, foot in enumerate(contacts):
-            if foot.stance:  # the lowest sphere is on the ground: its material point's travel, trapezoid rule
+            if foot.stance:  # loaded: the lowest sphere's material point's travel, trapezoid rule while loaded
                 k = min(range(len(sole[i])), key=lambda j: sole[i][j][1])
-                slip[i] = 0.5 * (abs(self._sole[i][k][2]) + abs(sole[i][k][2])) * self.control_dt
+                before = abs(self._sole[i][k][2]) if self._loaded[i] else abs(sole[i][k][2])
+                slip[i] = 0.5 * (before + abs(sole[i][k][2])) * self.control_dt
+        self._loaded = [contacts[0].stance, contacts[1].stance]
         self._sole = sole
         drive = self._drive_angle()
         if self.knee is None:
