@@ -232,3 +232,50 @@ def test_the_walking_master_scales_its_pd_gains_while_its_foot_is_loaded() -> No
     loaded = np.array(master.torque([0.0] * 3, [0.0] * 3, q_ref, [0.0] * 3, [0.0] * 3))
     ff = master.model_feedforward[0]
     np.testing.assert_allclose(loaded - ff, (free - ff) * [0.5, 0.25, 1.0], atol=1e-12)
+
+
+def vertical_momentum(env) -> float:
+    """Sum of m v_z over the robot's links, read back from PyBullet (N s); the boom's world link is fixed."""
+    sim = env.unwrapped.sim
+    n = pb.getNumJoints(sim.body, physicsClientId=sim.client)
+    states = pb.getLinkStates(sim.body, list(range(n)), computeLinkVelocity=1, physicsClientId=sim.client)
+    return sum(pb.getDynamicsInfo(sim.body, j, physicsClientId=sim.client)[0] * s[6][2]
+               for j, s in enumerate(states))
+
+
+@pytest.mark.slow
+def test_the_ground_reaction_obeys_newton_over_every_stride(walk) -> None:
+    """Impulse = change of momentum, vertically: (mean GRF - the weight the boom does not carry) T = dP_z.
+
+    The ground reaction is the env's own (``info["grf"]``, means over the physics steps) and the momentum
+    PyBullet's link velocities; they agree to a thousandth of the weight's impulse over the stride. So
+    over a periodic stride (dP_z = 0) the mean vertical ground reaction is the weight; the walking
+    strides here come within 3 % of it, as far as their dP_z is from zero.
+    """
+    env = walk(continuous=True, body_weight_support=0.2)
+    raw = env.unwrapped
+    ilc = make_ilc(env, "open_closed", "tuned")
+    ilc.forget()
+    obs, _ = env.reset(seed=0, options={"new_experiment": True})
+    ground = raw.sim.ground
+    carried = ground.weight - ground.support_force
+    for k in range(3):
+        if k:
+            obs, _ = env.reset()
+        ilc.begin_trial()
+        p0, impulse, steps = vertical_momentum(env), 0.0, 0
+        while True:
+            action, _ = ilc.predict(obs)
+            obs, _, terminated, truncated, info = env.step(action)
+            impulse += float(info["grf"][:, 0].sum()) * raw.control_dt
+            steps += 1
+            if terminated or truncated:
+                break
+        ilc.end_trial(info["trial"])
+        assert info["trial"]["completed"]
+        period = steps * raw.control_dt
+        dp = vertical_momentum(env) - p0
+        assert impulse - carried * period == pytest.approx(dp, abs=1e-3 * carried * period)
+        ratio = info["trial"]["mean_grf_ratio"]
+        assert ratio == pytest.approx(1.0 + dp / (carried * period), abs=1e-3)
+        assert abs(ratio - 1.0) < 0.03, ratio
