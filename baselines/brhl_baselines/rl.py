@@ -4,7 +4,8 @@ Three variants per algorithm, with the same reward: ``torque`` (the agent's acti
 normalized torque), ``residual`` (the action, scaled by :data:`RESIDUAL_SCALE`, is added to the PD
 baseline's) and ``memory`` (the agent sees the previous trial through
 :class:`brhl_gym.wrappers.PreviousTrial` and its action is the change of the bionic action from the
-previous trial's at the same step: a learned trial-to-trial update law, trained across experiments of
+previous trial's at the same step, or from the PD baseline's in an experiment's first trial: a learned
+trial-to-trial update law, trained across experiments of
 :data:`MEMORY_ITERATIONS` iterations with randomized plants and noise). Hyperparameters come from
 ``rl_hyperparameters.yaml``; a trained model becomes a controller of the common contract through
 :class:`RLController`. Needs the ``[rl]`` extra.
@@ -100,24 +101,43 @@ class ResidualActionWrapper(gym.Wrapper):
 
 
 class IncrementalAction:
-    """The memory variant's action: a = clip(u_{k-1}[n] + d, -1, 1), the previous trial's action plus a change."""
+    """The memory variant's action: a = clip(b + d, -1, 1), a base action plus the agent's change d.
 
-    def __call__(self, previous: np.ndarray, change: np.ndarray) -> np.ndarray:
-        """The applied normalized action."""
-        return np.clip(np.asarray(previous, dtype=np.float64) + np.asarray(change, dtype=np.float64),
-                       -1.0, 1.0).astype(np.float32)
+    The base b is the previous trial's applied action at the same step, u_{k-1}[n]; in an experiment's
+    first trial, which has none, the PD controller's action (so that trial is the residual variant's at
+    scale 1, and a zero change replays the last trial: ILC's u_k = u_{k-1} + learning).
+    """
+
+    def __init__(self, torque_limits) -> None:
+        self.pd = PDController(torque_limits)
+
+    def __call__(self, observation: np.ndarray, memory: TrialMemory, change: np.ndarray) -> np.ndarray:
+        """The applied normalized action at ``memory``'s current step."""
+        if memory.first:
+            base = self.pd.act(np.asarray(observation, dtype=np.float64), 0)
+        else:
+            base = memory.previous_action()
+        return np.clip(base + np.asarray(change, dtype=np.float64), -1.0, 1.0).astype(np.float32)
 
 
-class IncrementalActionWrapper(gym.ActionWrapper):
+class IncrementalActionWrapper(gym.Wrapper):
     """Training wrapper of the memory variant, around :class:`PreviousTrial`: the agent's action is the change."""
 
     def __init__(self, env: PreviousTrial) -> None:
         super().__init__(env)
-        self.combine = IncrementalAction()
+        self.combine = IncrementalAction(env.unwrapped.params.bionic.torque_limits)
+        self._obs: np.ndarray | None = None
 
-    def action(self, action):
-        """The previous trial's action at this step plus the agent's change."""
-        return self.combine(self.env.memory.previous_action(), action)
+    def reset(self, **kwargs):
+        """Reset and remember the observation the next action is computed from."""
+        self._obs, info = self.env.reset(**kwargs)
+        return self._obs, info
+
+    def step(self, action):
+        """Step with the base action plus the agent's change."""
+        obs, reward, terminated, truncated, info = self.env.step(self.combine(self._obs, self.env.memory, action))
+        self._obs = obs
+        return obs, reward, terminated, truncated, info
 
 
 def make_training_env(variant: str, **env_kwargs) -> gym.Env:
@@ -143,7 +163,7 @@ class RLController:
     Args:
         model: a trained SB3 model.
         variant: ``"torque"``, ``"residual"`` or ``"memory"``.
-        torque_limits: the bionic leg's torque limits (N m), needed by the residual variant.
+        torque_limits: the bionic leg's torque limits (N m), needed by the residual and memory variants.
         n_steps: steps per trial, for the memory variant's record of the previous trial.
 
     The memory variant keeps the previous trial itself (a :class:`~brhl_gym.wrappers.TrialMemory`, as
@@ -154,13 +174,13 @@ class RLController:
     def __init__(self, model, variant: str, torque_limits=None, n_steps: int = 160) -> None:
         check_choice("variant", variant, VARIANTS)
         self.model, self.variant = model, variant
+        if variant in ("residual", "memory") and torque_limits is None:
+            raise ArgumentError(f"torque_limits must be given for variant={variant!r}")
         if variant == "residual":
-            if torque_limits is None:
-                raise ArgumentError("torque_limits must be given for variant='residual'")
             self.combine = ResidualPD(torque_limits)
         if variant == "memory":
             self.memory = TrialMemory(n_steps, MEMORY_LEADS)
-            self.combine = IncrementalAction()
+            self.combine = IncrementalAction(torque_limits)
             self._space: gym.spaces.Box | None = None
 
     @classmethod
@@ -204,6 +224,6 @@ class RLController:
         full = np.concatenate([np.asarray(observation, dtype=np.float32), self.memory.features().astype(np.float32)])
         full = np.clip(full, self._space.low, self._space.high)
         change, _ = self.model.predict(full, deterministic=deterministic)
-        action = self.combine(self.memory.previous_action(), change)
+        action = self.combine(observation, self.memory, change)
         self.memory.record_action(action)
         return action
