@@ -35,6 +35,8 @@ def test_the_wheel_holds_the_files_read_at_run_time_and_no_results(wheel) -> Non
                    "brhl_baselines/rl_hyperparameters.yaml", "brhl_baselines/models/ppo_residual.zip",
                    "brhl_benchmarks/run.py"):
         assert needed in names, needed
+    shipped = [n for n in names if n.startswith("brhl_baselines/models/") and n.endswith(".zip")]
+    assert shipped and all(n[:-4] + ".npz" in names for n in shipped), "every shipped model with its numpy export"
     assert not [n for n in names if "results" in n.split("/")[:-1]]
 
 

@@ -21,6 +21,7 @@ import gymnasium as gym
 import numpy as np
 
 from brhl_baselines.feedback import PDController
+from brhl_baselines.numpy_policy import NumpyPolicy
 from brhl_gym.errors import ArgumentError
 from brhl_gym.noise import InitialStateError, ParameterMismatch, SensorNoise, TorqueNoise
 from brhl_gym.wrappers import ExperimentCycle, PreviousTrial, TrialMemory, bionic_error, memory_observation_space
@@ -185,10 +186,16 @@ class RLController:
 
     @classmethod
     def load(cls, path: str | Path, variant: str, env: gym.Env | None = None) -> RLController:
-        """Load a saved model (``.zip``); the algorithm is read from the file name's prefix."""
+        """Load a saved model, from its numpy export where there is one (needs no torch).
+
+        The export is the ``.npz`` beside the ``.zip``; without it, the SB3 ``.zip`` itself is loaded (the
+        algorithm read from the file name's prefix).
+        """
         path = Path(path)
-        algo = path.stem.split("_")[0]
-        model = algorithm_class(algo).load(path, device="cpu")
+        if path.with_suffix(".npz").is_file():
+            model = NumpyPolicy(path.with_suffix(".npz"))
+        else:
+            model = algorithm_class(path.stem.split("_")[0]).load(path, device="cpu")
         limits = env.unwrapped.params.bionic.torque_limits if env is not None else None
         return cls(model, variant, limits, env.unwrapped.n_steps if env is not None else 160)
 

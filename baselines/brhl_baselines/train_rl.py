@@ -27,6 +27,7 @@ import numpy as np
 
 import brhl_gym  # noqa: F401  (registers BRHL/Track-v0)
 from brhl_baselines.contract import evaluate
+from brhl_baselines.numpy_policy import export
 from brhl_baselines.rl import (
     ALGORITHMS,
     MEMORY_TRAINING_SEED,
@@ -211,6 +212,7 @@ def main(args: Settings | list[str] | None = None) -> dict:
     def checkpoint(complete: bool = False) -> dict:
         save.parent.mkdir(parents=True, exist_ok=True)
         model.save(save)
+        export(model, save.with_suffix(".npz"))  # the policy in numpy, for the benchmark
         rec = record(complete)
         save.with_suffix(".json").write_text(json.dumps(rec, indent=1) + "\n")
         return rec

@@ -104,13 +104,9 @@ def run_cell(cell: Cell) -> tuple[list[dict], dict]:
     """
     import brhl_gym  # noqa: F401
     from brhl_baselines.contract import evaluate
-    from brhl_benchmarks.entries import RL_AGENTS, resolve
+    from brhl_benchmarks.entries import resolve
     from brhl_benchmarks.scenarios import make_env
 
-    if cell.entry in RL_AGENTS:
-        import torch
-
-        torch.set_num_threads(1)  # one cell per core, and the same arithmetic in every executor
     base = {"entry": cell.entry, "scenario": cell.scenario, "seed": cell.seed}
     try:
         env = make_env(cell.scenario, **json.loads(cell.env_kwargs or "{}"))
