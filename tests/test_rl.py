@@ -98,20 +98,21 @@ def test_bad_names_are_refused() -> None:
     assert budget_steps(Settings(steps=100), 160) == 100
 
 
-def test_memory_controller_on_the_plain_env_acts_as_the_model_on_the_training_env(tmp_path: Path) -> None:
+@pytest.mark.parametrize("variant", ["memory", "residual_memory"])
+def test_memory_controller_on_the_plain_env_acts_as_the_model_on_the_training_env(variant: str) -> None:
     """One code path for the previous trial: the evaluator's controller keeps the record PreviousTrial keeps.
 
     An untrained PPO model with the memory variant's spaces drives (a) the training env (ExperimentCycle,
-    PreviousTrial, the incremental action) and (b) the plain env through RLController; over three
-    iterations the applied actions agree to float32 rounding.
+    PreviousTrial) and (b) the plain env through RLController; over three iterations the applied actions
+    agree to float32 rounding.
     """
     from brhl_baselines.rl import MEMORY_ITERATIONS
 
-    train = make_training_env("memory", disturbances=())
+    train = make_training_env(variant, disturbances=())
     model = algorithm_class("ppo")("MlpPolicy", train, seed=0, device="cpu", n_steps=160, batch_size=80)
     plain = gym.make("BRHL/Track-v0")
-    limits = plain.unwrapped.params.bionic.torque_limits
-    controller = RLController(model, "memory", limits, n_steps=plain.unwrapped.n_steps)
+    controller = RLController(model, variant, plain.unwrapped.params.bionic.torque_limits,
+                              n_steps=plain.unwrapped.n_steps)
     assert train.observation_space.shape == (32 + 13,) and MEMORY_ITERATIONS == 30
     records = evaluate(controller, plain, 3, seed=7)
     obs, _ = train.reset(seed=7)
@@ -131,29 +132,6 @@ def test_memory_controller_on_the_plain_env_acts_as_the_model_on_the_training_en
     assert not np.allclose(applied[0], applied[1])
     train.close()
     plain.close()
-
-
-def test_memory_variant_starts_from_pd_then_replays_the_last_trial_plus_the_change() -> None:
-    """With a zero change: trial 1 is the PD controller, trial 2 replays trial 1's actions exactly."""
-    env = make_training_env("memory", disturbances=())
-    pd = PDController(env.unwrapped.params.bionic.torque_limits)
-    zero = np.zeros(3, dtype=np.float32)
-    obs, _ = env.reset(seed=0)
-    first = []
-    while True:
-        expected = pd.act(obs.astype(np.float64), 0)
-        obs, _, terminated, truncated, info = env.step(zero)
-        first.append(expected)
-        if terminated or truncated:
-            break
-    np.testing.assert_allclose(info["trial"]["action"], np.clip(first, -1, 1), atol=1e-6)
-    env.reset()
-    while True:
-        _, _, terminated, truncated, second = env.step(zero)
-        if terminated or truncated:
-            break
-    np.testing.assert_array_equal(second["trial"]["action"], info["trial"]["action"])
-    env.close()
 
 
 def test_memory_training_env_starts_a_new_plant_every_experiment() -> None:

@@ -1,12 +1,12 @@
 """Reinforcement-learning baselines: stable-baselines3 PPO, SAC and TD3 on ``BRHL/Track-v0``.
 
-Three variants per algorithm, with the same reward: ``torque`` (the agent's action is the bionic leg's
+Four variants per algorithm, with the same reward: ``torque`` (the agent's action is the bionic leg's
 normalized torque), ``residual`` (the action, scaled by :data:`RESIDUAL_SCALE`, is added to the PD
-baseline's) and ``memory`` (the agent sees the previous trial through
-:class:`brhl_gym.wrappers.PreviousTrial` and its action is the change of the bionic action from the
-previous trial's at the same step, or from the PD baseline's in an experiment's first trial: a learned
-trial-to-trial update law, trained across experiments of
-:data:`MEMORY_ITERATIONS` iterations with randomized plants and noise). Hyperparameters come from
+baseline's) and ``memory`` (the action is the torque, as in ``torque``, and the agent also sees the
+previous trial through :class:`brhl_gym.wrappers.PreviousTrial`, the information of an ILC law; trained
+across experiments of :data:`MEMORY_ITERATIONS` iterations with randomized plants and noise, so that
+what it can learn is how to improve from trial to trial), and ``residual_memory`` (the residual action
+with the memory variant's observation). Hyperparameters come from
 ``rl_hyperparameters.yaml``; a trained model becomes a controller of the common contract through
 :class:`RLController`. Needs the ``[rl]`` extra.
 """
@@ -27,7 +27,7 @@ from brhl_gym.noise import InitialStateError, ParameterMismatch, SensorNoise, To
 from brhl_gym.wrappers import ExperimentCycle, PreviousTrial, TrialMemory, bionic_error, memory_observation_space
 
 ALGORITHMS = ("ppo", "sac", "td3")
-VARIANTS = ("torque", "residual", "memory")
+VARIANTS = ("torque", "residual", "memory", "residual_memory")
 RESIDUAL_SCALE = 0.3
 """The residual variant's action is this fraction of the torque limits, added to the PD action."""
 MEMORY_LEADS = (0, 3)
@@ -101,61 +101,29 @@ class ResidualActionWrapper(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-class IncrementalAction:
-    """The memory variant's action: a = clip(b + d, -1, 1), a base action plus the agent's change d.
-
-    The base b is the previous trial's applied action at the same step, u_{k-1}[n]; in an experiment's
-    first trial, which has none, the PD controller's action (so that trial is the residual variant's at
-    scale 1, and a zero change replays the last trial: ILC's u_k = u_{k-1} + learning).
-    """
-
-    def __init__(self, torque_limits) -> None:
-        self.pd = PDController(torque_limits)
-
-    def __call__(self, observation: np.ndarray, memory: TrialMemory, change: np.ndarray) -> np.ndarray:
-        """The applied normalized action at ``memory``'s current step."""
-        if memory.first:
-            base = self.pd.act(np.asarray(observation, dtype=np.float64), 0)
-        else:
-            base = memory.previous_action()
-        return np.clip(base + np.asarray(change, dtype=np.float64), -1.0, 1.0).astype(np.float32)
+def uses_memory(variant: str) -> bool:
+    """Whether the agent of ``variant`` sees the previous trial (``memory``, ``residual_memory``)."""
+    return variant.endswith("memory")
 
 
-class IncrementalActionWrapper(gym.Wrapper):
-    """Training wrapper of the memory variant, around :class:`PreviousTrial`: the agent's action is the change."""
-
-    def __init__(self, env: PreviousTrial) -> None:
-        super().__init__(env)
-        self.combine = IncrementalAction(env.unwrapped.params.bionic.torque_limits)
-        self._obs: np.ndarray | None = None
-
-    def reset(self, **kwargs):
-        """Reset and remember the observation the next action is computed from."""
-        self._obs, info = self.env.reset(**kwargs)
-        return self._obs, info
-
-    def step(self, action):
-        """Step with the base action plus the agent's change."""
-        obs, reward, terminated, truncated, info = self.env.step(self.combine(self._obs, self.env.memory, action))
-        self._obs = obs
-        return obs, reward, terminated, truncated, info
+def is_residual(variant: str) -> bool:
+    """Whether the action of ``variant`` corrects the PD controller (``residual``, ``residual_memory``)."""
+    return variant.startswith("residual")
 
 
 def make_training_env(variant: str, **env_kwargs) -> gym.Env:
     """``BRHL/Track-v0`` as the agent of ``variant`` sees it.
 
-    The memory variant trains under :data:`MEMORY_TRAINING_DISTURBANCES` unless ``disturbances`` is given,
-    in experiments of :data:`MEMORY_ITERATIONS` iterations.
+    The memory variants train under :data:`MEMORY_TRAINING_DISTURBANCES` unless ``disturbances`` is
+    given, in experiments of :data:`MEMORY_ITERATIONS` iterations.
     """
     check_choice("variant", variant, VARIANTS)
-    if variant == "memory":
+    if uses_memory(variant):
         env_kwargs.setdefault("disturbances", MEMORY_TRAINING_DISTURBANCES)
     env = gym.make("BRHL/Track-v0", **env_kwargs)
-    if variant == "residual":
-        return ResidualActionWrapper(env)
-    if variant == "memory":
-        return IncrementalActionWrapper(PreviousTrial(ExperimentCycle(env, MEMORY_ITERATIONS), MEMORY_LEADS))
-    return env
+    if uses_memory(variant):
+        env = PreviousTrial(ExperimentCycle(env, MEMORY_ITERATIONS), MEMORY_LEADS)
+    return ResidualActionWrapper(env) if is_residual(variant) else env
 
 
 class RLController:
@@ -163,11 +131,11 @@ class RLController:
 
     Args:
         model: a trained SB3 model.
-        variant: ``"torque"``, ``"residual"`` or ``"memory"``.
-        torque_limits: the bionic leg's torque limits (N m), needed by the residual and memory variants.
+        variant: one of :data:`VARIANTS`.
+        torque_limits: the bionic leg's torque limits (N m), needed by the residual variant.
         n_steps: steps per trial, for the memory variant's record of the previous trial.
 
-    The memory variant keeps the previous trial itself (a :class:`~brhl_gym.wrappers.TrialMemory`, as
+    A memory variant keeps the previous trial itself (a :class:`~brhl_gym.wrappers.TrialMemory`, as
     :class:`~brhl_gym.wrappers.PreviousTrial` does in training), so it runs on the plain environment and
     learns across the iterations of the evaluator: ``forget`` / ``end_trial`` as the ILC controllers.
     """
@@ -175,14 +143,12 @@ class RLController:
     def __init__(self, model, variant: str, torque_limits=None, n_steps: int = 160) -> None:
         check_choice("variant", variant, VARIANTS)
         self.model, self.variant = model, variant
-        if variant in ("residual", "memory") and torque_limits is None:
-            raise ArgumentError(f"torque_limits must be given for variant={variant!r}")
-        if variant == "residual":
+        if is_residual(variant):
+            if torque_limits is None:
+                raise ArgumentError(f"torque_limits must be given for variant={variant!r}")
             self.combine = ResidualPD(torque_limits)
-        if variant == "memory":
-            self.memory = TrialMemory(n_steps, MEMORY_LEADS)
-            self.combine = IncrementalAction(torque_limits)
-            self._space: gym.spaces.Box | None = None
+        self.memory = TrialMemory(n_steps, MEMORY_LEADS) if uses_memory(variant) else None
+        self._space: gym.spaces.Box | None = None
 
     @classmethod
     def load(cls, path: str | Path, variant: str, env: gym.Env | None = None) -> RLController:
@@ -200,37 +166,37 @@ class RLController:
         return cls(model, variant, limits, env.unwrapped.n_steps if env is not None else 160)
 
     def forget(self) -> None:
-        """A new experiment: the memory variant forgets the previous trial."""
-        if self.variant == "memory":
+        """A new experiment: a memory variant forgets the previous trial."""
+        if self.memory is not None:
             self.memory.forget()
 
     def end_trial(self, trial: dict) -> None:
-        """The memory variant completes the trial's errors (the one after the last step) and keeps it."""
-        if self.variant == "memory":
+        """A memory variant completes the trial's errors (the one after the last step) and keeps it."""
+        if self.memory is not None:
             n = trial["steps"]
             self.memory.record_error(trial["reference"][-1] - trial["q_measured"][-1, 3:], step=n)
             self.memory.finish()
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        """The model's action (plus PD in the residual variant, plus the previous trial's in the memory one)."""
-        if self.variant == "memory":
-            return self._predict_memory(observation, deterministic), state
-        action, state = self.model.predict(observation, state=state, episode_start=episode_start,
-                                           deterministic=deterministic)
-        if self.variant == "residual":
-            action = self.combine(observation, action)
-        return np.asarray(action, dtype=np.float32), state
+        """The model's action, plus PD in the residual variants; the memory variants show it the previous trial.
 
-    def _predict_memory(self, observation: np.ndarray, deterministic: bool) -> np.ndarray:
-        """Record the error, show the model the previous trial as :class:`PreviousTrial` would, record the action."""
-        if self._space is None:
-            low = np.full(len(observation), -np.inf, dtype=np.float32)
-            self._space = memory_observation_space(gym.spaces.Box(low, -low), MEMORY_LEADS)
-        self.memory.record_error(bionic_error(observation))
-        full = np.concatenate([np.asarray(observation, dtype=np.float32), self.memory.features().astype(np.float32)])
-        full = np.clip(full, self._space.low, self._space.high)
-        change, _ = self.model.predict(full, deterministic=deterministic)
-        action = self.combine(observation, self.memory, change)
-        self.memory.record_action(action)
-        return action
+        A memory variant records the error and the applied action as :class:`PreviousTrial` does.
+        """
+        shown = observation
+        if self.memory is not None:
+            if self._space is None:
+                low = np.full(len(observation), -np.inf, dtype=np.float32)
+                self._space = memory_observation_space(gym.spaces.Box(low, -low), MEMORY_LEADS)
+            self.memory.record_error(bionic_error(observation))
+            shown = np.clip(np.concatenate([np.asarray(observation, dtype=np.float32),
+                                            self.memory.features().astype(np.float32)]),
+                            self._space.low, self._space.high)
+        action, state = self.model.predict(shown, state=state, episode_start=episode_start,
+                                           deterministic=deterministic)
+        if is_residual(self.variant):
+            action = self.combine(observation, action)
+        action = np.asarray(action, dtype=np.float32)
+        if self.memory is not None:
+            self.memory.record_action(action)
+        return action, state

@@ -3,8 +3,9 @@
 # `policy_kwargs.net_arch` is a list of layer sizes, `action_noise_std` (TD3 only) the std of Gaussian
 # exploration noise on the normalized action.
 # Variants: `torque` (the agent's action is the bionic torque), `residual` (the action is added,
-# scaled by 0.3, to the PD baseline's) and `memory` (the previous trial in the observation, the action
-# the change from the previous trial's); see baselines/brhl_baselines/rl.py.
+# scaled by 0.3, to the PD baseline's), `memory` (the torque, with the previous trial in the
+# observation) and `residual_memory` (the residual, with that observation); see
+# baselines/brhl_baselines/rl.py.
 ppo:
   torque:
     learning_rate: 0.0003
@@ -26,8 +27,8 @@ ppo:
     clip_range: 0.2
     ent_coef: 0.0
     policy_kwargs: {net_arch: [64, 64]}
-  memory:                 # the change from the previous trial's action; a small initial spread, since
-    learning_rate: 0.0003  # exploration noise accumulates from trial to trial
+  memory:
+    learning_rate: 0.0003
     n_steps: 4800          # one experiment of 30 trials per rollout
     batch_size: 480
     n_epochs: 10
@@ -35,7 +36,17 @@ ppo:
     gae_lambda: 0.95
     clip_range: 0.2
     ent_coef: 0.0
-    policy_kwargs: {net_arch: [64, 64], log_std_init: -1.5}
+    policy_kwargs: {net_arch: [64, 64]}
+  residual_memory:
+    learning_rate: 0.0003
+    n_steps: 4800          # one experiment of 30 trials per rollout
+    batch_size: 480
+    n_epochs: 10
+    gamma: 0.98
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    policy_kwargs: {net_arch: [64, 64]}
 sac:
   torque:
     learning_rate: 0.0003
@@ -58,6 +69,16 @@ sac:
     gradient_steps: 1
     policy_kwargs: {net_arch: [64, 64]}
   memory:
+    learning_rate: 0.0003
+    buffer_size: 100000
+    learning_starts: 800
+    batch_size: 256
+    tau: 0.005
+    gamma: 0.98
+    train_freq: 1
+    gradient_steps: 1
+    policy_kwargs: {net_arch: [64, 64]}
+  residual_memory:
     learning_rate: 0.0003
     buffer_size: 100000
     learning_starts: 800
@@ -91,6 +112,17 @@ td3:
     action_noise_std: 0.1
     policy_kwargs: {net_arch: [64, 64]}
   memory:
+    learning_rate: 0.001
+    buffer_size: 100000
+    learning_starts: 800
+    batch_size: 256
+    tau: 0.005
+    gamma: 0.98
+    train_freq: 1
+    gradient_steps: 1
+    action_noise_std: 0.1
+    policy_kwargs: {net_arch: [64, 64]}
+  residual_memory:
     learning_rate: 0.001
     buffer_size: 100000
     learning_starts: 800

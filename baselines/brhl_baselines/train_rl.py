@@ -36,6 +36,7 @@ from brhl_baselines.rl import (
     algorithm_class,
     check_choice,
     hyperparameters,
+    uses_memory,
 )
 from brhl_baselines.rl import make_training_env as make_env
 from brhl_gym.errors import ArgumentError
@@ -96,7 +97,7 @@ def evaluation_point(model, settings: Settings, eval_env, episodes: int, steps: 
     """E_RMS of the current policy on the evaluation seeds (for memory: at its first and last iteration)."""
     raw = eval_env.unwrapped
     controller = RLController(model, settings.variant, raw.params.bionic.torque_limits, raw.n_steps)
-    iterations = settings.eval_iterations if settings.variant == "memory" else 1
+    iterations = settings.eval_iterations if uses_memory(settings.variant) else 1
     runs = [[r.rms_deg for r in evaluate(controller, eval_env, iterations, seed=s)] for s in settings.eval_seeds]
     point = {"episode": episodes, "steps": steps, "rms_deg": float(np.mean([r[-1] for r in runs])),
              "rms_deg_seeds": [r[-1] for r in runs]}
@@ -160,9 +161,9 @@ def main(args: Settings | list[str] | None = None) -> dict:
 
     # environments: one to train on, one for evaluation (never stepped by the agent)
     env = make_env(settings.variant)
-    env.reset(seed=MEMORY_TRAINING_SEED + 1000 * settings.seed if settings.variant == "memory" else settings.seed)
+    env.reset(seed=MEMORY_TRAINING_SEED + 1000 * settings.seed if uses_memory(settings.variant) else settings.seed)
     env.action_space.seed(settings.seed)
-    eval_env = (make_env("torque", disturbances=MEMORY_EVAL_DISTURBANCES) if settings.variant == "memory"
+    eval_env = (make_env("torque", disturbances=MEMORY_EVAL_DISTURBANCES) if uses_memory(settings.variant)
                 else make_env("torque"))
     steps_per_episode = env.unwrapped.n_steps
     total = budget_steps(settings, steps_per_episode)
