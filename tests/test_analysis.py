@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -215,3 +216,20 @@ def test_identify_on_a_short_trial(make_env) -> None:
         dy = (perturbed.trial["q"][:, 3:] - nominal.trial["q"][:, 3:]).ravel() / delta
         col = model.p[:, 3 * j + i]
         np.testing.assert_allclose(dy, col, rtol=0, atol=5e-3 * np.abs(col).max(), err_msg=f"column {(j, i)}")
+
+
+@pytest.mark.parametrize("cls, x_feedback, x_learning", SCHEMES[:3])
+def test_predict_rms_from_an_initial_input_is_what_the_controller_measures(cls, x_feedback, x_learning) -> None:
+    """initial_input="model": f_1 is a given feed-forward; the lifted prediction starts from it too."""
+    cfg = ILCConfig(gamma=per_degree(x_feedback), gamma_prime=per_degree(x_learning), lead=1, initial_input="model")
+    env = ToyLiftedEnv(obs_dtype=np.float64)
+    raw = env.unwrapped
+    n = raw.n_steps
+    f0 = np.outer(np.sin(np.linspace(0.0, np.pi, n)), [2.0, -1.0, 0.5])  # N m, a smooth first input
+    ctrl = cls(replace(cfg, initial_input="model"), raw.params.bionic.torque_limits, raw.control_dt, n,
+               initial_feedforward=f0)
+    predicted = LiftedILC(toy_model(env), ctrl.config).predict_rms(K, initial=f0)
+    measured = [t["rms_deg"] for t in run_exact(ctrl, env, K)]
+    np.testing.assert_allclose(predicted, measured, rtol=0, atol=1e-9)
+    zero = LiftedILC(toy_model(env), replace(ctrl.config, initial_input="zero")).predict_rms(K)
+    assert not np.allclose(predicted[0], zero[0])  # the initial input changed the first trial

@@ -459,3 +459,47 @@ def test_no_warning_without_feedthrough() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         OpenClosedILC(ILCConfig(gamma_prime=1e3), LIMITS)
+
+
+def test_the_paper_gains_read_per_radian_are_57_times_smaller() -> None:
+    deg, rad = paper_config("open_closed", "deg"), paper_config("open_closed", "rad")
+    assert rad.gamma == pytest.approx(deg.gamma * math.pi / 180.0)
+    assert rad.gamma_prime == pytest.approx(25.0 * math.pi / 180.0)
+    assert paper_config("open_loop", "rad").gamma == 0.0
+    with pytest.raises(ArgumentError, match="reading"):
+        paper_config("open_closed", "grad")
+
+
+def test_initial_input_model_starts_from_the_model_feedforward(make_env) -> None:
+    """Open-loop ILC's first trial applies exactly the model's torques; that is computed torque at zero error."""
+    import gymnasium as gym
+
+    from brhl_baselines.feedback import ComputedTorqueController, model_feedforward
+    from brhl_gym.envs.track import OBS_INDEX
+
+    env = make_env()
+    raw = env.unwrapped
+    f0 = model_feedforward(env)
+    limits = np.asarray(raw.params.bionic.torque_limits)
+    assert f0.shape == (raw.n_steps, 3) and np.all(np.abs(f0) <= limits)
+    # the computed-torque controller on an observation exactly on the reference gives the same torque
+    ct = ComputedTorqueController.for_env(env)
+    t = np.arange(raw.n_steps) * raw.control_dt - raw.delay
+    q, qd, _ = raw.bionic_gait.sample(t)
+    for n in (0, 40, 97):
+        obs = np.zeros(gym.spaces.flatdim(env.observation_space))
+        obs[OBS_INDEX["bionic_q"]] = obs[OBS_INDEX["reference_q"]] = q[n]
+        obs[OBS_INDEX["bionic_qd"]] = obs[OBS_INDEX["reference_qd"]] = qd[n]
+        np.testing.assert_allclose(ct.act(obs, n) * limits, np.clip(f0[n], -limits, limits), atol=1e-9)
+    ilc = OpenLoopILC.for_env(env, ILCConfig(gamma_prime=0.5, initial_input="model"))
+    trial = evaluate(ilc, env, 1, seed=0)[0].trial
+    np.testing.assert_allclose(trial["action"] * limits, f0, atol=1e-4)  # float32 actions
+    zero = evaluate(OpenLoopILC.for_env(env, ILCConfig(gamma_prime=0.5)), env, 1, seed=0)[0]
+    assert evaluate(ilc, env, 1, seed=0)[0].rms_deg < 0.5 * zero.rms_deg  # the model's input is much better
+
+
+def test_initial_input_is_checked() -> None:
+    with pytest.raises(ArgumentError, match="initial_input"):
+        ILCConfig(initial_input="random")
+    with pytest.raises(ArgumentError, match="initial_feedforward"):
+        OpenClosedILC(ILCConfig(initial_input="model"), (100.0, 100.0, 30.0))

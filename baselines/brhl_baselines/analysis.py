@@ -242,18 +242,20 @@ class LiftedILC:
         return ErrorMap(spectral_radius=self.spectral_radius(),
                         norm=float(np.linalg.norm(self.map_f, 2)), error_norm=float(np.linalg.norm(map_e, 2)))
 
-    def predict_rms(self, iterations: int, learning: np.ndarray | None = None) -> np.ndarray:
-        """Predicted E_RMS (deg, bionic knee, 0.02 s grid) of iterations 1..K from u_0 = 0.
+    def predict_rms(self, iterations: int, learning: np.ndarray | None = None,
+                    initial: np.ndarray | None = None) -> np.ndarray:
+        """Predicted E_RMS (deg, bionic knee, 0.02 s grid) of iterations 1..K from f_1 = ``initial`` (default 0).
 
         ``learning``: a (3N, 3N) operator L that replaces the P-type learning of the configuration, as in
         norm-optimal ILC: f_{k+1} = Q (f_k + L e_k) (the parallel architecture, angles only).
+        ``initial``: the first trial's feed-forward (N, 3) N m, e.g. ``initial_input="model"``'s.
         """
         md = self.model
         p, pv = md.p, md.pv
         e0 = (md.r - md.y0).ravel() + p @ md.u0.ravel()  # error of zero input (linearized)
         de0 = (md.rv - md.v0).ravel() + pv @ md.u0.ravel()
         feedback0 = self._g @ (self._now @ e0) + self._gd @ (self._now @ de0)
-        f = np.zeros(3 * md.n_steps)
+        f = np.zeros(3 * md.n_steps) if initial is None else np.asarray(initial, dtype=float).ravel().copy()
         out = []
         for _ in range(iterations):
             u = self.h_inv @ (f + feedback0)

@@ -78,8 +78,27 @@ class ComputedTorqueController(TrialController):
         e = observation[OBS_INDEX["reference_q"]] - q
         de = observation[OBS_INDEX["reference_qd"]] - qd
         v = self.qdd_ref[min(step, len(self.qdd_ref) - 1)] + self.gains.kd * de + self.gains.kp * e
-        tau = inverse_dynamics(self.chain, q, qd, v)
+        return np.clip(self.drive_torques(q, qd, v) / self.limits, -1.0, 1.0)
+
+    def drive_torques(self, q, qd, qdd) -> np.ndarray:
+        """The inverse dynamics M(q) qdd + h(q, qd) (N m), the knee's as the four-bar's drive torque T2."""
+        tau = inverse_dynamics(self.chain, q, qd, qdd)
         if self.leg.fourbar is not None:
             ratio = -fourbar.joint_rates(self.leg.fourbar, float(q[1]), 1.0).anterior
             tau[1] = tau[1] / ratio
-        return np.clip(tau / self.limits, -1.0, 1.0)
+        return tau
+
+
+def model_feedforward(env) -> np.ndarray:
+    """The nominal lumped model's torques along the bionic reference, no feedback: (N, 3) N m, clipped.
+
+    Step n's torque is the inverse dynamics of the planned bionic trajectory at t_n = n T_s - dT (the
+    master-slave delay), the computed-torque controller with zero error; the knee's is the four-bar's
+    drive torque. ILC's ``initial_input="model"`` starts from it.
+    """
+    raw = env.unwrapped
+    t = np.arange(raw.n_steps) * raw.control_dt - raw.delay
+    q, qd, qdd = raw.bionic_gait.sample(t)
+    ct = ComputedTorqueController(raw.params.bionic, qdd)
+    tau = np.array([ct.drive_torques(q[n], qd[n], qdd[n]) for n in range(raw.n_steps)])
+    return np.clip(tau, -ct.limits, ct.limits)

@@ -28,10 +28,13 @@ from scipy.signal import butter, filtfilt
 
 from brhl_baselines.analysis import paper_condition
 from brhl_baselines.contract import TrialController
+from brhl_baselines.feedback import model_feedforward
 from brhl_gym.envs.track import OBS_INDEX
 from brhl_gym.errors import ArgumentError, expect
 
 _DEG = 180.0 / math.pi  # degrees per radian: gains per degree times this are gains per radian
+INITIAL_INPUTS = ("zero", "model")
+"""Allowed ``ILCConfig.initial_input``: u_0 = 0, or the nominal model's feed-forward along the reference."""
 
 
 def gain_matrix(name: str, value) -> np.ndarray:
@@ -73,6 +76,8 @@ class ILCConfig:
         accumulate_feedback: learn from the whole applied input (Eq. 2, current-cycle architecture) or from
             the learned part only (parallel architecture).
         saturation: bound of the learned input as a fraction of the torque limits, or None.
+        initial_input: the first trial's feed-forward f_1: ``"zero"`` (u_0 = 0) or ``"model"`` (the nominal
+            lumped model's torques along the reference, :func:`brhl_baselines.feedback.model_feedforward`).
     """
 
     gamma: float | tuple = 0.0
@@ -84,6 +89,7 @@ class ILCConfig:
     q_filter_order: int = 2
     accumulate_feedback: bool = True
     saturation: float | None = None
+    initial_input: str = "zero"
 
     @classmethod
     def from_dict(cls, data: dict) -> ILCConfig:
@@ -102,6 +108,8 @@ class ILCConfig:
                self.q_filter_order, "a positive integer")
         expect(self.saturation is None or (math.isfinite(self.saturation) and self.saturation > 0),
                "saturation", self.saturation, "None or a positive fraction of the torque limits")
+        expect(self.initial_input in INITIAL_INPUTS, "initial_input", self.initial_input,
+               f"one of {list(INITIAL_INPUTS)}")
 
 
 class OpenClosedILC(TrialController):
@@ -116,10 +124,12 @@ class OpenClosedILC(TrialController):
         n_steps: steps per trial.
         feedthrough: optional 3 x 3 direct feedthrough D (deg per N m) for the paper's convergence
             condition; when given, a configuration that violates it warns.
+        initial_feedforward: (n_steps, 3) N m, the first trial's feed-forward when
+            ``config.initial_input == "model"`` (:meth:`for_env` computes it).
     """
 
     def __init__(self, config: ILCConfig, torque_limits, control_dt: float = 0.005, n_steps: int = 160,
-                 feedthrough: np.ndarray | None = None) -> None:
+                 feedthrough: np.ndarray | None = None, initial_feedforward: np.ndarray | None = None) -> None:
         self.config = config
         self.limits = np.asarray(torque_limits, dtype=float)
         expect(self.limits.shape == (3,) and bool(np.all(self.limits > 0)), "torque_limits", torque_limits,
@@ -141,17 +151,25 @@ class OpenClosedILC(TrialController):
             if rho >= 1.0:
                 warnings.warn(f"the paper's sufficient condition fails: rho[(I + G D)^-1 (I - G' D)] = {rho:.3f} >= 1",
                               stacklevel=2)
+        if config.initial_input == "model":
+            expect(initial_feedforward is not None and np.shape(initial_feedforward) == (n_steps, 3),
+                   "initial_feedforward", None if initial_feedforward is None else np.shape(initial_feedforward),
+                   f"an ({n_steps}, 3) array of torques in N m for initial_input='model' (OpenClosedILC.for_env "
+                   "computes it)")
+        self.initial = (np.zeros((n_steps, 3)) if config.initial_input == "zero"
+                        else np.asarray(initial_feedforward, dtype=float).copy())
         self.forget()
 
     @classmethod
     def for_env(cls, env, config: ILCConfig, feedthrough: np.ndarray | None = None) -> OpenClosedILC:
         """The controller sized for a ``BRHL/Track-v0`` environment (wrapped or not)."""
         raw = env.unwrapped
-        return cls(config, raw.params.bionic.torque_limits, raw.control_dt, raw.n_steps, feedthrough)
+        initial = model_feedforward(env) if config.initial_input == "model" else None
+        return cls(config, raw.params.bionic.torque_limits, raw.control_dt, raw.n_steps, feedthrough, initial)
 
     def forget(self) -> None:
-        """Start a new experiment: no learned input (u_0 = 0, e_0 = 0)."""
-        self.feedforward = np.zeros((self.n_steps, 3))
+        """Start a new experiment: the initial feed-forward f_1 (zero, or the model's), e_0 = 0."""
+        self.feedforward = self.initial.copy()
         self.iteration = 0
         self.begin_trial()
 

@@ -9,6 +9,7 @@ script's docstring and in the file).
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -17,7 +18,11 @@ from brhl_baselines.norm_optimal import NormOptimalConfig, NormOptimalILC
 from brhl_gym.errors import ArgumentError
 
 TUNED_PATH = Path(__file__).with_name("ilc_tuned.json")
-"""Where the tuning script writes the tuned presets."""
+"""Where the tuning script writes the tuned presets (from u_0 = 0)."""
+TUNED_MODEL_INPUT_PATH = Path(__file__).with_name("ilc_tuned_model_input.json")
+"""The tuned presets when every trial-1 input is the nominal model's (``initial_input="model"``)."""
+PAPER_READINGS = ("deg", "rad")
+"""The units the paper's unitless Gamma = 1, Gamma' = 25 may be read in: N m per degree or per radian."""
 AUTO_PATH = Path(__file__).with_name("ilc_auto.json")
 """Where ``benchmarks/brhl_benchmarks/design_ilc.py`` writes the model-designed open-closed configuration."""
 PRESETS = ("tuned", "paper", "auto")
@@ -27,25 +32,46 @@ SCHEMES = {"open_closed": OpenClosedILC, "open_loop": OpenLoopILC, "closed_loop"
 """Scheme name -> controller class."""
 
 
-def tuned_config(scheme: str) -> ILCConfig:
-    """The tuned configuration of ``scheme`` from ``ilc_tuned.json``."""
+def tuned_path(initial_input: str = "zero") -> Path:
+    """The tuned presets' file for ``initial_input`` (``"zero"`` or ``"model"``)."""
+    if initial_input not in ("zero", "model"):
+        raise ArgumentError(f"initial_input must be one of ['zero', 'model']; got {initial_input!r}")
+    return TUNED_PATH if initial_input == "zero" else TUNED_MODEL_INPUT_PATH
+
+
+def tuned_config(scheme: str, initial_input: str = "zero") -> ILCConfig:
+    """The tuned configuration of ``scheme``.
+
+    From ``ilc_tuned.json``, or for ``initial_input="model"`` from ``ilc_tuned_model_input.json`` (tuned
+    by the same procedure from the model's first input).
+    """
     if scheme not in SCHEMES:
         raise ArgumentError(f"scheme must be one of {sorted(SCHEMES)}; got {scheme!r}")
-    if not TUNED_PATH.is_file():
-        raise FileNotFoundError(f"{TUNED_PATH} is missing: run `python -m brhl_benchmarks.tune_ilc` to create it")
-    data = json.loads(TUNED_PATH.read_text())["schemes"][scheme]["best"]
+    path = tuned_path(initial_input)
+    if not path.is_file():
+        flag = "" if initial_input == "zero" else f" --initial-input {initial_input}"
+        raise FileNotFoundError(f"{path} is missing: run `python -m brhl_benchmarks.tune_ilc{flag}` to create it")
+    data = json.loads(path.read_text())["schemes"][scheme]["best"]
     return ILCConfig.from_dict(data)
 
 
-def paper_config(scheme: str) -> ILCConfig:
-    """The paper's gains for ``scheme`` (the special cases zero the other gain)."""
+def paper_config(scheme: str, reading: str = "deg") -> ILCConfig:
+    """The paper's gains for ``scheme`` (the special cases zero the other gain).
+
+    ``reading``: the paper gives Gamma = 1 and Gamma' = 25 without units; ``"deg"`` reads them in N m per
+    degree (the ``paper`` preset), ``"rad"`` in N m per radian (57.3 times smaller per degree).
+    """
     if scheme not in SCHEMES:
         raise ArgumentError(f"scheme must be one of {sorted(SCHEMES)}; got {scheme!r}")
+    if reading not in PAPER_READINGS:
+        raise ArgumentError(f"reading must be one of {list(PAPER_READINGS)}; got {reading!r}")
+    scale = 1.0 if reading == "deg" else math.pi / 180.0
+    config = replace(PAPER, gamma=PAPER.gamma * scale, gamma_prime=PAPER.gamma_prime * scale)
     if scheme == "open_loop":
-        return replace(PAPER, gamma=0.0)
+        return replace(config, gamma=0.0)
     if scheme == "closed_loop":
-        return replace(PAPER, gamma_prime=0.0)
-    return PAPER
+        return replace(config, gamma_prime=0.0)
+    return config
 
 
 def auto_config() -> ILCConfig:

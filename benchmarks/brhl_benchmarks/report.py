@@ -22,6 +22,8 @@ from scipy import stats
 
 THRESHOLD_DEG = 2.0
 """The paper's stopping rule: E_RMS < 2 deg."""
+THRESHOLDS_DEG = (2.0, 1.0, 0.5)
+"""The thresholds of the Table 1 section: the paper's and two stricter ones, where the schemes separate."""
 PAPER_TABLE1 = {"open_loop_ilc": 15, "closed_loop_ilc": 17, "open_closed_ilc": 9}
 """The paper's Table 1: iterations to E_RMS < 2."""
 
@@ -72,14 +74,17 @@ def aggregate(rows: list[dict], iterations: int) -> list[dict]:
         ok = {s: sorted(rs, key=lambda r: r["iteration"]) for s, rs in seeds.items() if s not in failed}
         curves = {s: [r["rms_deg"] for r in rs] for s, rs in ok.items()}
         # a trial that blew up never counts as below the threshold, whatever its partial error
-        reached = {s: iterations_to([r["rms_deg"] if r["status"] == "ok" else math.inf for r in rs])
-                   for s, rs in ok.items()}
+        ok_curves = {s: [r["rms_deg"] if r["status"] == "ok" else math.inf for r in rs] for s, rs in ok.items()}
+        reached_at = {f"{t:g}": {s: iterations_to(c, t) for s, c in ok_curves.items()} for t in THRESHOLDS_DEG}
+        reached = reached_at[f"{THRESHOLD_DEG:g}"]
         rec = {
             "entry": entry, "scenario": scenario, "seeds": sorted(seeds), "failed_seeds": sorted(failed),
             "failures": {s: next(r["status"] for r in seeds[s] if r["status"].startswith("failed")) for s in failed},
             "terminated_trials": sum(r["status"].startswith("terminated") for rs in ok.values() for r in rs),
             "iterations_to_2deg": summary([reached[s] or iterations + 1 for s in ok]),
             "reached": sum(v is not None for v in reached.values()),
+            "iterations_to": {t: summary([r[s] or iterations + 1 for s in ok]) for t, r in reached_at.items()},
+            "reached_at": {t: sum(v is not None for v in r.values()) for t, r in reached_at.items()},
             "rms_deg_at": {k: summary([c[k - 1] for c in curves.values() if len(c) >= k]) for k in at},
             "peak_err_deg": summary([rs[-1]["peak_err_deg"] for rs in ok.values()]),
             "effort_rms_nm": summary([rs[-1]["effort_rms_nm"] for rs in ok.values()]),
@@ -138,11 +143,14 @@ def _fmt(s: dict, digits: int = 2) -> str:
     return f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}"
 
 
-def _iters(rec: dict, k: int) -> str:
+def _iters(rec: dict, k: int, threshold: float = THRESHOLD_DEG) -> str:
     n = len(rec["seeds"]) - len(rec["failed_seeds"])
-    if rec["reached"] == 0:
+    t = f"{threshold:g}"
+    reached = rec["reached_at"][t] if "reached_at" in rec else rec["reached"]
+    if reached == 0:
         return f"not reached (0/{n})"
-    return f"{_fmt(rec['iterations_to_2deg'], 1)} ({rec['reached']}/{n})"
+    stats_ = rec["iterations_to"][t] if "iterations_to" in rec else rec["iterations_to_2deg"]
+    return f"{_fmt(stats_, 1)} ({reached}/{n})"
 
 
 def markdown(aggregates: list[dict], protocol, head: dict) -> str:
@@ -183,12 +191,17 @@ def markdown(aggregates: list[dict], protocol, head: dict) -> str:
         lines.append("")
     table1 = [r for r in aggregates if r["entry"] in PAPER_TABLE1 and r["scenario"] in ("nominal", "white_noise")]
     if table1:
+        present = [s for s in ("nominal", "white_noise") if any(r["scenario"] == s for r in table1)]
+        columns = [f"{s} < {t:g}°" for s in present for t in THRESHOLDS_DEG]
         lines += ["## The paper's Table 1 from these runs", "",
-                  "| scheme | paper | " + " | ".join(s for s in ("nominal", "white_noise") if s in protocol.scenarios)
-                  + " |", "|---|---|" + "---|" * len({r["scenario"] for r in table1})]
+                  f"Iterations to E_RMS below {', '.join(f'{t:g}°' for t in THRESHOLDS_DEG)} (the paper's Table 1 "
+                  f"is for {THRESHOLD_DEG:g}°; the stricter thresholds show where the schemes separate). The tuned "
+                  "presets were selected on this environment (nominal and white noise, tuning seeds 1000-1002), so "
+                  "these rows are in-sample for the tuning.", "",
+                  "| scheme | paper (< 2°) | " + " | ".join(columns) + " |", "|---|---|" + "---|" * len(columns)]
         for entry in PAPER_TABLE1:
-            cells = [_iters(r, k) for s in ("nominal", "white_noise") for r in table1
-                     if r["entry"] == entry and r["scenario"] == s]
+            cells = [_iters(r, k, t) for s in present for r in table1 if r["entry"] == entry and r["scenario"] == s
+                     for t in THRESHOLDS_DEG]
             if cells:
                 lines.append(f"| `{entry}` | {PAPER_TABLE1[entry]} | " + " | ".join(cells) + " |")
         lines.append("")

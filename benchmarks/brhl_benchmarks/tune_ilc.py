@@ -20,7 +20,12 @@ Grids (gains as multiples of the PD base gains G0 = (10.5, 5.2, 1.05) N m/deg an
   12 Hz}: 72;
 - closed-loop (b = 0, feedback accumulated): a in {0.5, 1, 2, 4}, Q in {2, 4, 8, 12, 20 Hz, none}: 24.
 
-    python -m brhl_benchmarks.tune_ilc [--workers 2] [--iterations 30] [--from-scores benchmarks/results/tune_ilc.json]
+With ``--initial-input model`` every configuration starts from the nominal model's feed-forward
+(``ILCConfig.initial_input``) and the results go to ``ilc_tuned_model_input.json`` and
+``benchmarks/results/tune_ilc_model_input.json`` instead.
+
+    python -m brhl_benchmarks.tune_ilc [--workers 2] [--iterations 30] [--initial-input zero|model]
+        [--from-scores benchmarks/results/tune_ilc.json]
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ import itertools
 import json
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import gymnasium as gym
@@ -39,8 +44,8 @@ import numpy as np
 import brhl_gym  # noqa: F401
 from brhl_baselines.analysis import LiftedILC, identify, nominal_input
 from brhl_baselines.contract import evaluate
-from brhl_baselines.ilc import ILCConfig, OpenClosedILC
-from brhl_baselines.presets import TUNED_PATH
+from brhl_baselines.ilc import INITIAL_INPUTS, ILCConfig, OpenClosedILC
+from brhl_baselines.presets import tuned_path
 from brhl_benchmarks.report import iterations_to
 from brhl_benchmarks.scenarios import make_env
 
@@ -99,12 +104,17 @@ def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description="search the tuned ILC presets")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--iterations", type=int, default=30)
-    parser.add_argument("--out", type=Path, default=TUNED_PATH)
-    parser.add_argument("--all-out", type=Path, default=Path("benchmarks/results/tune_ilc.json"))
+    parser.add_argument("--initial-input", choices=INITIAL_INPUTS, default="zero",
+                        help="the first trial's feed-forward of every configuration")
+    parser.add_argument("--out", type=Path, default=None, help="the presets file (default: by --initial-input)")
+    parser.add_argument("--all-out", type=Path, default=None, help="every score (default: by --initial-input)")
     parser.add_argument("--from-scores", type=Path, default=None, help="select from a saved --all-out file")
     args = parser.parse_args(argv)
+    suffix = "" if args.initial_input == "zero" else f"_{args.initial_input}_input"
+    args.out = args.out or tuned_path(args.initial_input)
+    args.all_out = args.all_out or Path(f"benchmarks/results/tune_ilc{suffix}.json")
     result = {"procedure": __doc__.split("\n\n")[1].replace("\n", " "), "runs": TUNING_RUNS,
-              "iterations": args.iterations, "schemes": {}}
+              "iterations": args.iterations, "initial_input": args.initial_input, "schemes": {}}
     saved = json.loads(args.from_scores.read_text()) if args.from_scores else None
     env = gym.make("BRHL/Track-v0")
     model = identify(env, nominal_input(env))
@@ -113,7 +123,7 @@ def main(argv: list[str] | None = None) -> dict:
     start = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as pool:
         for scheme in ("open_closed", "open_loop", "closed_loop"):
-            configs = grid(scheme)
+            configs = [replace(c, initial_input=args.initial_input) for c in grid(scheme)]
             if saved is not None:
                 scores = saved[scheme]
             else:

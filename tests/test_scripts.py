@@ -1,0 +1,56 @@
+"""The analysis commands of the README, run as a user runs them (a subprocess), on tiny budgets."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+
+def run_module(module: str, *args: str, timeout: float = 600) -> subprocess.CompletedProcess:
+    proc = subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, timeout=timeout)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "Traceback" not in proc.stderr
+    return proc
+
+
+@pytest.mark.slow
+def test_gain_map_predicts_a_grid_and_simulates_its_check_points(tmp_path: Path) -> None:
+    proc = run_module("brhl_benchmarks.gain_map", "--points", "2", "--iterations", "3", "--workers", "1",
+                      "--out", str(tmp_path))
+    data = json.loads((tmp_path / "gain_map.json").read_text())
+    assert (tmp_path / "fig_gain_map.png").stat().st_size > 10_000
+    for family in ("paper", "tuned"):
+        fam = data["families"][family]
+        assert len(fam["grid"]) == 2 and all(len(row) == 2 for row in fam["grid"])
+        assert len(fam["closed_loop_axis"]) == len(fam["open_loop_axis"]) == 2
+        names = [p["name"] for p in fam["simulated"]]
+        assert names.count(None) == 12 and {m["name"] for m in fam["marks"]} <= set(names)
+        for p in fam["simulated"]:
+            assert len(p["measured"]) == len(p["predicted"]) == 3
+        assert f"{family}:" in proc.stdout
+    tuned = next(p for p in data["families"]["tuned"]["simulated"] if p["name"] == "tuned")
+    # the tuned preset's first trial: feedback only, which the lifted model predicts closely
+    assert tuned["measured"][0] == pytest.approx(tuned["predicted"][0], rel=0.1)
+
+
+@pytest.mark.slow
+def test_table1_reads_the_paper_every_way(tmp_path: Path) -> None:
+    from brhl_baselines.presets import TUNED_MODEL_INPUT_PATH
+
+    if not TUNED_MODEL_INPUT_PATH.is_file():
+        pytest.skip(f"{TUNED_MODEL_INPUT_PATH.name} is missing: run `python -m brhl_benchmarks.tune_ilc "
+                    "--initial-input model`")
+    out = tmp_path / "table1.json"
+    proc = run_module("brhl_benchmarks.table1", "--iterations", "2", "--seeds", "0", "--workers", "1",
+                      "--out", str(out))
+    data = json.loads(out.read_text())
+    readings = {(r["gains"], r["initial_input"]) for r in data["rows"]}
+    assert readings == {("tuned", "zero"), ("tuned", "model"), ("paper", "zero"), ("paper_rad", "zero"),
+                        ("paper", "model"), ("paper_rad", "model")}
+    assert all(set(r["iterations"]) == {"2", "1", "0.5"} for r in data["rows"])
+    assert len(data["analysis"]) == 6 * 3
+    assert "initial input model" in proc.stdout
