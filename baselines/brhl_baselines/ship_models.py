@@ -16,12 +16,17 @@ from pathlib import Path
 from brhl_baselines.rl import MODELS
 from brhl_baselines.train_rl import Settings, main
 
-BUDGETS = {
-    ("ppo", "torque"): 1000, ("ppo", "residual"): 1000,
-    ("sac", "torque"): 400, ("sac", "residual"): 400,
-    ("td3", "torque"): 400, ("td3", "residual"): 400,
+MEMORY = {"steps": 1_000_000, "eval_every": 200, "eval_iterations": 10, "eval_seeds": (100, 101, 102)}
+"""The memory variants' budget and evaluation: 1 M steps, 10 mismatch iterations on seeds the benchmark does
+not use, every 200 episodes."""
+BUDGETS: dict[tuple[str, str], dict] = {
+    ("ppo", "torque"): {"episodes": 1000}, ("ppo", "residual"): {"episodes": 1000},
+    ("sac", "torque"): {"episodes": 400}, ("sac", "residual"): {"episodes": 400},
+    ("td3", "torque"): {"episodes": 400}, ("td3", "residual"): {"episodes": 400},
+    ("ppo", "memory"): MEMORY, ("ppo", "residual_memory"): MEMORY,
 }
-"""Training episodes (trials of 160 steps) of each shipped model."""
+"""The training settings of each shipped model (:class:`~brhl_baselines.train_rl.Settings` fields; the
+budget in episodes of 160 steps, or in steps)."""
 
 
 def train_one(key: tuple[str, str]) -> dict:
@@ -30,15 +35,16 @@ def train_one(key: tuple[str, str]) -> dict:
 
     torch.set_num_threads(1)  # one model per core
     algo, variant = key
-    return main(Settings(algo=algo, variant=variant, seed=0, episodes=BUDGETS[key], eval_every=10,
-                         out=Path("runs"), save=MODELS / f"{algo}_{variant}.zip", progress=False,
-                         command=f"python -m brhl_baselines.ship_models --only {algo}_{variant}"))
+    settings = {"eval_every": 10} | BUDGETS[key]
+    return main(Settings(algo=algo, variant=variant, seed=0, out=Path("runs"), save=MODELS / f"{algo}_{variant}.zip",
+                         progress=False, command=f"python -m brhl_baselines.ship_models --only {algo}_{variant}",
+                         **settings))
 
 
 def run(argv: list[str] | None = None) -> list[dict]:
     """Train the selected shipped models, ``workers`` at a time."""
     parser = argparse.ArgumentParser(description="retrain the shipped RL models")
-    parser.add_argument("--only", type=lambda s: [tuple(x.split("_")) for x in s.split(",")], default=None,
+    parser.add_argument("--only", type=lambda s: [tuple(x.split("_", 1)) for x in s.split(",")], default=None,
                         help="comma-separated algo_variant names (default: all)")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)
