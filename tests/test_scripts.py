@@ -54,3 +54,13 @@ def test_table1_reads_the_paper_every_way(tmp_path: Path) -> None:
     assert all(set(r["iterations"]) == {"2", "1", "0.5"} for r in data["rows"])
     assert len(data["analysis"]) == 6 * 3
     assert "initial input model" in proc.stdout
+
+
+def test_learning_ratio_is_one_without_memory_and_above_one_with_learning(tmp_path: Path) -> None:
+    subprocess.run(["brhl-bench", "--entries", "pd,open_closed_ilc", "--scenarios", "nominal", "--seeds", "0",
+                    "--iterations", "3", "--out", str(tmp_path), "--no-progress"], check=True, capture_output=True)
+    proc = run_module("brhl_benchmarks.learning_ratio", str(tmp_path), "--out", str(tmp_path / "ratio.json"))
+    rows = {r["entry"]: r for r in json.loads((tmp_path / "ratio.json").read_text())["rows"]}
+    assert rows["pd"]["ratio_mean"] == pytest.approx(1.0, abs=1e-12)  # a fixed controller, a fixed plant
+    assert rows["open_closed_ilc"]["ratio_mean"] > 2.0  # 5.4 deg at iteration 1, 1.5 at iteration 3
+    assert "open_closed_ilc" in proc.stdout

@@ -9,6 +9,9 @@
   ``sac_residual``, ``td3_residual``. They do not learn during the benchmark: each iteration is the
   same policy. Their learning curve on the episode axis comes from the training record shipped with
   the model.
+- The memory agents ``ppo_memory`` and ``ppo_residual_memory``: the same fixed policy, but it sees the
+  previous trial (:class:`brhl_gym.wrappers.PreviousTrial`), so its trials can improve from one
+  iteration to the next as an ILC law's do.
 
 Beyond these, an entry is any ``make(env) -> controller`` callable (the controller of
 :mod:`brhl_baselines.contract`: ``predict``, optionally ``begin_trial`` / ``end_trial``), named either
@@ -34,7 +37,7 @@ from brhl_baselines.rl import MODELS
 from brhl_gym.errors import ArgumentError
 
 ILC_SCHEMES = {"open_closed_ilc": "open_closed", "open_loop_ilc": "open_loop", "closed_loop_ilc": "closed_loop"}
-RL_AGENTS = ("ppo", "sac", "td3", "ppo_residual", "sac_residual", "td3_residual")
+RL_AGENTS = ("ppo", "sac", "td3", "ppo_residual", "sac_residual", "td3_residual", "ppo_memory", "ppo_residual_memory")
 
 
 def _ilc(scheme: str, preset: str) -> Callable:
