@@ -2,14 +2,17 @@
 
 For each model in ``baselines/brhl_baselines/models/``: its training record (budget, throughput, episodes to E_RMS <
 2 deg during training, best E_RMS on the training curve) and the E_RMS of the saved policy, mean over
-the leaderboard's seeds, in the nominal and the white-noise scenario. Saves
-``benchmarks/results/rl_models.json``.
+the leaderboard's seeds, in the nominal and the white-noise scenario; for the memory agents also E_RMS
+at iterations 1 and 30 of the mismatch scenario. Saves ``benchmarks/results/rl_models.json`` and
+``benchmarks/results/fig_rl_training.png`` (the training curves against environment steps, with the
+tuned open-closed ILC's curve on the same axis: its iteration k at k x 160 steps).
 
-    python -m brhl_benchmarks.rl_report
+    python -m brhl_benchmarks.rl_report [--only ppo_memory,ppo_torque] [--out benchmarks/results/rl_models.json]
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
@@ -17,18 +20,82 @@ import numpy as np
 
 import brhl_gym  # noqa: F401
 from brhl_baselines.contract import evaluate
-from brhl_baselines.rl import MODELS, RLController
+from brhl_baselines.rl import MODELS, RLController, uses_memory
 from brhl_benchmarks.run import DEFAULT_SEEDS as LEADERBOARD_SEEDS
 from brhl_benchmarks.scenarios import make_env
 
+MEMORY_ITERATIONS = 30
+"""Iterations of the memory agents' experiments (the leaderboard's K)."""
 
-def main(out: Path = Path("benchmarks/results/rl_models.json")) -> list[dict]:
+
+def score_memory(path: Path, variant: str) -> dict:
+    """A memory agent over K iterations of the mismatch plant, seeds 0-4: E@1, E@K and their ratio."""
+    env = make_env("mismatch")
+    controller = RLController.load(path, variant, env)
+    curves = [[r.rms_deg for r in evaluate(controller, env, MEMORY_ITERATIONS, seed=s)] for s in LEADERBOARD_SEEDS]
+    env.close()
+    first, last = np.array([c[0] for c in curves]), np.array([c[-1] for c in curves])
+    return {"mismatch_rms_deg_at_1": float(first.mean()),
+            f"mismatch_rms_deg_at_{MEMORY_ITERATIONS}": float(last.mean()),
+            "mismatch_ratio_first_to_last": float(np.mean(first / last)),
+            "mismatch_curve": np.mean(curves, 0).tolist()}
+
+
+def figure(rows: list[dict], out: Path) -> Path:
+    """Training curves against environment steps, with the tuned ILC's on the same axis (k x 160 steps)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from brhl_baselines.presets import make_ilc
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
+    for ax, memory in zip(axes, (False, True), strict=True):
+        for row in rows:
+            if uses_memory(row["variant"]) != memory:
+                continue
+            curve = json.loads((MODELS / f"{row['model']}.json").read_text())["curve"]
+            steps = [max(c["steps"], 1) for c in curve]
+            ax.plot(steps, [c["rms_deg"] for c in curve], label=row["model"])
+            if memory:
+                ax.plot(steps, [c["rms_deg_first"] for c in curve], ls=":", color=ax.lines[-1].get_color(),
+                        label=f"{row['model']}, iteration 1")
+        scenario = "mismatch" if memory else "nominal"
+        env = make_env(scenario)
+        ilc = [r.rms_deg for r in evaluate(make_ilc(env, "open_closed", "tuned"), env, 30, seed=0)]
+        env.close()
+        ax.plot(np.arange(1, 31) * 160, ilc, "k--", label=f"open_closed_ilc (tuned), {scenario}, k x 160 steps")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.axhline(2.0, color="grey", lw=0.8, ls=":")
+        ax.set_xlabel("environment steps (ILC: iteration k at k x 160)")
+        ax.set_ylabel("E_RMS (deg)")
+        ax.set_title("memory agents: E_RMS at iteration 10, mismatch (held-out seeds 100-102)" if memory
+                     else "torque and residual agents: one trial, nominal (seeds 0-4)")
+        ax.legend(fontsize=7)
+    path = out.parent / "fig_rl_training.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    """Score every shipped model; write the JSON and the figure."""
+    parser = argparse.ArgumentParser(description="score the shipped RL models")
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/rl_models.json"))
+    parser.add_argument("--only", type=lambda s: set(s.split(",")), default=None, help="model names, e.g. ppo_memory")
+    args = parser.parse_args(argv)
+    out = args.out
     rows = []
     for path in sorted(MODELS.glob("*.zip")):
+        if args.only and path.stem not in args.only:
+            continue
         record = json.loads(path.with_suffix(".json").read_text())
         variant = record["settings"]["variant"]
-        row = {"model": path.stem, "size_mb": path.stat().st_size / 1e6, "episodes": record["episodes"],
-               "steps": record["total_steps"], "steps_per_second": record["steps_per_second"],
+        row = {"model": path.stem, "variant": variant, "size_mb": path.stat().st_size / 1e6,
+               "episodes": record["episodes"], "steps": record["total_steps"],
+               "steps_per_second": record["steps_per_second"], "complete": record.get("complete", True),
                "training_episodes_to_2deg": record["episodes_to_2deg"], "training_best_rms_deg": record["best_rms_deg"],
                "command": record["command"]}
         for scenario in ("nominal", "white_noise"):
@@ -37,14 +104,19 @@ def main(out: Path = Path("benchmarks/results/rl_models.json")) -> list[dict]:
             rms = [evaluate(controller, env, 1, seed=s)[0].rms_deg for s in LEADERBOARD_SEEDS]
             row[f"{scenario}_rms_deg"] = float(np.mean(rms))
             env.close()
+        if uses_memory(variant):
+            row |= score_memory(path, variant)
         rows.append(row)
-        print(f"{row['model']:14s} {row['size_mb']:5.2f} MB  {row['episodes']:5d} episodes  "
+        memory = (f"; mismatch E@1 {row['mismatch_rms_deg_at_1']:.2f}, E@{MEMORY_ITERATIONS} "
+                  f"{row[f'mismatch_rms_deg_at_{MEMORY_ITERATIONS}']:.2f} deg" if uses_memory(variant) else "")
+        print(f"{row['model']:20s} {row['size_mb']:5.2f} MB  {row['steps']:8d} steps  "
               f"{row['steps_per_second']:6.0f} steps/s  E_RMS nominal {row['nominal_rms_deg']:6.2f} deg, "
               f"white noise {row['white_noise_rms_deg']:6.2f} deg  (best on the training curve "
-              f"{row['training_best_rms_deg']:.2f}, below 2 deg from episode {row['training_episodes_to_2deg']})")
+              f"{row['training_best_rms_deg']:.2f}, below 2 deg from episode {row['training_episodes_to_2deg']})"
+              + memory)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(rows, indent=1) + "\n")
-    print(f"saved {out}")
+    print(f"saved {out} and {figure(rows, out)}")
     return rows
 
 
