@@ -71,8 +71,8 @@ def figure(rows: list[dict], out: Path) -> Path:
         ax.axhline(2.0, color="grey", lw=0.8, ls=":")
         ax.set_xlabel("environment steps (ILC: iteration k at k x 160)")
         ax.set_ylabel("E_RMS (deg)")
-        ax.set_title("memory agents: E_RMS at iteration 10, mismatch (held-out seeds 100-102)" if memory
-                     else "torque and residual agents: one trial, nominal (seeds 0-4)")
+        ax.set_title("memory agents, mismatch seeds 100-102: E@10 solid, E@1 dotted" if memory
+                     else "torque and residual agents: one trial, nominal, seeds 0-4")
         ax.legend(fontsize=7)
     path = out.parent / "fig_rl_training.png"
     fig.savefig(path, dpi=100)
