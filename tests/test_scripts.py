@@ -70,7 +70,7 @@ def test_learning_ratio_is_one_without_memory_and_above_one_with_learning(tmp_pa
 def test_rl_report_scores_a_shipped_model_and_draws_the_curves(tmp_path: Path) -> None:
     out = tmp_path / "rl_models.json"
     run_module("brhl_benchmarks.rl_report", "--only", "ppo_residual", "--out", str(out))
-    (row,) = json.loads(out.read_text())
+    (row,) = json.loads(out.read_text())["models"]
     assert row["model"] == "ppo_residual" and row["variant"] == "residual"
     assert 0 < row["nominal_rms_deg"] < 45 and 0 < row["white_noise_rms_deg"] < 45
     assert (tmp_path / "fig_rl_training.png").stat().st_size > 10_000

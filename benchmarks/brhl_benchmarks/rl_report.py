@@ -21,6 +21,7 @@ import numpy as np
 import brhl_gym  # noqa: F401
 from brhl_baselines.contract import evaluate
 from brhl_baselines.rl import MODELS, RLController, uses_memory
+from brhl_benchmarks.report import summary
 from brhl_benchmarks.run import DEFAULT_SEEDS as LEADERBOARD_SEEDS
 from brhl_benchmarks.scenarios import make_env
 
@@ -55,9 +56,9 @@ def figure(rows: list[dict], out: Path) -> Path:
         for row in rows:
             if uses_memory(row["variant"]) != memory:
                 continue
-            curve = json.loads((MODELS / f"{row['model']}.json").read_text())["curve"]
+            curve = json.loads(Path(row["record"]).read_text())["curve"]
             steps = [max(c["steps"], 1) for c in curve]
-            ax.plot(steps, [c["rms_deg"] for c in curve], label=row["model"])
+            ax.plot(steps, [c["rms_deg"] for c in curve], label=f"{row['model']} (seed {row['training_seed']})")
             if memory:
                 ax.plot(steps, [c["rms_deg_first"] for c in curve], ls=":", color=ax.lines[-1].get_color(),
                         label=f"{row['model']}, iteration 1")
@@ -80,44 +81,78 @@ def figure(rows: list[dict], out: Path) -> Path:
     return path
 
 
-def main(argv: list[str] | None = None) -> list[dict]:
-    """Score every shipped model; write the JSON and the figure."""
+SEEDS_DIR = MODELS / "seeds"
+"""Further training seeds of a shipped model: ``<model>__seed<k>.zip`` (the shipped model is seed 0)."""
+
+
+def score(path: Path) -> dict:
+    """One saved model: its record's figures, and E_RMS nominal and under white noise on seeds 0-4."""
+    record = json.loads(path.with_suffix(".json").read_text())
+    variant = record["settings"]["variant"]
+    model = path.stem.split("__")[0]
+    row = {"model": model, "training_seed": record["settings"]["seed"], "variant": variant,
+           "record": str(path.with_suffix(".json")), "size_mb": path.stat().st_size / 1e6,
+           "episodes": record["episodes"], "steps": record["total_steps"],
+           "steps_per_second": record["steps_per_second"], "complete": record.get("complete", True),
+           "training_episodes_to_2deg": record["episodes_to_2deg"], "training_best_rms_deg": record["best_rms_deg"],
+           "command": record["command"]}
+    for scenario in ("nominal", "white_noise"):
+        env = make_env(scenario)
+        controller = RLController.load(path, variant, env)
+        rms = [evaluate(controller, env, 1, seed=s)[0].rms_deg for s in LEADERBOARD_SEEDS]
+        row[f"{scenario}_rms_deg"] = float(np.mean(rms))
+        row[f"{scenario}_rms_deg_seeds"] = rms
+        env.close()
+    if uses_memory(variant):
+        row |= score_memory(path, variant)
+    return row
+
+
+def across_seeds(rows: list[dict]) -> list[dict]:
+    """IQM and 95 % bootstrap interval of E_RMS per model with more than one training seed.
+
+    Over all (training seed, evaluation seed) runs, nominal and under white noise.
+    """
+    out = []
+    for model in sorted({r["model"] for r in rows}):
+        mine = [r for r in rows if r["model"] == model]
+        if len(mine) < 2:
+            continue
+        rec = {"model": model, "training_seeds": sorted(r["training_seed"] for r in mine)}
+        for scenario in ("nominal", "white_noise"):
+            rec[scenario] = summary([x for r in mine for x in r[f"{scenario}_rms_deg_seeds"]])
+        out.append(rec)
+        print(f"{model:20s} over training seeds {rec['training_seeds']} x evaluation seeds: IQM E_RMS nominal "
+              f"{rec['nominal']['iqm']:.2f} deg [{rec['nominal']['ci95'][0]:.2f}, {rec['nominal']['ci95'][1]:.2f}], "
+              f"white noise {rec['white_noise']['iqm']:.2f} deg")
+    return out
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Score every shipped model (and its further training seeds); write the JSON and the figure."""
     parser = argparse.ArgumentParser(description="score the shipped RL models")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/rl_models.json"))
     parser.add_argument("--only", type=lambda s: set(s.split(",")), default=None, help="model names, e.g. ppo_memory")
     args = parser.parse_args(argv)
-    out = args.out
+    paths = sorted(MODELS.glob("*.zip")) + sorted(SEEDS_DIR.glob("*.zip"))
     rows = []
-    for path in sorted(MODELS.glob("*.zip")):
-        if args.only and path.stem not in args.only:
+    for path in paths:
+        if args.only and path.stem.split("__")[0] not in args.only:
             continue
-        record = json.loads(path.with_suffix(".json").read_text())
-        variant = record["settings"]["variant"]
-        row = {"model": path.stem, "variant": variant, "size_mb": path.stat().st_size / 1e6,
-               "episodes": record["episodes"], "steps": record["total_steps"],
-               "steps_per_second": record["steps_per_second"], "complete": record.get("complete", True),
-               "training_episodes_to_2deg": record["episodes_to_2deg"], "training_best_rms_deg": record["best_rms_deg"],
-               "command": record["command"]}
-        for scenario in ("nominal", "white_noise"):
-            env = make_env(scenario)
-            controller = RLController.load(path, variant, env)
-            rms = [evaluate(controller, env, 1, seed=s)[0].rms_deg for s in LEADERBOARD_SEEDS]
-            row[f"{scenario}_rms_deg"] = float(np.mean(rms))
-            env.close()
-        if uses_memory(variant):
-            row |= score_memory(path, variant)
+        row = score(path)
         rows.append(row)
         memory = (f"; mismatch E@1 {row['mismatch_rms_deg_at_1']:.2f}, E@{MEMORY_ITERATIONS} "
-                  f"{row[f'mismatch_rms_deg_at_{MEMORY_ITERATIONS}']:.2f} deg" if uses_memory(variant) else "")
-        print(f"{row['model']:20s} {row['size_mb']:5.2f} MB  {row['steps']:8d} steps  "
+                  f"{row[f'mismatch_rms_deg_at_{MEMORY_ITERATIONS}']:.2f} deg" if uses_memory(row["variant"]) else "")
+        print(f"{row['model']:20s} seed {row['training_seed']}  {row['steps']:8d} steps  "
               f"{row['steps_per_second']:6.0f} steps/s  E_RMS nominal {row['nominal_rms_deg']:6.2f} deg, "
               f"white noise {row['white_noise_rms_deg']:6.2f} deg  (best on the training curve "
               f"{row['training_best_rms_deg']:.2f}, below 2 deg from episode {row['training_episodes_to_2deg']})"
               + memory)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(rows, indent=1) + "\n")
-    print(f"saved {out} and {figure(rows, out)}")
-    return rows
+    result = {"models": rows, "across_training_seeds": across_seeds(rows)}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=1) + "\n")
+    print(f"saved {args.out} and {figure(rows, args.out)}")
+    return result
 
 
 if __name__ == "__main__":
