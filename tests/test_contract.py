@@ -164,3 +164,24 @@ def test_evaluate_without_a_seed_starts_a_new_experiment(make_env) -> None:
     evaluate(ctrl, env, 2, seed=0)
     again = evaluate(ctrl, env, 2)  # no seed: a new experiment all the same, counted from 1
     assert [r.iteration for r in again] == [r.trial["iteration"] for r in again] == [1, 2]
+
+
+def test_a_blown_up_trial_scores_with_its_last_error_held() -> None:
+    """Never better than where it ended: the error after the blow-up is held for the rest of the trial."""
+    import math
+
+    from brhl_baselines.contract import record_of
+
+    knee = np.array([0.01, 0.02, 0.05])  # rad, three recorded steps of an 8-step trial
+    error = np.zeros((3, 3))
+    error[:, 1] = knee
+    trial = {"steps": 3, "error": error, "grid": np.array([1]), "rms_deg": math.degrees(0.02),
+             "rms_deg_joints": {"hip": 0.0, "knee": math.degrees(0.02), "ankle": 0.0}, "torque": np.zeros((3, 6)),
+             "completed": False, "termination_reason": "blow-up"}
+    held = record_of(1, trial, 0.0, n_steps=8, grid_every=2)  # grid rows 1, 3, 5, 7: 0.02 then 0.05 held
+    expected = math.degrees(math.sqrt((0.02**2 + 3 * 0.05**2) / 4))
+    assert held.rms_deg == pytest.approx(expected, rel=1e-12)
+    assert held.rms_deg > trial["rms_deg"]  # the partial record alone would have scored better
+    assert held.peak_err_deg == pytest.approx(math.degrees(0.05))
+    assert held.status == "terminated: blow-up"
+    assert record_of(1, trial, 0.0).rms_deg == trial["rms_deg"]  # without the trial's length: as recorded

@@ -15,6 +15,7 @@ from typing import Any, Protocol, runtime_checkable
 import gymnasium as gym
 import numpy as np
 
+from brhl_gym.envs.track import RMS_GRID
 from brhl_gym.errors import expect
 
 
@@ -61,7 +62,8 @@ class IterationRecord:
 
     Attributes:
         iteration: k, from 1.
-        rms_deg: E_RMS, the bionic knee's RMS error on the 0.02 s grid (deg).
+        rms_deg: E_RMS, the bionic knee's RMS error on the 0.02 s grid (deg); for a trial that ended early
+            (blew up), over the whole trial with its last error held (:func:`held_error`).
         rms_joints_deg: the same for bionic hip, knee, ankle (deg).
         rms_all_deg: RMS over the three bionic joints together (deg).
         peak_err_deg: the largest absolute error of the bionic knee on the 0.02 s grid (deg).
@@ -82,15 +84,40 @@ class IterationRecord:
     trial: dict = field(repr=False)
 
 
-def record_of(iteration: int, trial: dict, wall_s: float) -> IterationRecord:
-    """The metrics of one trial record."""
-    grid = trial["grid"]
-    err = np.degrees(trial["error"][grid])
-    joints = trial["rms_deg_joints"]
+def held_error(trial: dict, n_steps: int) -> np.ndarray:
+    """The bionic error (rad) of a trial over all ``n_steps`` rows, the last one held after an early end.
+
+    A trial that blew up scores as if its error had stayed where it was when it ended, for the rest of
+    the trial: never better than its partial record suggests, and comparable with completed trials.
+    """
+    error = trial["error"]
+    if len(error) >= n_steps:
+        return error
+    return np.concatenate([error, np.repeat(error[-1:], n_steps - len(error), axis=0)])
+
+
+def record_of(iteration: int, trial: dict, wall_s: float, n_steps: int | None = None,
+              grid_every: int | None = None) -> IterationRecord:
+    """The metrics of one trial record.
+
+    With ``n_steps`` and ``grid_every`` (the trial's length and the control steps per 0.02 s), a trial
+    that ended early is scored over the whole trial with its last error held (:func:`held_error`);
+    without them, over the rows it recorded.
+    """
+    if n_steps is not None and grid_every is not None and trial["steps"] < n_steps:
+        error = held_error(trial, n_steps)
+        grid = np.arange(grid_every - 1, n_steps, grid_every)
+        rms_knee = float(np.degrees(np.sqrt(np.mean(error[grid, 1] ** 2))))
+        joints = dict(zip(("hip", "knee", "ankle"), np.degrees(np.sqrt(np.mean(error[grid] ** 2, axis=0))).tolist(),
+                          strict=True))
+    else:
+        error, grid = trial["error"], trial["grid"]
+        rms_knee, joints = float(trial["rms_deg"]), trial["rms_deg_joints"]
+    err = np.degrees(error[grid])
     torque = trial["torque"][:, 3:]
     return IterationRecord(
         iteration=iteration,
-        rms_deg=float(trial["rms_deg"]),
+        rms_deg=rms_knee,
         rms_joints_deg=(joints["hip"], joints["knee"], joints["ankle"]),
         rms_all_deg=float(np.sqrt(np.mean(err**2))) if err.size else float("nan"),
         peak_err_deg=float(np.max(np.abs(err[:, 1]))) if err.size else float("nan"),
@@ -107,8 +134,8 @@ def evaluate(controller: Controller, env: gym.Env, iterations: int, seed: int | 
     ``reset(seed=seed)`` starts the experiment; each further trial follows a plain ``reset()``, so the
     environment counts the iterations. A new experiment starts without memory: a controller's
     ``forget()``, where it has one, is called first. ``begin_trial`` / ``end_trial`` are called where the
-    controller has them. A trial that terminates early is recorded with its status and the evaluation
-    goes on.
+    controller has them. A trial that terminates early is recorded with its status, scored with its last
+    error held to the trial's end, and the evaluation goes on.
     """
     expect(isinstance(iterations, int) and iterations >= 1, "iterations", iterations, "a positive integer")
     begin = getattr(controller, "begin_trial", None)
@@ -117,6 +144,9 @@ def evaluate(controller: Controller, env: gym.Env, iterations: int, seed: int | 
     if forget is not None:
         forget()
     records = []
+    raw = env.unwrapped
+    n_steps = getattr(raw, "n_steps", None)
+    grid_every = round(RMS_GRID / raw.control_dt) if hasattr(raw, "control_dt") else None
     obs, _ = env.reset(seed=seed, options={"new_experiment": True})
     for k in range(1, iterations + 1):
         if k > 1:
@@ -136,5 +166,5 @@ def evaluate(controller: Controller, env: gym.Env, iterations: int, seed: int | 
             raise RuntimeError("the episode ended without info['trial']: is the TimeLimit shorter than the trial?")
         if end is not None:
             end(trial)
-        records.append(record_of(k, trial, time.perf_counter() - start))
+        records.append(record_of(k, trial, time.perf_counter() - start, n_steps, grid_every))
     return records
