@@ -50,6 +50,11 @@ def test_the_numpy_policy_acts_as_sb3_predict(zip_path: Path) -> None:
     obs = trial_observations()
     rng = np.random.default_rng(0)
     obs = np.concatenate([obs, obs + rng.normal(0.0, 0.3, obs.shape).astype(np.float32)])
+    extra = model.observation_space.shape[0] - obs.shape[1]
+    if extra:  # a memory agent: the previous trial's part, drawn within its bounds
+        space = model.observation_space
+        low, high = np.maximum(space.low[-extra:], -1.0), np.minimum(space.high[-extra:], 1.0)
+        obs = np.concatenate([obs, rng.uniform(low, high, (len(obs), extra)).astype(np.float32)], axis=1)
     expected = np.array([model.predict(o, deterministic=True)[0] for o in obs])
     np.testing.assert_allclose(policy.predict(obs)[0], expected, atol=1e-5)
     one, state = policy.predict(obs[0])
@@ -57,7 +62,7 @@ def test_the_numpy_policy_acts_as_sb3_predict(zip_path: Path) -> None:
 
 
 def test_bad_inputs_are_refused(tmp_path: Path) -> None:
-    policy = NumpyPolicy(SHIPPED[0].with_suffix(".npz"))
+    policy = NumpyPolicy(MODELS / "ppo_torque.npz")
     with pytest.raises(ArgumentError, match="observation must have 32"):
         policy.predict(np.zeros(5))
     with pytest.raises(ArgumentError, match="deterministic"):
