@@ -29,8 +29,22 @@ PAPER_TABLE1 = {"open_loop_ilc": 15, "closed_loop_ilc": 17, "open_closed_ilc": 9
 
 
 def iterations_to(curve, threshold: float = THRESHOLD_DEG) -> int | None:
-    """The first iteration (1-based) whose E_RMS is below ``threshold``, or None (not reached)."""
+    """The first iteration (1-based) whose E_RMS is below ``threshold``, or None (not reached): first touch."""
     return next((k for k, v in enumerate(curve, start=1) if v < threshold), None)
+
+
+def settled_at(curve, threshold: float = THRESHOLD_DEG) -> int | None:
+    """The first iteration (1-based) from which E_RMS stays below ``threshold`` to the end, or None.
+
+    Unlike :func:`iterations_to`, a lucky dip below the threshold that does not last is not counted.
+    """
+    k = None
+    for i, v in enumerate(curve, start=1):
+        if v < threshold:
+            k = i if k is None else k
+        else:
+            k = None
+    return k
 
 
 def max_rise(curve) -> float:
@@ -46,12 +60,18 @@ def iqm(values, axis: int = -1):
 
 
 def summary(values, seed: int = 0) -> dict:
-    """mean, std, IQM and the IQM's 95 % bootstrap interval of per-seed values (NaN-free)."""
+    """mean, sample std, IQM and the IQM's 95 % bootstrap interval of per-seed values (NaN-free).
+
+    The IQM is scipy's ``trim_mean(x, 0.25)``, rliable's definition: a quarter of the values, rounded
+    down, cut from each end (the middle 3 of 5 seeds). The std is the sample std (ddof = 1), NaN for one
+    value.
+    """
     x = np.asarray(values, dtype=float)
     x = x[np.isfinite(x)]
     if x.size == 0:
         return {"mean": math.nan, "std": math.nan, "iqm": math.nan, "ci95": [math.nan, math.nan], "n": 0}
-    out = {"mean": float(np.mean(x)), "std": float(np.std(x)), "iqm": iqm(x), "n": int(x.size)}
+    out = {"mean": float(np.mean(x)), "std": float(np.std(x, ddof=1)) if x.size > 1 else math.nan, "iqm": iqm(x),
+           "n": int(x.size)}
     if x.size < 2 or np.ptp(x) == 0.0:
         out["ci95"] = [out["iqm"], out["iqm"]]
     else:
@@ -74,11 +94,23 @@ def aggregate(rows: list[dict], iterations: int) -> list[dict]:
         ok = {s: sorted(rs, key=lambda r: r["iteration"]) for s, rs in seeds.items() if s not in failed}
         curves = {s: [r["rms_deg"] for r in rs] for s, rs in ok.items()}
         # a trial that blew up never counts as below the threshold, whatever its partial error
+        # a deterministic cell (the environment and the controller draw nothing) gives the same rows for every
+        # seed: it is one run, not a sample of them
+        signature = {s: tuple((r["rms_deg"], r["status"]) for r in rs) for s, rs in ok.items()}
+        deterministic = len(ok) > 1 and len(set(signature.values())) == 1
+        if deterministic:
+            keep = min(ok)
+            ok, curves = {keep: ok[keep]}, {keep: curves[keep]}
         ok_curves = {s: [r["rms_deg"] if r["status"] == "ok" else math.inf for r in rs] for s, rs in ok.items()}
         reached_at = {f"{t:g}": {s: iterations_to(c, t) for s, c in ok_curves.items()} for t in THRESHOLDS_DEG}
         reached = reached_at[f"{THRESHOLD_DEG:g}"]
+        settled = {f"{t:g}": {s: settled_at(c, t) for s, c in ok_curves.items()} for t in THRESHOLDS_DEG}
         rec = {
             "entry": entry, "scenario": scenario, "seeds": sorted(seeds), "failed_seeds": sorted(failed),
+            "deterministic": deterministic, "runs": len(ok),
+            "settling": {t: {"settled": sum(v is not None for v in d.values()), "of": len(d),
+                             "median": float(np.median([v for v in d.values() if v is not None]))
+                             if any(v is not None for v in d.values()) else None} for t, d in settled.items()},
             "failures": {s: next(r["status"] for r in seeds[s] if r["status"].startswith("failed")) for s in failed},
             "terminated_trials": sum(r["status"].startswith("terminated") for rs in ok.values() for r in rs),
             "iterations_to_2deg": summary([reached[s] or iterations + 1 for s in ok]),
@@ -140,17 +172,18 @@ def header(command: str, wall_s: float) -> dict:
 def _fmt(s: dict, digits: int = 2) -> str:
     if not s["n"]:
         return "-"
+    if s["n"] == 1:
+        return f"{s['mean']:.{digits}f}"
     return f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}"
 
 
-def _iters(rec: dict, k: int, threshold: float = THRESHOLD_DEG) -> str:
-    n = len(rec["seeds"]) - len(rec["failed_seeds"])
-    t = f"{threshold:g}"
-    reached = rec["reached_at"][t] if "reached_at" in rec else rec["reached"]
-    if reached == 0:
-        return f"not reached (0/{n})"
-    stats_ = rec["iterations_to"][t] if "iterations_to" in rec else rec["iterations_to_2deg"]
-    return f"{_fmt(stats_, 1)} ({reached}/{n})"
+def _settles(rec: dict, threshold: float = THRESHOLD_DEG) -> str:
+    """Median settling iteration among the runs that settle, and how many of how many did."""
+    st = rec["settling"][f"{threshold:g}"]
+    if st["settled"] == 0:
+        return f"not settled (0/{st['of']})"
+    median = f"{st['median']:g}"
+    return f"{median} ({st['settled']}/{st['of']})"
 
 
 def markdown(aggregates: list[dict], protocol, head: dict) -> str:
@@ -162,10 +195,17 @@ def markdown(aggregates: list[dict], protocol, head: dict) -> str:
              f"brhl-gym {head['brhl_gym']}, commit {head['commit']}, {head['date']}, {head['cpu']}, "
              f"Python {head['python']}; {head['wall_s']} s.", "", f"Command: `{head['command']}`", "",
              f"Seeds {list(protocol.seeds)}, K = {k} iterations. E_RMS: the bionic knee's RMS error on the 0.02 s "
-             f"grid (deg). Values: mean ± std over seeds; iterations to E_RMS < {THRESHOLD_DEG:g}° count a seed "
-             f"that never gets there as K + 1 (seeds that did in brackets). A trial that blew up (terminated by "
-             "the environment) counts with the error of its partial record. IQM and 95 % bootstrap intervals in "
-             "leaderboard.json.", ""]
+             "grid (deg). Values: mean ± sample std over the seeds' runs. A cell whose runs are identical for "
+             "every seed (nothing random in the scenario or the controller) is one run: its values stand alone "
+             "and its interval reads 'deterministic'. 'Settles < 2°': the median, over the runs that settle, "
+             f"of the first iteration from which E_RMS stays below {THRESHOLD_DEG:g}° to iteration K, and how many "
+             "runs settle (first touch, the first iteration below, is in leaderboard.json). A trial that blew up "
+             "(terminated by the environment) is scored over the whole trial with its last error held. IQM: the "
+             "mean of the runs with a quarter cut from each end (rliable's; the middle 3 of 5), with a 95 % "
+             "percentile bootstrap interval over the runs: with 5 runs it cannot reach beyond their range. "
+             "In-sample: the tuned ILC presets were selected on `nominal` and `white_noise` (tuning seeds "
+             "1000-1002), and the RL agents trained on `nominal` (memory agents on `combined`'s disturbances, "
+             "other seeds): their rows there are in-sample.", ""]
     if head.get("env_kwargs"):
         lines[5:5] = [f"Environment arguments of every scenario: `{json.dumps(head['env_kwargs'])}`", ""]
     if "report_regenerated" in head:
@@ -174,17 +214,19 @@ def markdown(aggregates: list[dict], protocol, head: dict) -> str:
         recs = [r for r in aggregates if r["scenario"] == scenario]
         recs.sort(key=lambda r: (r["rms_deg_at"][k]["iqm"] if r["rms_deg_at"][k]["n"] else math.inf))
         lines += [f"## {scenario}", "",
-                  f"| entry | iterations to < 2° | E_RMS @1 |{mid} @{k} | IQM @{k} [95 % CI] | peak @{k} | "
+                  f"| entry | settles < 2° | E_RMS @1 |{mid} @{k} | IQM @{k} [95 % CI] | peak @{k} | "
                   f"effort @{k} (N·m) | max rise | s/iteration |",
                   "|---|---|---|" + ("---|" if mid else "") + "---|---|---|---|---|---|"]
         for r in recs:
             q = r["rms_deg_at"][k]
             ci = f"{q['iqm']:.2f} [{q['ci95'][0]:.2f}, {q['ci95'][1]:.2f}]" if q["n"] else "-"
+            if r.get("deterministic"):
+                ci = "deterministic"
             failed = f" ({len(r['failed_seeds'])} failed)" if r["failed_seeds"] else ""
             if r["terminated_trials"]:
                 failed += f" ({r['terminated_trials']} trials blew up)"
             middle = f" {_fmt(r['rms_deg_at'][ten])} |" if mid else ""
-            lines.append(f"| `{r['entry']}`{failed} | {_iters(r, k)} | {_fmt(r['rms_deg_at'][1])} |{middle} "
+            lines.append(f"| `{r['entry']}`{failed} | {_settles(r)} | {_fmt(r['rms_deg_at'][1])} |{middle} "
                          f"{_fmt(q)} | {ci} | {_fmt(r['peak_err_deg'])} | "
                          f"{_fmt(r['effort_rms_nm'], 1)} | {_fmt(r['max_rise_deg'])} | "
                          f"{_fmt(r['wall_s_per_iteration'], 3)} |")
@@ -194,13 +236,14 @@ def markdown(aggregates: list[dict], protocol, head: dict) -> str:
         present = [s for s in ("nominal", "white_noise") if any(r["scenario"] == s for r in table1)]
         columns = [f"{s} < {t:g}°" for s in present for t in THRESHOLDS_DEG]
         lines += ["## The paper's Table 1 from these runs", "",
-                  f"Iterations to E_RMS below {', '.join(f'{t:g}°' for t in THRESHOLDS_DEG)} (the paper's Table 1 "
-                  f"is for {THRESHOLD_DEG:g}°; the stricter thresholds show where the schemes separate). The tuned "
+                  f"Iterations to settle below {', '.join(f'{t:g}°' for t in THRESHOLDS_DEG)} (median over the "
+                  "runs that settle, and how many do; the paper's Table 1 is for "
+                  f"{THRESHOLD_DEG:g}°, the stricter thresholds show where the schemes separate). The tuned "
                   "presets were selected on this environment (nominal and white noise, tuning seeds 1000-1002), so "
                   "these rows are in-sample for the tuning.", "",
                   "| scheme | paper (< 2°) | " + " | ".join(columns) + " |", "|---|---|" + "---|" * len(columns)]
         for entry in PAPER_TABLE1:
-            cells = [_iters(r, k, t) for s in present for r in table1 if r["entry"] == entry and r["scenario"] == s
+            cells = [_settles(r, t) for s in present for r in table1 if r["entry"] == entry and r["scenario"] == s
                      for t in THRESHOLDS_DEG]
             if cells:
                 lines.append(f"| `{entry}` | {PAPER_TABLE1[entry]} | " + " | ".join(cells) + " |")
