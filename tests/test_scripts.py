@@ -51,7 +51,7 @@ def test_table1_reads_the_paper_every_way(tmp_path: Path) -> None:
     readings = {(r["gains"], r["initial_input"]) for r in data["rows"]}
     assert readings == {("tuned", "zero"), ("tuned", "model"), ("paper", "zero"), ("paper_rad", "zero"),
                         ("paper", "model"), ("paper_rad", "model")}
-    assert all(set(r["iterations"]) == {"2", "1", "0.5"} for r in data["rows"])
+    assert all(set(r["settled"]) == set(r["first_below"]) == {"2", "1", "0.5"} for r in data["rows"])
     assert len(data["analysis"]) == 6 * 3
     assert "initial input model" in proc.stdout
 

@@ -3,10 +3,11 @@
 Runs open-loop, closed-loop and open-closed ILC for K iterations on the leaderboard's seeds, nominal and
 under the white-noise disturbance (the paper's Fig. 4), for every reading of :data:`READINGS`: the tuned
 presets and the paper's gains under both readings of their units, each from u_0 = 0 and from the
-nominal model's feed-forward (``initial_input="model"``). It prints the iterations to E_RMS below 2, 1
-and 0.5 deg (mean +- std over seeds; "not reached" counts as K + 1 in the mean, and the seeds that
-reached are counted), with E_RMS after 1, 10 and K iterations. Then it identifies the lifted model of the
-nominal environment and prints, per reading and scheme, the paper's condition
+nominal model's feed-forward (``initial_input="model"``). It prints the iterations to settle below 2,
+1 and 0.5 deg (the first iteration from which E_RMS stays below to iteration K; mean +- sample std over
+the seeds that settle, and how many do; first touch is saved too), with E_RMS after 1, 10 and K
+iterations. A trial that blew up scores with its last error held and never counts as below. Then it
+identifies the lifted model of the nominal environment and prints, per reading and scheme, the paper's condition
 rho[(I + G D)^-1 (I - G' D)] with the identified first Markov parameter as D, the lifted map's spectral
 radius and norm, and the predicted E_RMS curve beside the measured one. Everything is saved to
 ``benchmarks/results/table1.json``. The model-input tuned presets come from
@@ -36,7 +37,7 @@ from brhl_baselines.ilc import ILCConfig, gain_matrix
 from brhl_baselines.presets import SCHEMES as SCHEMES_BY_NAME
 from brhl_baselines.presets import paper_config, tuned_config
 from brhl_benchmarks.report import PAPER_TABLE1 as REPORT_TABLE1
-from brhl_benchmarks.report import THRESHOLDS_DEG, iterations_to
+from brhl_benchmarks.report import THRESHOLDS_DEG, iterations_to, settled_at
 from brhl_benchmarks.run import DEFAULT_SEEDS
 from brhl_benchmarks.scenarios import make_env
 
@@ -66,22 +67,21 @@ def run(cell: tuple[str, str, str, str, int, int]) -> dict:
     records = evaluate(SCHEMES_BY_NAME[scheme].for_env(env, config_of(scheme, gains, initial_input)), env,
                        iterations, seed=seed)
     env.close()
-    curve = [r.rms_deg if r.status == "ok" else float("nan") for r in records]
+    curve = [r.rms_deg for r in records]  # a blown-up trial: its last error held (the evaluator's rule)
+    scored = [r.rms_deg if r.status == "ok" else math.inf for r in records]  # never below a threshold
     return {"scheme": scheme, "gains": gains, "initial_input": initial_input, "scenario": scenario, "seed": seed,
             "curve": curve, "status": [r.status for r in records],
-            "reached": {f"{t:g}": iterations_to([math.inf if math.isnan(c) else c for c in curve], t)
-                        for t in THRESHOLDS_DEG}}
-
-
-def _mean_std(values: list[float]) -> str:
-    return f"{np.mean(values):.1f} ± {np.std(values):.1f}"
+            "reached": {f"{t:g}": iterations_to(scored, t) for t in THRESHOLDS_DEG},
+            "settled": {f"{t:g}": settled_at(scored, t) for t in THRESHOLDS_DEG}}
 
 
 def _iterations(its: list[int | None], k: int) -> str:
-    reached = sum(i is not None for i in its)
-    if reached == 0:
+    """Mean ± sample std of the settling iterations of the seeds that settle, and how many of how many."""
+    done = [i for i in its if i is not None]
+    if not done:
         return "never"
-    return f"{_mean_std([i or k + 1 for i in its])} ({reached}/{len(its)})"
+    spread = f" ± {np.std(done, ddof=1):.1f}" if len(done) > 1 else ""
+    return f"{np.mean(done):.1f}{spread} ({len(done)}/{len(its)})"
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -101,21 +101,22 @@ def main(argv: list[str] | None = None) -> dict:
     rows = []
     for gains, initial_input in READINGS:
         for scenario in ("nominal", "white_noise"):
-            print(f"Table 1, {gains} gains, initial input {initial_input}, {scenario}: iterations to E_RMS below "
-                  f"{', '.join(f'{t:g}' for t in THRESHOLDS_DEG)} deg (mean ± std over seeds {list(args.seeds)}; "
-                  f"not reached = {k + 1}; seeds that reached in brackets)")
+            print(f"Table 1, {gains} gains, initial input {initial_input}, {scenario}: iterations to settle below "
+                  f"{', '.join(f'{t:g}' for t in THRESHOLDS_DEG)} deg (E_RMS stays below from there to iteration "
+                  f"{k}; mean ± sample std over the seeds {list(args.seeds)} that settle, how many in brackets)")
             print(f"{'scheme':12s} {'paper':>5s} " + " ".join(f"{'< ' + f'{t:g}':>16s}" for t in THRESHOLDS_DEG)
                   + f" {'E_RMS@1':>8s} {'@10':>7s} {'@' + str(k):>7s}")
             for scheme in SCHEMES:
                 mine = [r for r in runs if (r["scheme"], r["gains"], r["initial_input"], r["scenario"])
                         == (scheme, gains, initial_input, scenario)]
-                its = {f"{t:g}": [r["reached"][f"{t:g}"] for r in mine] for t in THRESHOLDS_DEG}
+                its = {f"{t:g}": [r["settled"][f"{t:g}"] for r in mine] for t in THRESHOLDS_DEG}
+                first = {f"{t:g}": [r["reached"][f"{t:g}"] for r in mine] for t in THRESHOLDS_DEG}
                 at = {i: float(np.nanmean([r["curve"][i - 1] for r in mine])) for i in (1, min(10, k), k)}
                 blown = sum(s != "ok" for r in mine for s in r["status"])
                 row = {"gains": gains, "initial_input": initial_input, "scenario": scenario, "scheme": scheme,
-                       "iterations": {t: {"mean": float(np.mean([i or k + 1 for i in v])),
-                                          "std": float(np.std([i or k + 1 for i in v])),
-                                          "reached": sum(i is not None for i in v)} for t, v in its.items()},
+                       "settled": {t: {"iterations": [i for i in v if i is not None],
+                                       "settled": sum(i is not None for i in v)} for t, v in its.items()},
+                       "first_below": dict(first.items()),
                        "seeds": len(mine), "rms_at": at, "terminated_trials": blown}
                 rows.append(row)
                 print(f"{scheme:12s} {PAPER_TABLE1[scheme]:5d} "
@@ -154,8 +155,8 @@ def main(argv: list[str] | None = None) -> dict:
                              "paper_rho": rho_paper, "lifted_rho": em.spectral_radius, "lifted_norm": em.norm,
                              "lifted_error_norm": em.error_norm, "inner_loop_stable": lifted.inner_loop_stable(),
                              "predicted": pred.tolist(), "measured": meas,
-                             "predicted_iterations": {f"{t:g}": iterations_to(pred, t) for t in THRESHOLDS_DEG}})
-            pick = [0, 1, 4, min(9, k - 1)]
+                             "predicted_iterations": {f"{t:g}": settled_at(pred, t) for t in THRESHOLDS_DEG}})
+            pick = [i for i in (0, 1, 4, 9) if i < k]
             pm = "  ".join(f"{pred[i]:.3g}/{meas[i]:.3g}" for i in pick)
             label = f"{scheme} ({gains}, {initial_input})"
             print(f"{label:30s} {rho_paper:9.3f} {em.spectral_radius:10.3f} {em.norm:9.3g}  {pm}")
