@@ -20,7 +20,8 @@ MEMORY = {"steps": 1_000_000, "eval_every": 200, "eval_iterations": 10, "eval_se
 """The memory variants' budget and evaluation: 1 M steps, 10 mismatch iterations on seeds the benchmark does
 not use, every 200 episodes."""
 BUDGETS: dict[tuple[str, str], dict] = {
-    ("ppo", "torque"): {"episodes": 1000}, ("ppo", "residual"): {"episodes": 1000},
+    ("ppo", "torque"): {"steps": 1_000_000, "eval_every": 200},
+    ("ppo", "residual"): {"steps": 1_000_000, "eval_every": 200},
     ("sac", "torque"): {"episodes": 400}, ("sac", "residual"): {"episodes": 400},
     ("td3", "torque"): {"episodes": 400}, ("td3", "residual"): {"episodes": 400},
     ("ppo", "memory"): MEMORY, ("ppo", "residual_memory"): MEMORY,
