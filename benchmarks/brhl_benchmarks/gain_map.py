@@ -1,4 +1,4 @@
-"""The map of the ILC gains: iterations to E_RMS < 2 deg and < 0.5 deg over a grid of (Gamma, Gamma').
+"""The map of the ILC gains: iterations to settle below 2 deg and 0.5 deg over a grid of (Gamma, Gamma').
 
 "Convergence speed is affected by gain of learning", says the paper; this draws how. Two families of the
 open-closed law (Eq. 2), each over a log grid of its two gains and along each axis for the special cases
@@ -16,7 +16,9 @@ open-closed law (Eq. 2), each over a log grid of its two gains and along each ax
 Every grid point is predicted by the lifted model of the nominal environment (:class:`~brhl_baselines.
 analysis.LiftedILC`, saturation ignored); a dozen points spread over each map, and the marked points,
 are also simulated (K = 30 iterations, nominal, seed 0) and drawn as circles in the measured colour
-beside the predicted background. The figure and every number go to ``benchmarks/results/gain_map/``.
+beside the predicted background. "Iterations to settle": the first iteration from which E_RMS stays
+below the threshold to iteration K (a blown-up trial never counts as below). The figure and every
+number go to ``benchmarks/results/gain_map/``.
 
     python -m brhl_benchmarks.gain_map [--points 17] [--iterations 30] [--workers 2]
 """
@@ -37,7 +39,7 @@ from brhl_baselines.analysis import LiftedILC, lifted_model
 from brhl_baselines.contract import evaluate
 from brhl_baselines.ilc import ILCConfig, OpenClosedILC
 from brhl_baselines.presets import auto_config, paper_config, tuned_config
-from brhl_benchmarks.report import iterations_to, save_json
+from brhl_benchmarks.report import save_json, settled_at
 from brhl_benchmarks.scenarios import make_env
 
 G0 = np.array([10.5, 5.2, 1.05])
@@ -85,12 +87,16 @@ def _finite(values) -> list[float | None]:
 def predict(job: tuple) -> dict:
     """The lifted model's prediction at one point: iterations to each threshold, rho, the curve."""
     family, x, y, iterations = job
-    lifted = LiftedILC(nominal_model(), family_config(family, x, y))
+    try:
+        lifted = LiftedILC(nominal_model(), family_config(family, x, y))
+    except np.linalg.LinAlgError:  # the closed inner loop is singular on the model: no prediction
+        return {"x": x, "y": y, "rho": None, "curve": [None] * iterations, "singular": True,
+                "iterations": {f"{t:g}": None for t in THRESHOLDS}}
     with np.errstate(all="ignore"):
         curve = lifted.predict_rms(iterations)
     curve = np.where(np.isfinite(curve), curve, np.inf)
     return {"x": x, "y": y, "rho": lifted.spectral_radius(), "curve": _finite(curve),
-            "iterations": {f"{t:g}": iterations_to(curve, t) for t in THRESHOLDS}}
+            "iterations": {f"{t:g}": settled_at(curve, t) for t in THRESHOLDS}}
 
 
 def simulate(job: tuple) -> dict:
@@ -100,13 +106,17 @@ def simulate(job: tuple) -> dict:
     records = evaluate(OpenClosedILC.for_env(env, config), env, iterations, seed=0)
     env.close()
     curve = [r.rms_deg if r.status == "ok" else math.inf for r in records]
-    lifted = LiftedILC(nominal_model(), config)
-    with np.errstate(all="ignore"):
-        predicted = np.where(np.isfinite(lifted.predict_rms(iterations)), lifted.predict_rms(iterations), np.inf)
+    try:
+        lifted = LiftedILC(nominal_model(), config)
+        with np.errstate(all="ignore"):
+            raw_prediction = lifted.predict_rms(iterations)
+        predicted = np.where(np.isfinite(raw_prediction), raw_prediction, np.inf)
+    except np.linalg.LinAlgError:
+        predicted = np.full(iterations, np.inf)
     return {"name": name, "family": family, "x": x, "y": y, "config": asdict(config), "measured": _finite(curve),
             "terminated": sum(r.status != "ok" for r in records), "predicted": _finite(predicted),
-            "iterations": {f"{t:g}": iterations_to(curve, t) for t in THRESHOLDS},
-            "predicted_iterations": {f"{t:g}": iterations_to(predicted, t) for t in THRESHOLDS}}
+            "iterations": {f"{t:g}": settled_at(curve, t) for t in THRESHOLDS},
+            "predicted_iterations": {f"{t:g}": settled_at(predicted, t) for t in THRESHOLDS}}
 
 
 def _show(value: float | None) -> str:
@@ -157,7 +167,7 @@ def draw(result: dict, out: Path) -> Path:
             ax.set_yscale("log")
             ax.set_xlabel(labels[family][0])
             ax.set_ylabel(labels[family][1])
-            ax.set_title(f"{family} family: iterations to E_RMS < {t} deg")
+            ax.set_title(f"{family} family: iterations to settle below {t} deg")
             cbar = fig.colorbar(mesh, ax=ax, ticks=ticks)
             cbar.ax.set_yticklabels([str(t) for t in ticks[:-1]] + ["never"])
     fig.suptitle("Gain map of the open-closed ILC (background: lifted model; circles and stars: simulation)")
@@ -203,7 +213,7 @@ def main(argv: list[str] | None = None) -> dict:
                   f"({len(agree)} with the predicted iterations to 2 deg); {time.perf_counter() - start:.0f} s")
             for p in simulated:
                 label = p["name"] or "check"
-                print(f"  {label:18s} x={p['x']:.3g} y={p['y']:.3g}: iterations to <2 / <0.5 deg measured "
+                print(f"  {label:18s} x={p['x']:.3g} y={p['y']:.3g}: iterations to settle <2 / <0.5 deg measured "
                       f"{p['iterations']['2']} / {p['iterations']['0.5']}, predicted "
                       f"{p['predicted_iterations']['2']} / {p['predicted_iterations']['0.5']}; E_RMS@{args.iterations} "
                       f"measured {_show(p['measured'][-1])}, predicted {_show(p['predicted'][-1])}"
