@@ -1,0 +1,40 @@
+"""The committed leaderboard is what the code produces now: a few of its cells, rerun, match bit for bit.
+
+If this fails, the code that produced ``benchmarks/results/leaderboard/results.csv`` has changed in a
+way that moves its numbers: rerun the board (`brhl-bench --out benchmarks/results/leaderboard`).
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from brhl_benchmarks.run import Cell, run_cell
+
+BOARD = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "leaderboard" / "results.csv"
+CELLS = [("pd", "nominal", 0), ("open_closed_ilc", "mismatch", 1), ("ppo_memory", "combined", 2),
+         ("open_closed_ilc_paper", "white_noise", 3), ("closed_loop_ilc", "walk_nominal", 4),
+         ("sac_residual", "sensor_noise", 0)]
+"""Cells of every kind: feedback, ILC, a memory agent, a preset whose trials blow up, walking, an SAC export."""
+
+
+def committed_rows() -> dict[tuple[str, str, int], list[dict]]:
+    with BOARD.open() as f:
+        rows = list(csv.DictReader(f))
+    out: dict[tuple[str, str, int], list[dict]] = {}
+    for r in rows:
+        out.setdefault((r["entry"], r["scenario"], int(r["seed"])), []).append(r)
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("entry, scenario, seed", CELLS)
+def test_a_committed_cell_reproduces_bit_for_bit(entry: str, scenario: str, seed: int) -> None:
+    committed = committed_rows()[(entry, scenario, seed)]
+    rows, _ = run_cell(Cell(entry, scenario, seed, len(committed)))
+    assert [r["status"] for r in rows] == [r["status"] for r in committed]
+    for fresh, old in zip(rows, committed, strict=True):
+        for key in ("rms_deg", "rms_all_deg", "peak_err_deg", "effort_rms_nm"):
+            assert repr(fresh[key]) == old[key], (entry, scenario, seed, fresh["iteration"], key)
