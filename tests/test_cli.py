@@ -239,3 +239,17 @@ def test_without_matplotlib_the_run_succeeds_without_figures(tmp_path) -> None:
     assert res.returncode == 0, res.stderr
     assert "no figures: they need matplotlib" in res.stderr
     assert (tmp_path / "x" / "leaderboard.md").is_file() and not (tmp_path / "x" / "figures").exists()
+
+
+def test_another_gait_period_runs_whole_trials(tmp_path) -> None:
+    """--env-kwargs '{"period": 1.0}': 200-step trials, not cut at the registered 160 steps."""
+    import csv
+    import subprocess
+
+    proc = subprocess.run(["brhl-bench", "--entries", "pd", "--scenarios", "mismatch", "--seeds", "0",
+                           "--iterations", "2", "--env-kwargs", '{"period": 1.0}', "--out", str(tmp_path),
+                           "--no-progress"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    with (tmp_path / "results.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [r["status"] for r in rows] == ["ok", "ok"]

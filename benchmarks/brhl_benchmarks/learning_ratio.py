@@ -40,6 +40,9 @@ def ratios(rows: list[dict], entries: set[str] | None, scenarios: set[str] | Non
         curves.setdefault((r["entry"], r["scenario"]), {}).setdefault(r["seed"], {})[r["iteration"]] = r
     out = []
     for (entry, scenario), seeds in curves.items():
+        if any(r["status"].startswith("failed") for c in seeds.values() for r in c.values()):
+            out.append({"entry": entry, "scenario": scenario, "failed": True})
+            continue
         k = min(max(c) for c in seeds.values())
         first = np.array([c[1]["rms_deg"] for c in seeds.values()])
         last = np.array([c[k]["rms_deg"] for c in seeds.values()])
@@ -49,7 +52,7 @@ def ratios(rows: list[dict], entries: set[str] | None, scenarios: set[str] | Non
                     "rms_first_deg": float(first.mean()), "rms_last_deg": float(last.mean()),
                     "ratio_mean": float(ratio.mean()), "ratio_min": float(ratio.min()),
                     "ratio_max": float(ratio.max()), "terminated_trials": blown})
-    return sorted(out, key=lambda r: (r["scenario"], -r["ratio_mean"]))
+    return sorted(out, key=lambda r: (r["scenario"], -r.get("ratio_mean", -math.inf)))
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
@@ -65,6 +68,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
         print(f"{folder}:")
         print(f"  {'scenario':18s} {'entry':24s} {'E@1':>7s} {'E@K':>7s} {'E@1/E@K':>8s}  range over seeds")
         for r in table:
+            if r.get("failed"):
+                print(f"  {r['scenario']:18s} {r['entry']:24s} failed (see the run's results.csv)")
+                continue
             note = f"  ({r['terminated_trials']} trials blew up)" if r["terminated_trials"] else ""
             print(f"  {r['scenario']:18s} {r['entry']:24s} {r['rms_first_deg']:7.2f} {r['rms_last_deg']:7.2f} "
                   f"{r['ratio_mean']:8.2f}  [{r['ratio_min']:.2f}, {r['ratio_max']:.2f}] (K = {r['iterations']})"

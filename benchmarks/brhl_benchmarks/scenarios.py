@@ -67,12 +67,22 @@ def env_id(scenario: str) -> str:
 
 
 def make_env(scenario: str, **kwargs):
-    """``gym.make`` of the scenario's environment (:func:`env_id`); ``kwargs`` add to (or override) its arguments."""
+    """``gym.make`` of the scenario's environment (:func:`env_id`); ``kwargs`` add to (or override) its arguments.
+
+    With another ``period`` or ``control_dt``, the ``TimeLimit`` is set to the trial's length.
+    """
     import gymnasium as gym
 
     import brhl_gym  # noqa: F401
     from brhl_gym.errors import expect
 
     expect(scenario in SCENARIOS, "scenario", scenario, f"one of {list(SCENARIOS)}")
-    return gym.make(env_id(scenario), **{"disturbances": SCENARIOS[scenario], **ENV_OPTIONS.get(scenario, {}),
-                                         **kwargs})
+    kwargs = {"disturbances": SCENARIOS[scenario], **ENV_OPTIONS.get(scenario, {}), **kwargs}
+    if ("period" in kwargs or "control_dt" in kwargs) and "max_episode_steps" not in kwargs:
+        # another trial length: Gymnasium's TimeLimit must not cut the trial short (the registered 160 steps)
+        from brhl_gym.envs.track import DEFAULT_CONTROL_DT, DEFAULT_PERIOD
+
+        period, control_dt = kwargs.get("period", DEFAULT_PERIOD), kwargs.get("control_dt", DEFAULT_CONTROL_DT)
+        if isinstance(period, int | float) and isinstance(control_dt, int | float) and control_dt > 0:
+            kwargs["max_episode_steps"] = max(1, round(period / control_dt))
+    return gym.make(env_id(scenario), **kwargs)

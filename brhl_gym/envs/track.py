@@ -45,6 +45,10 @@ RESET_OPTIONS = ("new_experiment",)
 """Keys allowed in ``reset(options=...)``."""
 RMS_GRID = 0.02
 """The paper's sampling interval (s): the grid on which E_RMS is computed."""
+DEFAULT_PERIOD = 0.8
+"""The gait period T (s) unless ``period`` is given: one trial."""
+DEFAULT_CONTROL_DT = 0.005
+"""The control period (s) unless ``control_dt`` is given."""
 MAX_JOINT_SPEED = 100.0
 """A joint faster than this (rad/s) is a physics blow-up."""
 MAX_LOOP_ERROR = 0.003
@@ -212,8 +216,8 @@ class BRHLTrackEnv(gym.Env):
         self,
         *,
         gait: str = "winter",
-        period: float = 0.8,
-        control_dt: float = 0.005,
+        period: float = DEFAULT_PERIOD,
+        control_dt: float = DEFAULT_CONTROL_DT,
         physics_dt: float = 0.001,
         delay: float | None = None,
         reference: str = "master",
