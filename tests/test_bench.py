@@ -216,7 +216,7 @@ def test_make_env_builds_each_scenario_and_refuses_unknown_ones() -> None:
         make_env("hurricane")
 
 
-def _rows(curves: dict[int, list[float]], statuses: dict[int, list[str]] | None = None) -> list[dict]:
+def _curve_rows(curves: dict[int, list[float]], statuses: dict[int, list[str]] | None = None) -> list[dict]:
     return [{"entry": "e", "scenario": "s", "seed": seed, "iteration": i + 1, "rms_deg": v, "rms_all_deg": v,
              "peak_err_deg": 2 * v, "effort_rms_nm": 10.0, "wall_s": 0.1,
              "status": (statuses or {}).get(seed, ["ok"] * len(c))[i]}
@@ -231,7 +231,7 @@ def test_a_lucky_dip_is_not_settling():
     assert iterations_to(dip) == 2 and settled_at(dip) is None
     assert settled_at([5.0, 1.9, 2.5, 1.5, 1.2]) == 4
     assert settled_at([1.0, 1.0]) == 1 and settled_at([]) is None
-    (rec,) = aggregate(_rows({0: dip, 1: [5.0, 1.9, 2.5, 1.5, 1.2], 2: [3.0, 2.0, 2.1, 2.2, 2.3]}), 5)
+    (rec,) = aggregate(_curve_rows({0: dip, 1: [5.0, 1.9, 2.5, 1.5, 1.2], 2: [3.0, 2.0, 2.1, 2.2, 2.3]}), 5)
     st = rec["settling"]["2"]
     assert st == {"settled": 1, "of": 3, "median": 4.0}
     assert rec["reached"] == 2  # first touch, kept and labelled as such
@@ -239,10 +239,10 @@ def test_a_lucky_dip_is_not_settling():
 
 def test_a_deterministic_cell_is_one_run():
     same = [4.0, 2.0, 1.0]
-    (rec,) = aggregate(_rows({0: same, 1: same, 2: same}), 3)
+    (rec,) = aggregate(_curve_rows({0: same, 1: same, 2: same}), 3)
     assert rec["deterministic"] and rec["runs"] == 1
     assert rec["rms_deg_at"][3]["n"] == 1 and math.isnan(rec["rms_deg_at"][3]["std"])
-    (noisy,) = aggregate(_rows({0: same, 1: [4.0, 2.0, 1.1], 2: same}), 3)
+    (noisy,) = aggregate(_curve_rows({0: same, 1: [4.0, 2.0, 1.1], 2: same}), 3)
     assert not noisy["deterministic"] and noisy["runs"] == 3
     assert noisy["rms_deg_at"][3]["std"] == pytest.approx(np.std([1.0, 1.1, 1.0], ddof=1))  # the sample std
 
@@ -251,7 +251,7 @@ def test_the_board_says_deterministic_instead_of_an_interval():
     from brhl_benchmarks.report import markdown
 
     same = [4.0, 2.0, 1.0]
-    aggregates = aggregate(_rows({0: same, 1: same}), 3)
+    aggregates = aggregate(_curve_rows({0: same, 1: same}), 3)
     text = markdown(aggregates, Protocol(("e",), ("s",), (0, 1), 3), {"brhl_gym": "x", "commit": "c", "date": "d",
                                                                        "cpu": "cpu", "python": "3", "wall_s": 1.0,
                                                                        "command": "brhl-bench"})
