@@ -97,6 +97,11 @@ class TrialMemory:
             parts += [errors[min(n + j, self.n_steps)], actions[min(n + j, self.n_steps - 1)]]
         return np.concatenate([*parts, np.zeros(1)])
 
+    def observe(self, observation: np.ndarray, space: gym.spaces.Box) -> np.ndarray:
+        """``observation`` followed by :meth:`features`, float32, clipped to ``space``."""
+        out = np.concatenate([np.asarray(observation, dtype=np.float32), self.features().astype(np.float32)])
+        return np.clip(out, space.low, space.high)
+
 
 def memory_observation_space(base: gym.spaces.Box, leads: Sequence[int]) -> gym.spaces.Box:
     """``base`` followed by :meth:`TrialMemory.features`' bounds: +-2 pi rad, +-1 per lead, then [0, 1]."""
@@ -164,8 +169,7 @@ class PreviousTrial(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
 
     def observation(self, observation: np.ndarray) -> np.ndarray:
         """The environment's observation and the previous trial's parts at the current step."""
-        out = np.concatenate([np.asarray(observation, dtype=np.float32), self.memory.features().astype(np.float32)])
-        return np.clip(out, self.observation_space.low, self.observation_space.high)
+        return self.memory.observe(observation, self.observation_space)
 
 
 class ExperimentCycle(gym.Wrapper, gym.utils.RecordConstructorArgs):

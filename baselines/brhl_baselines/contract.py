@@ -17,6 +17,8 @@ import numpy as np
 
 from brhl_gym.envs.track import RMS_GRID
 from brhl_gym.errors import expect
+from brhl_gym.robot.params import JOINTS
+from brhl_gym.trial import rms_deg
 
 
 @runtime_checkable
@@ -107,9 +109,8 @@ def record_of(iteration: int, trial: dict, wall_s: float, n_steps: int | None = 
     if n_steps is not None and grid_every is not None and trial["steps"] < n_steps:
         error = held_error(trial, n_steps)
         grid = np.arange(grid_every - 1, n_steps, grid_every)
-        rms_knee = float(np.degrees(np.sqrt(np.mean(error[grid, 1] ** 2))))
-        joints = dict(zip(("hip", "knee", "ankle"), np.degrees(np.sqrt(np.mean(error[grid] ** 2, axis=0))).tolist(),
-                          strict=True))
+        rms_knee = float(rms_deg(error[grid, 1]))  # the knee alone, summed as E_RMS always was
+        joints = dict(zip(JOINTS, rms_deg(error[grid]).tolist(), strict=True))
     else:
         error, grid = trial["error"], trial["grid"]
         rms_knee, joints = float(trial["rms_deg"]), trial["rms_deg_joints"]

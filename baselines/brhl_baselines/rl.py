@@ -189,9 +189,7 @@ class RLController:
                 low = np.full(len(observation), -np.inf, dtype=np.float32)
                 self._space = memory_observation_space(gym.spaces.Box(low, -low), MEMORY_LEADS)
             self.memory.record_error(bionic_error(observation))
-            shown = np.clip(np.concatenate([np.asarray(observation, dtype=np.float32),
-                                            self.memory.features().astype(np.float32)]),
-                            self._space.low, self._space.high)
+            shown = self.memory.observe(observation, self._space)
         action, state = self.model.predict(shown, state=state, episode_start=episode_start,
                                            deterministic=deterministic)
         if is_residual(self.variant):

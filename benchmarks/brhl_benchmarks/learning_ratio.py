@@ -13,12 +13,13 @@ table as JSON.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 from pathlib import Path
 
 import numpy as np
+
+from brhl_benchmarks.run import parse_rows
 
 
 def read_rows(folder: Path) -> list[dict]:
@@ -26,9 +27,7 @@ def read_rows(folder: Path) -> list[dict]:
     path = folder / "results.csv"
     if not path.is_file():
         raise SystemExit(f"learning_ratio: {path} does not exist (give a brhl-bench --out folder)")
-    with path.open() as f:
-        return [{**r, "seed": int(r["seed"]), "iteration": int(r["iteration"]), "rms_deg": float(r["rms_deg"])}
-                for r in csv.DictReader(f)]
+    return parse_rows(path.read_text())
 
 
 def ratios(rows: list[dict], entries: set[str] | None, scenarios: set[str] | None) -> list[dict]:

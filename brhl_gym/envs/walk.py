@@ -185,7 +185,6 @@ class BRHLWalkEnv(BRHLTrackEnv):
         # flags at the start come from the feet's heights
         self._contacts = tuple(FootContact(0.0, 0.0, min(p[1] for p in foot) <= START_CONTACT, 0.0)
                                for foot in self._sole)
-        self._loaded = [c.stance for c in self._contacts]
         self._crotch = ground.crotch()
         self._x_start = self._crotch[0]
         self._stride = {"stance": [], "grf": [], "slip": [0.0, 0.0], "work": [0.0, 0.0]}
@@ -204,6 +203,7 @@ class BRHLWalkEnv(BRHLTrackEnv):
 
     def _rig_step(self, info: dict) -> str | None:
         ground = self.sim.ground
+        previous = self._contacts
         self._contacts = contacts = ground.end_step()
         self.master.loaded = contacts[0].normal > self.master.settings.stance_load
         self._crotch = x, z, vx, vz = ground.crotch()
@@ -212,9 +212,8 @@ class BRHLWalkEnv(BRHLTrackEnv):
         for i, foot in enumerate(contacts):
             if foot.stance:  # loaded: the lowest sphere's material point's travel, trapezoid rule while loaded
                 k = min(range(len(sole[i])), key=lambda j: sole[i][j][1])
-                before = abs(self._sole[i][k][2]) if self._loaded[i] else abs(sole[i][k][2])
+                before = abs(self._sole[i][k][2]) if previous[i].stance else abs(sole[i][k][2])
                 slip[i] = 0.5 * (before + abs(sole[i][k][2])) * self.control_dt
-        self._loaded = [contacts[0].stance, contacts[1].stance]
         self._sole = sole
         drive = self._drive_angle()
         if self.knee is None:
