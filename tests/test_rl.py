@@ -98,7 +98,7 @@ def test_bad_names_are_refused() -> None:
     assert budget_steps(Settings(steps=100), 160) == 100
 
 
-@pytest.mark.parametrize("variant", ["memory", "residual_memory"])
+@pytest.mark.parametrize("variant", ["memory", "residual_memory", "increment"])
 def test_memory_controller_on_the_plain_env_acts_as_the_model_on_the_training_env(variant: str) -> None:
     """One code path for the previous trial: the evaluator's controller keeps the record PreviousTrial keeps.
 
@@ -134,6 +134,40 @@ def test_memory_controller_on_the_plain_env_acts_as_the_model_on_the_training_en
     plain.close()
 
 
+def test_increment_variant_is_pd_plus_a_feedforward_the_agent_changes_from_trial_to_trial() -> None:
+    """u_k[n] = clip(a_PD + v_k[n]), v_k[n] = v_{k-1}[n] + INCREMENT_SCALE r: read back from the env's trials.
+
+    On the noiseless env: r = 0 in the first iteration is the PD controller; a constant r in the second
+    adds INCREMENT_SCALE r to PD's action at every step; r = 0 in the third keeps that feedforward, so it
+    repeats the second trial exactly; a new experiment forgets it.
+    """
+    from brhl_baselines.rl import INCREMENT_SCALE
+
+    env = make_training_env("increment", disturbances=())
+    pd = PDController(env.unwrapped.params.bionic.torque_limits)
+    r = np.array([0.5, -1.0, 0.25], np.float32)
+
+    def trial(agent_action: np.ndarray, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pd_actions = []
+        while True:
+            pd_actions.append(pd.act(obs.astype(np.float64), 0))
+            obs, _, terminated, truncated, info = env.step(agent_action)
+            if terminated or truncated:
+                return info["trial"]["action"], np.array(pd_actions)
+
+    zero = np.zeros(3, np.float32)
+    first, pd_first = trial(zero, env.reset(seed=3)[0])
+    second, pd_second = trial(r, env.reset()[0])
+    third, _ = trial(zero, env.reset()[0])
+    again, _ = trial(zero, env.reset(seed=3)[0])
+    np.testing.assert_allclose(first, np.clip(pd_first, -1, 1), atol=1e-6)
+    np.testing.assert_allclose(second, np.clip(pd_second + INCREMENT_SCALE * r, -1, 1), atol=1e-6)
+    assert not np.allclose(first, second)
+    np.testing.assert_array_equal(third, second)
+    np.testing.assert_array_equal(again, first)
+    env.close()
+
+
 def test_memory_training_env_starts_a_new_plant_every_experiment() -> None:
     from brhl_gym.wrappers import ExperimentCycle
 
@@ -161,3 +195,15 @@ def test_memory_training_checkpoints_and_resumes(tmp_path: Path) -> None:
     resumed = main(Settings(steps=320, resume=save, **common))
     assert resumed["total_steps"] == 320 and resumed["run"] == first["run"]
     assert [c["episode"] for c in resumed["curve"]] == [0, 1, 2]
+
+
+def test_the_hyperparameter_grid_varies_only_what_it_says() -> None:
+    """tune_rl's grid: the YAML table with learning rate and width put in; the rest of the table kept."""
+    from brhl_benchmarks.tune_rl import LEARNING_RATES, WIDTHS, grid
+
+    configs = grid("ppo", "increment")
+    assert len(configs) == len(LEARNING_RATES) * len(WIDTHS)
+    assert {(c["learning_rate"], tuple(c["policy_kwargs"]["net_arch"])) for c in configs} == {
+        (lr, (w, w)) for lr in LEARNING_RATES for w in WIDTHS}
+    log_std = hyperparameters("ppo", "increment")["policy_kwargs"]["log_std_init"]
+    assert all(c["policy_kwargs"]["log_std_init"] == log_std for c in configs)

@@ -1,14 +1,23 @@
 """Reinforcement-learning baselines: stable-baselines3 PPO, SAC and TD3 on ``BRHL/Track-v0``.
 
-Four variants per algorithm, with the same reward: ``torque`` (the agent's action is the bionic leg's
-normalized torque), ``residual`` (the action, scaled by :data:`RESIDUAL_SCALE`, is added to the PD
-baseline's) and ``memory`` (the action is the torque, as in ``torque``, and the agent also sees the
-previous trial through :class:`brhl_gym.wrappers.PreviousTrial`, the information of an ILC law; trained
-across experiments of :data:`MEMORY_ITERATIONS` iterations with randomized plants and noise, so that
-what it can learn is how to improve from trial to trial), and ``residual_memory`` (the residual action
-with the memory variant's observation). Hyperparameters come from
-``rl_hyperparameters.yaml``; a trained model becomes a controller of the common contract through
-:class:`RLController`. Needs the ``[rl]`` extra.
+Five variants per algorithm, with the same reward:
+
+- ``torque``: the agent's action is the bionic leg's normalized torque;
+- ``residual``: the action, scaled by :data:`RESIDUAL_SCALE`, is added to the PD baseline's;
+- ``memory``: the torque, as in ``torque``, and the agent also sees the previous trial through
+  :class:`brhl_gym.wrappers.PreviousTrial`, the information of an ILC law;
+- ``residual_memory``: the residual action with the memory variant's observation;
+- ``increment``: the memory variant's observation; the applied action is the PD baseline's plus a
+  feedforward that the agent changes from trial to trial: u_k[n] = a_PD(e_k[n]) + v_k[n] with
+  v_k[n] = v_{k-1}[n] + s r_k[n] (s = :data:`INCREMENT_SCALE`, v_0 = 0). That is the structure of the
+  open-closed law of the paper's Eq. 2: PD is the current-cycle term, and the agent's r_k takes the place
+  of the learning term G' e_{k-1}[n + m].
+
+The variants that see the previous trial train across experiments of :data:`MEMORY_ITERATIONS`
+iterations with randomized plants and noise, so that what they can learn is how to improve from trial
+to trial. Hyperparameters come from ``rl_hyperparameters.yaml``; a trained model becomes a controller of
+the common contract through :class:`RLController`; :class:`AgentAction` maps the agent's action to the
+applied one, in training and in evaluation alike. Needs the ``[rl]`` extra.
 """
 
 from __future__ import annotations
@@ -27,9 +36,12 @@ from brhl_gym.noise import InitialStateError, ParameterMismatch, SensorNoise, To
 from brhl_gym.wrappers import ExperimentCycle, PreviousTrial, TrialMemory, bionic_error, memory_observation_space
 
 ALGORITHMS = ("ppo", "sac", "td3")
-VARIANTS = ("torque", "residual", "memory", "residual_memory")
+VARIANTS = ("torque", "residual", "memory", "residual_memory", "increment")
 RESIDUAL_SCALE = 0.3
 """The residual variant's action is this fraction of the torque limits, added to the PD action."""
+INCREMENT_SCALE = 0.1
+"""The increment variant's action, times this fraction of the torque limits, is the change of its
+feedforward at a step from one trial to the next."""
 MEMORY_LEADS = (0, 3)
 """Leads j of the memory variant's :class:`~brhl_gym.wrappers.PreviousTrial` (j = 3: the tuned ILC's lead m)."""
 MEMORY_ITERATIONS = 30
@@ -81,29 +93,88 @@ class ResidualPD:
         return np.clip(base + RESIDUAL_SCALE * np.asarray(residual, dtype=np.float64), -1.0, 1.0).astype(np.float32)
 
 
-class ResidualActionWrapper(gym.Wrapper):
-    """Training wrapper of the residual variant: the agent's action is the residual on top of PD."""
+class AgentAction:
+    """The applied (normalized) action of ``variant`` from the agent's action ``r``, all in [-1, 1].
 
-    def __init__(self, env: gym.Env) -> None:
+    - ``torque``, ``memory``: r itself;
+    - ``residual``, ``residual_memory``: clip(a_PD(obs) + RESIDUAL_SCALE r) (:class:`ResidualPD`);
+    - ``increment``: clip(a_PD(obs) + v_k[n]), where the feedforward v_k[n] = clip(v_{k-1}[n] +
+      INCREMENT_SCALE clip(r)) is kept here from trial to trial (v = 0 in an experiment's first iteration;
+      steps a trial did not reach keep v_{k-1}). :meth:`forget` starts an experiment, :meth:`end_trial`
+      a trial after the first.
+    """
+
+    def __init__(self, variant: str, torque_limits=None, n_steps: int = 160) -> None:
+        check_choice("variant", variant, VARIANTS)
+        self.variant = variant
+        if is_residual(variant) or variant == "increment":
+            if torque_limits is None:
+                raise ArgumentError(f"torque_limits must be given for variant={variant!r}")
+            self.residual = ResidualPD(torque_limits)
+        self.n_steps = n_steps
+        self.forget()
+
+    def forget(self) -> None:
+        """A new experiment: no feedforward."""
+        self.feedforward = np.zeros((self.n_steps, 3))
+        self._next = self.feedforward.copy()
+        self.step = 0
+
+    def end_trial(self) -> None:
+        """The trial's feedforward becomes the one the next trial changes."""
+        self.feedforward = self._next.copy()
+        self.step = 0
+
+    def __call__(self, observation: np.ndarray, action: np.ndarray) -> np.ndarray:
+        """The action to apply at the current step (float32)."""
+        if is_residual(self.variant):
+            return self.residual(observation, action)
+        if self.variant == "increment":
+            n = min(self.step, self.n_steps - 1)
+            change = INCREMENT_SCALE * np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[:3], -1.0, 1.0)
+            self._next[n] = np.clip(self.feedforward[n] + change, -1.0, 1.0)
+            self.step += 1
+            base = self.residual.pd.act(np.asarray(observation, dtype=np.float64), 0)
+            return np.clip(base + self._next[n], -1.0, 1.0).astype(np.float32)
+        return np.asarray(action, dtype=np.float32)
+
+
+class AgentActionWrapper(gym.Wrapper):
+    """Training wrapper of the variants whose action is not the torque: applies :class:`AgentAction`.
+
+    For the increment variant, a reset in an experiment's first iteration (``info["iteration"] == 1``)
+    forgets the feedforward; any other reset keeps the last trial's.
+    """
+
+    def __init__(self, env: gym.Env, variant: str = "residual") -> None:
         super().__init__(env)
-        self.combine = ResidualPD(env.unwrapped.params.bionic.torque_limits)
+        raw = env.unwrapped
+        self.compose = AgentAction(variant, raw.params.bionic.torque_limits, raw.n_steps)
         self._obs: np.ndarray | None = None
 
     def reset(self, **kwargs):
         """Reset and remember the observation the next action is computed from."""
         self._obs, info = self.env.reset(**kwargs)
+        if info.get("iteration", 1) == 1:
+            self.compose.forget()
+        else:
+            self.compose.end_trial()
         return self._obs, info
 
     def step(self, action):
-        """Step with the PD action plus the residual."""
-        obs, reward, terminated, truncated, info = self.env.step(self.combine(self._obs, action))
+        """Step with the applied action of the variant."""
+        obs, reward, terminated, truncated, info = self.env.step(self.compose(self._obs, action))
         self._obs = obs
         return obs, reward, terminated, truncated, info
 
 
+ResidualActionWrapper = AgentActionWrapper
+"""The residual variant's training wrapper (its rl-zoo3 ``env_wrapper`` name)."""
+
+
 def uses_memory(variant: str) -> bool:
-    """Whether the agent of ``variant`` sees the previous trial (``memory``, ``residual_memory``)."""
-    return variant.endswith("memory")
+    """Whether the agent of ``variant`` sees the previous trial (``memory``, ``residual_memory``, ``increment``)."""
+    return variant in ("memory", "residual_memory", "increment")
 
 
 def is_residual(variant: str) -> bool:
@@ -123,7 +194,7 @@ def make_training_env(variant: str, **env_kwargs) -> gym.Env:
     env = gym.make("BRHL/Track-v0", **env_kwargs)
     if uses_memory(variant):
         env = PreviousTrial(ExperimentCycle(env, MEMORY_ITERATIONS), MEMORY_LEADS)
-    return ResidualActionWrapper(env) if is_residual(variant) else env
+    return AgentActionWrapper(env, variant) if variant not in ("torque", "memory") else env
 
 
 class RLController:
@@ -143,10 +214,7 @@ class RLController:
     def __init__(self, model, variant: str, torque_limits=None, n_steps: int = 160) -> None:
         check_choice("variant", variant, VARIANTS)
         self.model, self.variant = model, variant
-        if is_residual(variant):
-            if torque_limits is None:
-                raise ArgumentError(f"torque_limits must be given for variant={variant!r}")
-            self.combine = ResidualPD(torque_limits)
+        self.compose = AgentAction(variant, torque_limits, n_steps)
         self.memory = TrialMemory(n_steps, MEMORY_LEADS) if uses_memory(variant) else None
         self._space: gym.spaces.Box | None = None
 
@@ -166,12 +234,14 @@ class RLController:
         return cls(model, variant, limits, env.unwrapped.n_steps if env is not None else 160)
 
     def forget(self) -> None:
-        """A new experiment: a memory variant forgets the previous trial."""
+        """A new experiment: a memory variant forgets the previous trial (the increment variant its feedforward)."""
+        self.compose.forget()
         if self.memory is not None:
             self.memory.forget()
 
     def end_trial(self, trial: dict) -> None:
         """A memory variant completes the trial's errors (the one after the last step) and keeps it."""
+        self.compose.end_trial()
         if self.memory is not None:
             n = trial["steps"]
             self.memory.record_error(trial["reference"][-1] - trial["q_measured"][-1, 3:], step=n)
@@ -179,7 +249,7 @@ class RLController:
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        """The model's action, plus PD in the residual variants; the memory variants show it the previous trial.
+        """The model's action as :class:`AgentAction` applies it; the memory variants show it the previous trial.
 
         A memory variant records the error and the applied action as :class:`PreviousTrial` does.
         """
@@ -192,9 +262,7 @@ class RLController:
             shown = self.memory.observe(observation, self._space)
         action, state = self.model.predict(shown, state=state, episode_start=episode_start,
                                            deterministic=deterministic)
-        if is_residual(self.variant):
-            action = self.combine(observation, action)
-        action = np.asarray(action, dtype=np.float32)
+        action = self.compose(observation, action)
         if self.memory is not None:
             self.memory.record_action(action)
         return action, state

@@ -22,10 +22,11 @@ not use, every 200 episodes."""
 BUDGETS: dict[tuple[str, str], dict] = {
     ("ppo", "torque"): {"steps": 1_000_000, "eval_every": 200},
     ("ppo", "residual"): {"steps": 1_000_000, "eval_every": 200},
-    ("sac", "torque"): {"episodes": 400}, ("sac", "residual"): {"episodes": 400},
+    ("sac", "torque"): {"steps": 300_000, "eval_every": 200},
+    ("sac", "residual"): {"steps": 300_000, "eval_every": 200},
     ("td3", "torque"): {"steps": 300_000, "eval_every": 200},
     ("td3", "residual"): {"steps": 300_000, "eval_every": 200},
-    ("ppo", "memory"): MEMORY, ("ppo", "residual_memory"): MEMORY,
+    ("ppo", "memory"): MEMORY, ("ppo", "residual_memory"): MEMORY, ("ppo", "increment"): MEMORY,
 }
 """The training settings of each shipped model (:class:`~brhl_baselines.train_rl.Settings` fields; the
 budget in episodes of 160 steps, or in steps)."""
