@@ -53,6 +53,25 @@ def test_tiny_protocol_end_to_end(tiny_run):
     ilc = [float(r["rms_deg"]) for r in rows if r["entry"] == "open_closed_ilc" and r["scenario"] == "nominal"
            and r["seed"] == "0"]
     assert ilc[2] < ilc[0]
+    # rows whose scenario tuned the entry are labelled in-sample, in the table and in the JSON
+    assert "| `open_closed_ilc` *in-sample* |" in md and "| `pd` |" in md and "`pd` *in-sample*" not in md
+    recs = {(r["entry"], r["scenario"]): r for r in report["data"]["aggregates"]}
+    assert recs[("open_closed_ilc", "nominal")]["in_sample"] and not recs[("pd", "nominal")]["in_sample"]
+    # the aggregates across scenarios, with their population
+    assert "## Across scenarios" in md and "2 seeds x 2 scenarios (nominal, white_noise)" in md
+    across = report["data"]["across_scenarios"]["track"]
+    assert across["scenarios"] == ["nominal", "white_noise"] and set(across["aggregates"]) == {"pd", "open_closed_ilc"}
+    assert (out / "figures" / "performance_profile.png").stat().st_size > 0
+
+
+def test_in_sample_names_known_entries_and_scenarios_and_no_held_out_one():
+    from brhl_benchmarks.entries import ENTRIES, IN_SAMPLE, in_sample
+    from brhl_benchmarks.scenarios import HELD_OUT, SCENARIOS
+
+    assert set(IN_SAMPLE) <= set(ENTRIES) and all(set(v) <= set(SCENARIOS) for v in IN_SAMPLE.values())
+    assert HELD_OUT == ("heldout_period", "heldout_initial")
+    assert not any(in_sample(e, s) for e in ENTRIES for s in HELD_OUT)
+    assert in_sample("open_closed_ilc", "white_noise") and not in_sample("open_closed_ilc_paper", "nominal")
 
 
 def test_resume_after_an_interrupted_run_gives_the_same_results(tiny_run, tmp_path):
@@ -212,6 +231,11 @@ def test_make_env_builds_each_scenario_and_refuses_unknown_ones() -> None:
         assert env.unwrapped.disturbances == SCENARIOS["mr_damper"]
     finally:
         env.close()
+    held = make_env("heldout_period")  # the 1.0 s gait: 200 steps, and a TimeLimit that lets them run
+    try:
+        assert held.unwrapped.n_steps == 200 and held.spec.max_episode_steps == 200
+    finally:
+        held.close()
     with pytest.raises(ArgumentError, match="scenario"):
         make_env("hurricane")
 

@@ -223,3 +223,20 @@ def test_norm_optimal_reaches_2_degrees_within_3_trials_on_the_environment(defau
     assert predicted[0] == pytest.approx(rms[0], rel=0.1)  # the linearization holds for the first trial
     with pytest.raises(ArgumentError, match="model"):
         NormOptimalILC.for_env(make_env(period=0.4, max_episode_steps=80), cfg, model=default_model)
+
+
+def test_the_leaderboards_norm_optimal_ilc_is_the_one_selected_on_tuning_seeds() -> None:
+    """presets read tune_norm_optimal's choice; its rule: fewest iterations to settle, then the final error."""
+    import json
+
+    from brhl_baselines.presets import NORM_OPTIMAL_TUNED_PATH, norm_optimal_config
+    from brhl_benchmarks.tune_norm_optimal import TUNING_RUNS, select
+
+    saved = json.loads(NORM_OPTIMAL_TUNED_PATH.read_text())
+    cfg = norm_optimal_config()
+    assert (cfg.q_filter_hz, cfg.r_weight) == (saved["best"]["q_filter_hz"], saved["best"]["r_weight"])
+    assert saved["ranking"][0]["config"] == saved["best"] and saved["searched"] == len(saved["ranking"])
+    assert all(seed >= 1000 for _, seed in TUNING_RUNS)  # never the leaderboard's seeds 0-4
+    scores = [{"iterations_to_settle": 3.0, "final_rms_deg": 0.1}, {"iterations_to_settle": 2.0, "final_rms_deg": 0.5},
+              {"iterations_to_settle": 2.0, "final_rms_deg": 0.2}]
+    assert [s["final_rms_deg"] for s in select(scores)] == [0.2, 0.5, 0.1]

@@ -342,7 +342,8 @@ def lifted_model(env, directory: Path | None = None) -> LiftedModel:
             return LiftedModel(**{k: data[k] for k in _MODEL_ARRAYS}, control_dt=float(data["control_dt"]))
     import gymnasium as gym
 
-    nominal = gym.make(env_id, **kwargs)
+    spec = env.unwrapped.spec if env.spec is None else env.spec
+    nominal = gym.make(env_id, max_episode_steps=spec.max_episode_steps, **kwargs)  # the same trial length
     try:
         model = identify(nominal, nominal_input(nominal))
     finally:

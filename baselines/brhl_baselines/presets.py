@@ -21,6 +21,9 @@ TUNED_PATH = Path(__file__).with_name("ilc_tuned.json")
 """Where the tuning script writes the tuned presets (from u_0 = 0)."""
 TUNED_MODEL_INPUT_PATH = Path(__file__).with_name("ilc_tuned_model_input.json")
 """The tuned presets when every trial-1 input is the nominal model's (``initial_input="model"``)."""
+NORM_OPTIMAL_TUNED_PATH = Path(__file__).with_name("norm_optimal_tuned.json")
+"""The selected Q-filter and input weight of the leaderboard's norm-optimal ILC
+(``python -m brhl_benchmarks.tune_norm_optimal``)."""
 PAPER_READINGS = ("deg", "rad")
 """The units the paper's unitless Gamma = 1, Gamma' = 25 may be read in: N m per degree or per radian."""
 AUTO_PATH = Path(__file__).with_name("ilc_auto.json")
@@ -99,13 +102,19 @@ def make_ilc(env, scheme: str, preset: str = "tuned") -> OpenClosedILC:
 
 
 def norm_optimal_config() -> NormOptimalConfig:
-    """The leaderboard's ``norm_optimal_ilc``: unit joint weights, Rw = 1e-7 / (N m)^2, a 30 Hz Q-filter.
+    """The leaderboard's ``norm_optimal_ilc``: unit joint weights, the Q-filter and Rw of ``norm_optimal_tuned.json``.
 
-    Its feedback gains are the tuned open-closed ILC's, so both start from the same first trial and
-    differ only in how they learn.
+    Those two were selected on tuning seeds by ``python -m brhl_benchmarks.tune_norm_optimal``. Its feedback
+    gains are the tuned open-closed ILC's, so both start from the same first trial and differ only in how
+    they learn.
     """
+    if not NORM_OPTIMAL_TUNED_PATH.is_file():
+        raise FileNotFoundError(f"{NORM_OPTIMAL_TUNED_PATH} is missing: run `python -m "
+                                "brhl_benchmarks.tune_norm_optimal` to create it")
+    best = json.loads(NORM_OPTIMAL_TUNED_PATH.read_text())["best"]
     tuned = tuned_config("open_closed")
-    return NormOptimalConfig(gamma=tuned.gamma, gamma_d=tuned.gamma_d, q_filter_hz=30.0)
+    return NormOptimalConfig(gamma=tuned.gamma, gamma_d=tuned.gamma_d, q_filter_hz=best["q_filter_hz"],
+                             r_weight=best["r_weight"])
 
 
 def make_norm_optimal(env) -> NormOptimalILC:

@@ -38,6 +38,17 @@ from brhl_gym.errors import ArgumentError
 
 ILC_SCHEMES = {"open_closed_ilc": "open_closed", "open_loop_ilc": "open_loop", "closed_loop_ilc": "closed_loop"}
 RL_AGENTS = ("ppo", "sac", "td3", "ppo_residual", "sac_residual", "td3_residual", "ppo_memory", "ppo_residual_memory")
+MEMORY_AGENTS = ("ppo_memory", "ppo_residual_memory")
+IN_SAMPLE: dict[str, tuple[str, ...]] = {
+    **{name: ("nominal", "white_noise") for name in ILC_SCHEMES},  # tune_ilc: nominal 1000, white_noise 1001-1002
+    "open_closed_ilc_auto": ("nominal",),  # designed on the identified model of the nominal plant
+    "norm_optimal_ilc": ("nominal", "white_noise", "mismatch"),  # tune_norm_optimal: those scenarios, seeds >= 1000
+    **{name: ("nominal",) for name in RL_AGENTS if name not in MEMORY_AGENTS},  # trained on the nominal env
+    **{name: ("combined",) for name in MEMORY_AGENTS},  # trained under combined's disturbances, seeds >= 10 000
+}
+"""Entry -> the scenarios whose conditions its preset was selected or its agent trained on (on other seeds,
+where the scenario is random). Its rows there are in-sample; ``pd``, ``computed_torque`` and the paper's
+gains were not selected on any scenario, and the ``heldout_`` scenarios are out-of-sample for every entry."""
 
 
 def _ilc(scheme: str, preset: str) -> Callable:
@@ -72,6 +83,11 @@ TRACK_ONLY = (*RL_AGENTS, "norm_optimal_ilc")
 """Entries that run on ``BRHL/Track-v0`` only: the shipped RL agents (their networks take Track-v0's 32
 observations) and norm-optimal ILC (its lifted model assumes the fixed crotch, on which the artificial
 leg does not move the bionic one)."""
+
+
+def in_sample(entry: str, scenario: str) -> bool:
+    """Whether ``entry``'s result in ``scenario`` is in-sample: its conditions selected or trained the entry."""
+    return scenario in IN_SAMPLE.get(entry, ())
 
 
 def applies(entry: str, scenario: str) -> bool:

@@ -83,6 +83,8 @@ def summary(values, seed: int = 0) -> dict:
 
 def aggregate(rows: list[dict], iterations: int) -> list[dict]:
     """One record per (entry, scenario) in the order the rows come, from the raw rows."""
+    from brhl_benchmarks.entries import in_sample
+
     groups: dict[tuple[str, str], dict[int, list[dict]]] = {}
     for r in rows:
         groups.setdefault((r["entry"], r["scenario"]), {}).setdefault(r["seed"], []).append(r)
@@ -106,7 +108,8 @@ def aggregate(rows: list[dict], iterations: int) -> list[dict]:
         reached = reached_at[f"{THRESHOLD_DEG:g}"]
         settled = {f"{t:g}": {s: settled_at(c, t) for s, c in ok_curves.items()} for t in THRESHOLDS_DEG}
         rec = {
-            "entry": entry, "scenario": scenario, "seeds": sorted(seeds), "failed_seeds": sorted(failed),
+            "entry": entry, "scenario": scenario, "in_sample": in_sample(entry, scenario),
+            "seeds": sorted(seeds), "failed_seeds": sorted(failed),
             "deterministic": deterministic, "runs": len(ok),
             "settling": {t: {"settled": sum(v is not None for v in d.values()), "of": len(d),
                              "median": float(np.median([v for v in d.values() if v is not None]))
@@ -186,7 +189,7 @@ def _settles(rec: dict, threshold: float = THRESHOLD_DEG) -> str:
     return f"{median} ({st['settled']}/{st['of']})"
 
 
-def markdown(aggregates: list[dict], protocol, head: dict) -> str:
+def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dict | None = None) -> str:
     """The leaderboard page."""
     k = protocol.iterations
     ten = min(10, k)
@@ -203,9 +206,11 @@ def markdown(aggregates: list[dict], protocol, head: dict) -> str:
              "(terminated by the environment) is scored over the whole trial with its last error held. IQM: the "
              "mean of the runs with a quarter cut from each end (rliable's; the middle 3 of 5), with a 95 % "
              "percentile bootstrap interval over the runs: with 5 runs it cannot reach beyond their range. "
-             "In-sample: the tuned ILC presets were selected on `nominal` and `white_noise` (tuning seeds "
-             "1000-1002), and the RL agents trained on `nominal` (memory agents on `combined`'s disturbances, "
-             "other seeds): their rows there are in-sample.", ""]
+             "*In-sample* marks a row whose scenario selected the entry's preset or trained its agent (on other "
+             "seeds where the scenario is random): the tuned ILC presets on `nominal` and `white_noise`, "
+             "norm-optimal ILC also on `mismatch`, `open_closed_ilc_auto` on the nominal model, the RL agents "
+             "on `nominal` (the memory agents on `combined`'s disturbances). The `heldout_` scenarios are "
+             "out-of-sample for every entry.", ""]
     if head.get("env_kwargs"):
         lines[5:5] = [f"Environment arguments of every scenario: `{json.dumps(head['env_kwargs'])}`", ""]
     if "report_regenerated" in head:
@@ -226,6 +231,8 @@ def markdown(aggregates: list[dict], protocol, head: dict) -> str:
             if r["terminated_trials"]:
                 failed += f" ({r['terminated_trials']} trials blew up)"
             middle = f" {_fmt(r['rms_deg_at'][ten])} |" if mid else ""
+            if r.get("in_sample"):
+                failed += " *in-sample*"
             lines.append(f"| `{r['entry']}`{failed} | {_settles(r)} | {_fmt(r['rms_deg_at'][1])} |{middle} "
                          f"{_fmt(q)} | {ci} | {_fmt(r['peak_err_deg'])} | "
                          f"{_fmt(r['effort_rms_nm'], 1)} | {_fmt(r['max_rise_deg'])} | "
@@ -248,10 +255,11 @@ def markdown(aggregates: list[dict], protocol, head: dict) -> str:
             if cells:
                 lines.append(f"| `{entry}` | {PAPER_TABLE1[entry]} | " + " | ".join(cells) + " |")
         lines.append("")
+    lines += across_markdown(across_scenarios or {}, protocol)
     return "\n".join(lines)
 
 
-def figures(aggregates: list[dict], protocol, out: Path) -> list[Path]:
+def figures(aggregates: list[dict], protocol, out: Path, across_scenarios: dict | None = None) -> list[Path]:
     """The paper's Fig. 2 (knee tracking, first and last iteration), Fig. 3 and Fig. 4 (E_RMS curves).
 
     Without matplotlib (a plain ``pip install brhl-gym``), no figures: a line on stderr says so.
@@ -317,7 +325,90 @@ def figures(aggregates: list[dict], protocol, out: Path) -> list[Path]:
         fig.savefig(folder / "fig2_knee_tracking.png", dpi=110)
         plt.close(fig)
         written.append(folder / "fig2_knee_tracking.png")
-    return written
+    return written + profile_figure(across_scenarios or {}, folder)
+
+
+def across(rows: list[dict], protocol) -> dict:
+    """Aggregates across scenarios (:mod:`brhl_benchmarks.intervals`): every Track-v0 scenario, and the held-out ones.
+
+    Without rliable (a plain ``pip install brhl-gym``), none: a line on stderr says so.
+    """
+    try:
+        import rliable  # noqa: F401
+    except ImportError:
+        print("brhl-bench: no aggregates across scenarios: they need rliable (pip install 'brhl-gym[bench]')",
+              file=sys.stderr)
+        return {}
+    from brhl_benchmarks.intervals import across_scenarios
+    from brhl_benchmarks.scenarios import HELD_OUT, env_id
+
+    track = [s for s in protocol.scenarios if env_id(s) == "BRHL/Track-v0"]
+    sets = {"track": track, "held_out": [s for s in track if s in HELD_OUT]}
+    return across_scenarios(rows, {k: v for k, v in sets.items() if v}, protocol.iterations, list(protocol.entries))
+
+
+ACROSS_TITLES = {"track": "every Track-v0 scenario", "held_out": "the held-out scenarios"}
+
+
+def across_markdown(result: dict, protocol) -> list[str]:
+    """The section of the aggregates across scenarios."""
+    if not result:
+        return []
+    k = protocol.iterations
+    lines = ["## Across scenarios", "",
+             f"Scores: E_RMS @{k} (deg) of every run, a matrix of runs (seeds) x scenarios per entry, aggregated "
+             "with rliable: the IQM over all runs and scenarios and the median of the scenarios' means, with 95 % "
+             "stratified bootstrap intervals (seeds resampled within each scenario, 2000 draws); a deterministic "
+             "scenario enters as the same value in every row. P(A < B): paired probability of improvement, per "
+             "scenario the fraction of seeds on which A ends lower than B (ties half), averaged over scenarios, "
+             "with a 95 % interval from resampling the seeds jointly. With 5 seeds per scenario the intervals are "
+             "wide: a difference whose intervals overlap is not established. Performance profiles: "
+             "`leaderboard.json` and "
+             "`figures/performance_profile.png`.", ""]
+    for name, res in result.items():
+        lines += [f"### {ACROSS_TITLES.get(name, name)}: {len(res['seeds'])} seeds x {len(res['scenarios'])} "
+                  f"scenarios ({', '.join(res['scenarios'])})", "",
+                  f"| entry | IQM @{k} [95 % CI] | median @{k} [95 % CI] | in-sample scenarios among them |",
+                  "|---|---|---|---|"]
+        from brhl_benchmarks.entries import in_sample
+
+        for e in res["order"]:
+            a = res["aggregates"][e]
+            own = [s for s in res["scenarios"] if in_sample(e, s)]
+            lines.append(f"| `{e}` | {a['iqm']:.3f} [{a['iqm_ci95'][0]:.3f}, {a['iqm_ci95'][1]:.3f}] | "
+                         f"{a['median']:.3f} [{a['median_ci95'][0]:.3f}, {a['median_ci95'][1]:.3f}] | "
+                         f"{', '.join(own) or '-'} |")
+        lines += ["", "| A | B | P(A < B) [95 % CI] |", "|---|---|---|"]
+        for c in res["probability_of_improvement"]:
+            ci = f"[{c['ci95'][0]:.2f}, {c['ci95'][1]:.2f}]"
+            lines.append(f"| `{c['a']}` | `{c['b']}` | {c['p_a_better']:.2f} {ci} |")
+        lines.append("")
+    return lines
+
+
+def profile_figure(result: dict, folder: Path) -> list[Path]:
+    """Performance profiles of every entry, one panel per scenario set."""
+    import matplotlib.pyplot as plt
+
+    if not result:
+        return []
+    fig, axes = plt.subplots(1, len(result), figsize=(7 * len(result), 5), squeeze=False)
+    colours = plt.cm.tab20(np.linspace(0, 1, 20))
+    for ax, (name, res) in zip(axes[0], result.items(), strict=True):
+        for i, e in enumerate(res["order"]):
+            prof = res["profiles"][e]
+            line, = ax.plot(prof["tau_deg"], prof["fraction"], label=e, color=colours[i % 20])
+            ax.fill_between(prof["tau_deg"], prof["low"], prof["high"], color=line.get_color(), alpha=0.15)
+        ax.set_xscale("log")
+        ax.set_xlabel("tau: E_RMS threshold (deg)")
+        ax.set_ylabel("fraction of runs x scenarios with E_RMS < tau")
+        ax.set_title(f"{ACROSS_TITLES.get(name, name)} ({len(res['seeds'])} seeds x {len(res['scenarios'])})")
+        ax.legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    path = folder / "performance_profile.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
 
 
 def save_json(path: Path, data) -> None:
@@ -331,14 +422,15 @@ def write_report(rows: list[dict], protocol, out: Path, command: str, wall_s: fl
     """``leaderboard.md``, ``leaderboard.json`` and the figures in ``out``; returns them."""
     aggregates = aggregate(rows, protocol.iterations)
     head = header(command, wall_s) | {"env_kwargs": json.loads(protocol.env_kwargs or "{}")}
-    md = markdown(aggregates, protocol, head)
+    across_scenarios = across(rows, protocol)
+    md = markdown(aggregates, protocol, head, across_scenarios)
     (out / "leaderboard.md").write_text(md + "\n")
     data = {"header": head, "protocol": {"entries": list(protocol.entries), "scenarios": list(protocol.scenarios),
                                          "seeds": list(protocol.seeds), "iterations": protocol.iterations,
                                          "env_kwargs": protocol.env_kwargs},
-            "aggregates": aggregates}
+            "aggregates": aggregates, "across_scenarios": across_scenarios}
     (out / "leaderboard.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
-    figs = figures(aggregates, protocol, out)
+    figs = figures(aggregates, protocol, out, across_scenarios)
     return {"markdown": md, "data": data, "figures": [str(f) for f in figs]}
 
 
@@ -355,11 +447,12 @@ def regenerate(out: Path) -> dict:
     head = old["header"] | {"report_regenerated": f"{command} at commit {_git_commit()}, "
                             f"{datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}"}
     aggregates = aggregate(rows, protocol.iterations)
-    md = markdown(aggregates, protocol, head)
+    across_scenarios = across(rows, protocol)
+    md = markdown(aggregates, protocol, head, across_scenarios)
     (out / "leaderboard.md").write_text(md + "\n")
-    data = {"header": head, "protocol": p, "aggregates": aggregates}
+    data = {"header": head, "protocol": p, "aggregates": aggregates, "across_scenarios": across_scenarios}
     (out / "leaderboard.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
-    figures(aggregates, protocol, out)
+    figures(aggregates, protocol, out, across_scenarios)
     return {"markdown": md, "data": data}
 
 

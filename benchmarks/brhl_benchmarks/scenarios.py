@@ -17,6 +17,13 @@ of the bionic knee's RMS drive torque along the gait), new in every iteration.
 | ``walk_nominal`` | none, on ``BRHL/Walk-v0`` (the robot walking on the ground) | - |
 | ``walk_white_noise`` | as ``white_noise``, on ``BRHL/Walk-v0`` | no |
 | ``walk_mr_damper`` | as ``mr_damper``, on ``BRHL/Walk-v0`` | - |
+| ``heldout_period`` | as ``mismatch``, with a gait period of 1.0 s instead of 0.8 s (200 steps a trial) | yes |
+| ``heldout_initial`` | initial angles off by 5 deg (std) on every joint, new each iteration | no |
+
+The two ``heldout_`` scenarios are held out: no tuning of an ILC preset or a learning gain and no RL
+training touches their conditions (the presets were selected on ``nominal`` and ``white_noise``, the RL
+agents trained at the 0.8 s period, with initial errors of at most 2 deg std), so every entry's row
+there is out-of-sample.
 
 ``mr_damper`` changes the actuator, not the disturbances: the controllers' knee action is realized by
 the damper (``knee_actuator="mr_damper"``, :mod:`brhl_gym.knee_actuator`), which can only dissipate.
@@ -36,6 +43,8 @@ WHITE_NOISE_HIGH_STD_NM = 15.0
 """The harsher white-noise level (N m per joint)."""
 SENSOR_NOISE_STD_RAD = math.radians(0.5)
 INITIAL_ERROR_STD_RAD = math.radians(2.0)
+HELDOUT_INITIAL_ERROR_STD_RAD = math.radians(5.0)
+HELDOUT_PERIOD_S = 1.0
 MASS_MISMATCH_STD = 0.10
 LENGTH_MISMATCH_STD = 0.03
 
@@ -52,13 +61,18 @@ SCENARIOS: dict[str, tuple[Disturbance, ...]] = {
     "walk_nominal": (),
     "walk_white_noise": (TorqueNoise(WHITE_NOISE_STD_NM),),
     "walk_mr_damper": (),
+    "heldout_period": (ParameterMismatch(MASS_MISMATCH_STD, LENGTH_MISMATCH_STD),),
+    "heldout_initial": (InitialStateError(HELDOUT_INITIAL_ERROR_STD_RAD),),
 }
 """Scenario name -> the disturbances of the environment (see the table above)."""
 ENV_OPTIONS: dict[str, dict] = {"mr_damper": {"knee_actuator": "mr_damper", "damper_model": "bingham"},
-                                "walk_mr_damper": {"knee_actuator": "mr_damper", "damper_model": "bingham"}}
+                                "walk_mr_damper": {"knee_actuator": "mr_damper", "damper_model": "bingham"},
+                                "heldout_period": {"period": HELDOUT_PERIOD_S}}
 """Scenario name -> further ``gym.make`` arguments, where a scenario has them."""
 ENV_IDS: dict[str, str] = {name: "BRHL/Walk-v0" for name in SCENARIOS if name.startswith("walk_")}
 """Scenario name -> the registered environment, where it is not ``BRHL/Track-v0``."""
+HELD_OUT = tuple(name for name in SCENARIOS if name.startswith("heldout_"))
+"""The held-out scenarios: conditions no tuning or training used."""
 
 
 def env_id(scenario: str) -> str:
