@@ -81,3 +81,15 @@ def test_paired_improvement_uses_the_common_seeds() -> None:
     assert paired_improvement(*two) == pytest.approx(0.75)
     res = probability_of_improvement({"a": a, "b": b}, [("a", "b")], reps=200)[0]
     assert res["p_a_better"] == 1.0 and res["ci95"] == [1.0, 1.0]
+
+
+def test_training_seeds_are_runs_of_their_agent_and_pair_by_evaluation_seed() -> None:
+    from brhl_benchmarks.intervals import merge_training_seeds
+
+    ev = np.array([[1.0], [2.0], [3.0]])
+    merged, seeds = merge_training_seeds({"ppo": ev, "ppo__seed1": ev + 10, "ppo__seed2": ev + 20, "pd": ev + 0.5})
+    assert seeds == {"ppo": 3, "pd": 1}
+    np.testing.assert_array_equal(merged["ppo"][:, 0], [1, 2, 3, 11, 12, 13, 21, 22, 23])
+    # pd beats the seed-0 agent on no seed and the others on every seed: 6 of 9 paired runs
+    res = probability_of_improvement(merged, [("pd", "ppo")], reps=100)[0]
+    assert res["p_a_better"] == pytest.approx(6 / 9) and res["runs"] == 9

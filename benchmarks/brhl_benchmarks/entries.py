@@ -12,6 +12,8 @@
 - The memory agents ``ppo_memory`` and ``ppo_residual_memory``: the same fixed policy, but it sees the
   previous trial (:class:`brhl_gym.wrappers.PreviousTrial`), so its trials can improve from one
   iteration to the next as an ILC law's do.
+- The other training seeds of a shipped agent, ``<agent>__seed<k>`` (``models/seeds/``): rows of their
+  own, and more runs of their agent in the aggregates across scenarios.
 
 Beyond these, an entry is any ``make(env) -> controller`` callable (the controller of
 :mod:`brhl_baselines.contract`: ``predict``, optionally ``begin_trial`` / ``end_trial``), named either
@@ -30,6 +32,7 @@ import importlib
 import json
 from collections.abc import Callable
 from importlib.metadata import entry_points
+from pathlib import Path
 
 from brhl_baselines.feedback import ComputedTorqueController, PDController
 from brhl_baselines.presets import make_ilc, make_norm_optimal
@@ -39,6 +42,35 @@ from brhl_gym.errors import ArgumentError
 ILC_SCHEMES = {"open_closed_ilc": "open_closed", "open_loop_ilc": "open_loop", "closed_loop_ilc": "closed_loop"}
 RL_AGENTS = ("ppo", "sac", "td3", "ppo_residual", "sac_residual", "td3_residual", "ppo_memory", "ppo_residual_memory")
 MEMORY_AGENTS = ("ppo_memory", "ppo_residual_memory")
+SEED_MARK = "__seed"
+"""``<agent>__seed<k>``: the agent trained with training seed k (``models/seeds/``); the shipped one is seed 0."""
+
+
+def base_entry(name: str) -> str:
+    """The entry an ``<agent>__seed<k>`` entry is a training seed of (the name itself otherwise)."""
+    return name.partition(SEED_MARK)[0]
+
+
+def _model_file(name: str) -> Path:
+    """The shipped model (``.zip``) of an RL entry: ``ppo`` -> ``ppo_torque.zip``, with ``seeds/`` for seed k."""
+    base, _, k = name.partition(SEED_MARK)
+    algo, _, variant = base.partition("_")
+    stem = f"{algo}_{variant or 'torque'}"
+    return MODELS / "seeds" / f"{stem}{SEED_MARK}{k}.zip" if k else MODELS / f"{stem}.zip"
+
+
+def _seed_agents() -> tuple[str, ...]:
+    """Every shipped training seed of an RL agent, as an entry name."""
+    names = []
+    for path in sorted((MODELS / "seeds").glob(f"*{SEED_MARK}*.npz")):
+        stem, _, k = path.stem.partition(SEED_MARK)
+        algo, _, variant = stem.partition("_")
+        names.append(f"{algo if variant == 'torque' else stem}{SEED_MARK}{k}")
+    return tuple(n for n in names if base_entry(n) in RL_AGENTS)
+
+
+SEED_AGENTS = _seed_agents()
+"""The other training seeds of the shipped agents: their own rows, and runs of their agent across scenarios."""
 IN_SAMPLE: dict[str, tuple[str, ...]] = {
     **{name: ("nominal", "white_noise") for name in ILC_SCHEMES},  # tune_ilc: nominal 1000, white_noise 1001-1002
     "open_closed_ilc_auto": ("nominal",),  # designed on the identified model of the nominal plant
@@ -59,9 +91,8 @@ def _rl(name: str) -> Callable:
     def make(env):
         from brhl_baselines.rl import RLController
 
-        algo, _, variant = name.partition("_")
-        variant = variant or "torque"
-        return RLController.load(MODELS / f"{algo}_{variant}.zip", variant, env)
+        variant = base_entry(name).partition("_")[2] or "torque"
+        return RLController.load(_model_file(name), variant, env)
     return make
 
 
@@ -72,14 +103,14 @@ ENTRIES: dict[str, Callable] = {
     "norm_optimal_ilc": make_norm_optimal,
     "pd": PDController.for_env,
     "computed_torque": ComputedTorqueController.for_env,
-    **{name: _rl(name) for name in RL_AGENTS},
+    **{name: _rl(name) for name in (*RL_AGENTS, *SEED_AGENTS)},
 }
 """Entry name -> ``make(env) -> controller``."""
 ENTRY_POINT_GROUP = "brhl_gym.entries"
 """The entry-point group in which installed distributions register named entries."""
 
 
-TRACK_ONLY = (*RL_AGENTS, "norm_optimal_ilc")
+TRACK_ONLY = (*RL_AGENTS, *SEED_AGENTS, "norm_optimal_ilc")
 """Entries that run on ``BRHL/Track-v0`` only: the shipped RL agents (their networks take Track-v0's 32
 observations) and norm-optimal ILC (its lifted model assumes the fixed crotch, on which the artificial
 leg does not move the bionic one)."""
@@ -87,7 +118,7 @@ leg does not move the bionic one)."""
 
 def in_sample(entry: str, scenario: str) -> bool:
     """Whether ``entry``'s result in ``scenario`` is in-sample: its conditions selected or trained the entry."""
-    return scenario in IN_SAMPLE.get(entry, ())
+    return scenario in IN_SAMPLE.get(base_entry(entry), ())
 
 
 def applies(entry: str, scenario: str) -> bool:
@@ -138,8 +169,7 @@ def resolve(name: str) -> Callable:
 
 def rl_training_curve(name: str) -> list[dict] | None:
     """The training curve (episode, E_RMS) of an RL entry from its shipped record, or None."""
-    if name not in RL_AGENTS:
+    if base_entry(name) not in RL_AGENTS:
         return None
-    algo, _, variant = name.partition("_")
-    path = MODELS / f"{algo}_{variant or 'torque'}.json"
+    path = _model_file(name).with_suffix(".json")
     return json.loads(path.read_text())["curve"] if path.is_file() else None

@@ -17,6 +17,10 @@ the edge of the statistical precipice"):
 
 A scenario enters an entry set's matrix only if every entry of the set ran it on the same seeds; a
 deterministic scenario contributes the same value in every row (one run, repeated: it adds no spread).
+An RL agent's other training seeds (entries ``<agent>__seed<k>``) are more runs of that agent: their rows
+are stacked under its own, so its intervals cover the spread over training runs as well as over
+evaluation seeds; a paired comparison pairs each of its runs with the other entry's run of the same
+evaluation seed.
 Bootstrap draws use a fixed seed, so the report reproduces.
 """
 
@@ -67,6 +71,20 @@ def _interval_estimates(rly, matrices: dict, func, reps: int, seed: int):
         np.random.set_state(state)
 
 
+def merge_training_seeds(matrices: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, int]]:
+    """Stack each ``<agent>__seed<k>`` matrix under its agent's (seed 0 first); also the training seeds per entry."""
+    from brhl_benchmarks.entries import base_entry
+
+    out: dict[str, list[np.ndarray]] = {}
+    for name in sorted(matrices, key=lambda n: (base_entry(n), n != base_entry(n), n)):
+        base = base_entry(name)
+        if base != name and base not in matrices:
+            out[name] = [matrices[name]]  # a seed entry whose agent did not run: its own
+        else:
+            out.setdefault(base, []).append(matrices[name])
+    return {e: np.vstack(ms) for e, ms in out.items()}, {e: len(ms) for e, ms in out.items()}
+
+
 def aggregate_intervals(matrices: dict[str, np.ndarray], reps: int = REPS, seed: int = 0) -> dict[str, dict]:
     """Entry -> IQM and median of its matrix with their 95 % stratified bootstrap intervals (rliable)."""
     from rliable import library as rly
@@ -107,6 +125,9 @@ def probability_of_improvement(matrices: dict[str, np.ndarray], pairs: list[tupl
     out = []
     for x, y in pairs:
         a, b = matrices[x], matrices[y]
+        if a.shape[0] != b.shape[0]:  # training seeds x evaluation seeds against evaluation seeds: pair by the latter
+            rows = np.lcm(a.shape[0], b.shape[0])
+            a, b = np.tile(a, (rows // a.shape[0], 1)), np.tile(b, (rows // b.shape[0], 1))
         n, m = a.shape
         draws = rng.integers(0, n, size=(reps, n, m))  # seeds resampled within each scenario
         cols = np.arange(m)
@@ -125,7 +146,10 @@ def across_scenarios(rows: list[dict], scenario_sets: dict[str, list[str]], iter
         matrices, common, seeds = score_matrices(rows, scenarios, iterations, entries)
         if not common:
             continue
+        matrices, training_seeds = merge_training_seeds(matrices)
         agg = aggregate_intervals(matrices)
+        for e in agg:
+            agg[e]["training_seeds"] = training_seeds[e]
         order = sorted(agg, key=lambda e: agg[e]["iqm"])
         leaders = order[:LEADERS]
         pairs = [(x, y) for i, x in enumerate(leaders) for y in leaders[i + 1:]]
@@ -135,5 +159,5 @@ def across_scenarios(rows: list[dict], scenario_sets: dict[str, list[str]], iter
     return out
 
 
-__all__ = ["across_scenarios", "aggregate_intervals", "paired_improvement", "performance_profiles",
-           "probability_of_improvement", "score_matrices"]
+__all__ = ["across_scenarios", "aggregate_intervals", "merge_training_seeds", "paired_improvement",
+           "performance_profiles", "probability_of_improvement", "score_matrices"]

@@ -368,14 +368,15 @@ def across_markdown(result: dict, protocol) -> list[str]:
     for name, res in result.items():
         lines += [f"### {ACROSS_TITLES.get(name, name)}: {len(res['seeds'])} seeds x {len(res['scenarios'])} "
                   f"scenarios ({', '.join(res['scenarios'])})", "",
-                  f"| entry | IQM @{k} [95 % CI] | median @{k} [95 % CI] | in-sample scenarios among them |",
-                  "|---|---|---|---|"]
+                  f"| entry | runs per scenario | IQM @{k} [95 % CI] | median @{k} [95 % CI] | in-sample scenarios "
+                  "among them |", "|---|---|---|---|---|"]
         from brhl_benchmarks.entries import in_sample
 
         for e in res["order"]:
             a = res["aggregates"][e]
             own = [s for s in res["scenarios"] if in_sample(e, s)]
-            lines.append(f"| `{e}` | {a['iqm']:.3f} [{a['iqm_ci95'][0]:.3f}, {a['iqm_ci95'][1]:.3f}] | "
+            runs = f"{a['runs']}" + (f" ({a['training_seeds']} training seeds)" if a["training_seeds"] > 1 else "")
+            lines.append(f"| `{e}` | {runs} | {a['iqm']:.3f} [{a['iqm_ci95'][0]:.3f}, {a['iqm_ci95'][1]:.3f}] | "
                          f"{a['median']:.3f} [{a['median_ci95'][0]:.3f}, {a['median_ci95'][1]:.3f}] | "
                          f"{', '.join(own) or '-'} |")
         lines += ["", "| A | B | P(A < B) [95 % CI] |", "|---|---|---|"]
