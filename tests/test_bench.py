@@ -281,3 +281,21 @@ def test_the_board_says_deterministic_instead_of_an_interval():
                                                                        "command": "brhl-bench"})
     row = next(line for line in text.splitlines() if line.startswith("| `e`"))
     assert "deterministic" in row and "±" not in row and "3 (1/1)" in row
+
+
+def test_cells_run_dearest_first_and_the_header_has_the_overhead_factor(tiny_run):
+    from brhl_benchmarks.run import longest_first, physics_kind
+
+    cells = [Cell("pd", "nominal", 0, 3), Cell("pd", "walk_nominal", 0, 3), Cell("pd", "mr_damper", 0, 3)]
+    costs = {physics_kind(cells[0]): {"step_s": 1e-4, "steps_per_trial": 160},
+             physics_kind(cells[1]): {"step_s": 4e-4, "steps_per_trial": 160},
+             physics_kind(cells[2]): {"step_s": 2e-4, "steps_per_trial": 160}}
+    assert [c.scenario for c in longest_first(cells, costs)] == ["walk_nominal", "mr_damper", "nominal"]
+    _, report = tiny_run
+    physics = report["data"]["header"]["physics"]
+    assert set(physics["raw_step_us"]) == {"BRHL/Track-v0"} and physics["raw_step_us"]["BRHL/Track-v0"] > 0
+    # 8 cells of 3 trials of 160 steps at the measured raw cost, against the cells' wall time on one worker
+    expected = 8 * 3 * 160 * physics["raw_step_us"]["BRHL/Track-v0"] * 1e-6
+    assert physics["cells_run"] == 8 and physics["physics_s"] == pytest.approx(expected, abs=0.1)
+    assert physics["overhead_factor"] == pytest.approx(physics["cells_wall_s"] / physics["physics_s"], rel=0.05)
+    assert "overhead factor" in report["markdown"]

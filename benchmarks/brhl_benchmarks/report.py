@@ -213,6 +213,12 @@ def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dic
              "out-of-sample for every entry.", ""]
     if head.get("env_kwargs"):
         lines[5:5] = [f"Environment arguments of every scenario: `{json.dumps(head['env_kwargs'])}`", ""]
+    if head.get("physics"):
+        ph = head["physics"]
+        costs = ", ".join(f"{k} {v:g} µs" for k, v in ph["raw_step_us"].items())
+        lines[5:5] = [f"Raw PyBullet control step, measured at the run's start: {costs}. {ph['cells_run']} cells "
+                      f"run on {ph['workers']} worker(s) in {ph['cells_wall_s']:g} s for {ph['physics_s']:g} s "
+                      f"of raw physics: overhead factor {ph['overhead_factor']} (wall x workers / physics).", ""]
     if "report_regenerated" in head:
         lines[4:4] = [f"Report regenerated from these results: {head['report_regenerated']}", ""]
     for scenario in protocol.scenarios:
@@ -419,10 +425,16 @@ def save_json(path: Path, data) -> None:
     print(f"saved {path}")
 
 
-def write_report(rows: list[dict], protocol, out: Path, command: str, wall_s: float) -> dict:
-    """``leaderboard.md``, ``leaderboard.json`` and the figures in ``out``; returns them."""
+def write_report(rows: list[dict], protocol, out: Path, command: str, wall_s: float,
+                 physics: dict | None = None) -> dict:
+    """``leaderboard.md``, ``leaderboard.json`` and the figures in ``out``; returns them.
+
+    ``physics``: the run's raw step costs and overhead factor (:func:`brhl_benchmarks.run.physics_overhead`).
+    """
     aggregates = aggregate(rows, protocol.iterations)
     head = header(command, wall_s) | {"env_kwargs": json.loads(protocol.env_kwargs or "{}")}
+    if physics:
+        head["physics"] = physics
     across_scenarios = across(rows, protocol)
     md = markdown(aggregates, protocol, head, across_scenarios)
     (out / "leaderboard.md").write_text(md + "\n")

@@ -121,6 +121,10 @@ def across_seeds(rows: list[dict]) -> list[dict]:
         rec = {"model": model, "training_seeds": sorted(r["training_seed"] for r in mine)}
         for scenario in ("nominal", "white_noise"):
             rec[scenario] = summary([x for r in mine for x in r[f"{scenario}_rms_deg_seeds"]])
+        if uses_memory(mine[0]["variant"]):  # the improvement from trial to trial, per training seed
+            rec["mismatch_ratio_first_to_last"] = [r["mismatch_ratio_first_to_last"] for r in mine]
+            rec[f"mismatch_rms_deg_at_{MEMORY_ITERATIONS}"] = [r[f"mismatch_rms_deg_at_{MEMORY_ITERATIONS}"]
+                                                               for r in mine]
         out.append(rec)
         print(f"{model:20s} over training seeds {rec['training_seeds']} x evaluation seeds: IQM E_RMS nominal "
               f"{rec['nominal']['iqm']:.2f} deg [{rec['nominal']['ci95'][0]:.2f}, {rec['nominal']['ci95'][1]:.2f}], "

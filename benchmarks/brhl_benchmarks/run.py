@@ -208,6 +208,63 @@ def _progress(total: int, initial: int):
         return Plain()
 
 
+def physics_kind(cell: Cell) -> str:
+    """What sets a cell's physics cost: its environment, actuator options and the further env arguments."""
+    from brhl_benchmarks.scenarios import ENV_OPTIONS, env_id
+
+    options = {**ENV_OPTIONS.get(cell.scenario, {}), **json.loads(cell.env_kwargs or "{}")}
+    return env_id(cell.scenario) + (" " + canonical_env_kwargs(options) if options else "")
+
+
+def raw_costs(cells: list[Cell]) -> dict[str, dict]:
+    """Per physics kind of ``cells``: the raw PyBullet control-step cost (s) and the steps of a trial.
+
+    Measured here, at the run's start (:func:`brhl_benchmarks.step_cost.raw_step_seconds`), on one
+    scenario of each kind.
+    """
+    from brhl_benchmarks.scenarios import make_env
+    from brhl_benchmarks.step_cost import raw_step_seconds
+
+    out = {}
+    for cell in cells:
+        kind = physics_kind(cell)
+        if kind not in out:
+            env = make_env(cell.scenario, **json.loads(cell.env_kwargs or "{}"))
+            try:
+                out[kind] = {"step_s": raw_step_seconds(env), "steps_per_trial": env.unwrapped.n_steps}
+            finally:
+                env.close()
+    return out
+
+
+def longest_first(cells: list[Cell], costs: dict[str, dict]) -> list[Cell]:
+    """``cells`` ordered by their physics cost, dearest first, so that no long cell starts last."""
+    def cost(c: Cell) -> float:
+        k = costs[physics_kind(c)]
+        return c.iterations * k["steps_per_trial"] * k["step_s"]
+    return sorted(cells, key=cost, reverse=True)
+
+
+def warm_caches(cells: list[Cell]) -> None:
+    """Identify norm-optimal ILC's lifted models once, here, before workers would each identify them."""
+    from brhl_baselines.analysis import lifted_model
+    from brhl_benchmarks.scenarios import make_env
+
+    seen = set()
+    for cell in cells:
+        kind = physics_kind(cell)
+        if cell.entry == "norm_optimal_ilc" and kind not in seen:
+            seen.add(kind)
+            try:
+                env = make_env(cell.scenario, **json.loads(cell.env_kwargs or "{}"))
+                try:
+                    lifted_model(env)
+                finally:
+                    env.close()
+            except Exception:  # noqa: BLE001  the cell itself will fail and record why
+                continue
+
+
 def run_cells(cells: list[Cell], out: Path, workers: int, executor: str = "process",
               ray_address: str | None = None, resume: bool = False, progress: bool = True) -> dict[str, int]:
     """Run every cell not already done (with ``resume``), writing each as soon as it finishes."""
@@ -217,6 +274,8 @@ def run_cells(cells: list[Cell], out: Path, workers: int, executor: str = "proce
 
     done = {c for c in cells if resume and finished_ok(c)}
     todo = [c for c in cells if c not in done]
+    if executor != "ray" and workers > 1:
+        warm_caches(todo)
     bar = _progress(sum(c.iterations for c in cells), sum(c.iterations for c in done)) if progress else None
 
     def finished(cell: Cell, result: tuple[list[dict], dict]) -> None:
@@ -235,7 +294,7 @@ def run_cells(cells: list[Cell], out: Path, workers: int, executor: str = "proce
     finally:
         if bar is not None:
             bar.close()
-    return {"skipped": len(done), "run": len(todo)}
+    return {"skipped": len(done), "run": len(todo), "cells_run": todo}
 
 
 def _run_pool(cells: list[Cell], finished, workers: int) -> None:
@@ -399,6 +458,20 @@ def _check_env_kwargs(kwargs: dict, scenarios: tuple[str, ...]) -> None:
         env.close()
 
 
+def physics_overhead(cells_run: list[Cell], costs: dict[str, dict], wall_s: float, args) -> dict:
+    """The run's overhead factor: wall time x workers / (control steps simulated x their raw cost).
+
+    The steps are every trial's full length (a trial that blew up counts whole: the factor errs high);
+    the wall time is from the start (the raw-cost measurement included) to the last cell.
+    """
+    physics = sum(c.iterations * costs[physics_kind(c)]["steps_per_trial"] * costs[physics_kind(c)]["step_s"]
+                  for c in cells_run)
+    workers = 1 if args.executor != "ray" and args.workers <= 1 else args.workers
+    return {"raw_step_us": {k: round(v["step_s"] * 1e6, 1) for k, v in costs.items()}, "workers": workers,
+            "cells_run": len(cells_run), "physics_s": round(physics, 1), "cells_wall_s": round(wall_s, 1),
+            "overhead_factor": round(wall_s * workers / physics, 2) if physics > 0 else None}
+
+
 def run(argv: list[str] | None = None) -> dict:
     """Run the protocol, write the results and the report, and return the report's data.
 
@@ -427,10 +500,14 @@ def run(argv: list[str] | None = None) -> dict:
     cells = protocol.cells()
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    counts = run_cells(cells, args.out, args.workers, args.executor, args.ray_address, args.resume, args.progress)
+    costs = raw_costs(cells)
+    counts = run_cells(longest_first(cells, costs), args.out, args.workers, args.executor, args.ray_address,
+                       args.resume, args.progress)
+    cells_wall = time.perf_counter() - start
     rows = merge(args.out, cells)
     command = "brhl-bench " + " ".join(shlex.quote(a) for a in argv)
-    report = write_report(rows, protocol, args.out, command.strip(), time.perf_counter() - start)
+    report = write_report(rows, protocol, args.out, command.strip(), time.perf_counter() - start,
+                          physics_overhead(counts["cells_run"], costs, cells_wall, args))
     report["failed_cells"] = sorted({f"{r['entry']}__{r['scenario']}__{r['seed']}: {r['status']}"
                                      for r in rows if r["status"].startswith("failed")})
     print(f"brhl-bench: {len(cells)} cells ({counts['skipped']} resumed, {counts['run']} run) in "

@@ -41,6 +41,29 @@ def raw_trial(sim, torques: np.ndarray) -> float:
     return time.perf_counter() - start
 
 
+def raw_step_seconds(env, trials: int = 5, seed: int = 0) -> float:
+    """The raw PyBullet cost of one control step of ``env`` (s): the median over ``trials`` replays.
+
+    One trial of small random actions records the joint torques; :func:`raw_trial` replays them. A
+    trial that ends early (a fall on the walking rig) is replayed up to there.
+    """
+    raw = env.unwrapped
+    actions = np.random.default_rng(seed).uniform(-0.3, 0.3, (raw.n_steps, 3)).astype(np.float32)
+    raw.reset(seed=seed)
+    torques = []
+    for a in actions:
+        _, _, terminated, truncated, info = raw.step(a)
+        torques.append(info["torque"])
+        if terminated or truncated:
+            break
+    torques = np.array(torques)
+    times = []
+    for _ in range(trials):
+        raw.reset()
+        times.append(raw_trial(raw.sim, torques) / len(torques))
+    return float(np.median(times))
+
+
 def env_trial(env, actions: np.ndarray) -> float:
     """Seconds per ``step`` call over one trial (the reset is not timed).
 
