@@ -84,6 +84,12 @@ class TrialMemory:
             return np.zeros(3)
         return self._previous[1][min(self.step, self.n_steps - 1)]
 
+    def previous_error(self, lead: int = 0) -> np.ndarray:
+        """e_{k-1}[n + lead] at the current step n (rad, 3; zeros in the first iteration)."""
+        if self._previous is None:
+            return np.zeros(3)
+        return self._previous[0][min(self.step + lead, self.n_steps)]
+
     def features(self) -> np.ndarray:
         """[e_{k-1}[n + j], u_{k-1}[n + j] for j in leads] + [first-iteration flag] at the current step n."""
         if self._previous is None:

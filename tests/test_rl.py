@@ -23,6 +23,7 @@ from brhl_baselines.rl import (  # noqa: E402
     make_training_env,
 )
 from brhl_baselines.train_rl import Settings, budget_steps, main  # noqa: E402
+from brhl_gym.envs.track import OBS_INDEX  # noqa: E402
 from brhl_gym.errors import ArgumentError  # noqa: E402
 
 TINY = {"ppo": {"n_steps": 160, "batch_size": 80, "n_epochs": 1}, "sac": {"learning_starts": 80},
@@ -98,7 +99,7 @@ def test_bad_names_are_refused() -> None:
     assert budget_steps(Settings(steps=100), 160) == 100
 
 
-@pytest.mark.parametrize("variant", ["memory", "residual_memory", "increment"])
+@pytest.mark.parametrize("variant", ["memory", "residual_memory", "increment", "learned_gain"])
 def test_memory_controller_on_the_plain_env_acts_as_the_model_on_the_training_env(variant: str) -> None:
     """One code path for the previous trial: the evaluator's controller keeps the record PreviousTrial keeps.
 
@@ -165,6 +166,38 @@ def test_increment_variant_is_pd_plus_a_feedforward_the_agent_changes_from_trial
     assert not np.allclose(first, second)
     np.testing.assert_array_equal(third, second)
     np.testing.assert_array_equal(again, first)
+    env.close()
+
+
+def test_learned_gain_variant_changes_the_feedforward_by_a_gain_times_the_last_error() -> None:
+    """v_k[n] = v_{k-1}[n] + r G0 e_{k-1}[n + 3] / limits, read back from the env's trials and errors.
+
+    r = 0 keeps the PD controller; r = 1 in the second trial adds G0 e_1[n + 3] (normalized) to PD.
+    """
+    from brhl_baselines.rl import GAIN_SCALE_NM_PER_RAD
+
+    env = make_training_env("learned_gain", disturbances=())
+    limits = np.asarray(env.unwrapped.params.bionic.torque_limits)[:3]
+    pd = PDController(env.unwrapped.params.bionic.torque_limits)
+
+    def trial(agent_action: np.ndarray, obs: np.ndarray):
+        pd_actions, errors = [], []
+        while True:
+            pd_actions.append(pd.act(obs.astype(np.float64), 0))
+            errors.append(obs[OBS_INDEX["reference_q"]] - obs[OBS_INDEX["bionic_q"]])
+            obs, _, terminated, truncated, info = env.step(agent_action)
+            if terminated or truncated:
+                errors.append(obs[OBS_INDEX["reference_q"]] - obs[OBS_INDEX["bionic_q"]])
+                return info["trial"]["action"], np.array(pd_actions), np.array(errors, dtype=float)
+
+    first, pd_first, e_first = trial(np.zeros(3, np.float32), env.reset(seed=3)[0])
+    second, pd_second, _ = trial(np.ones(3, np.float32), env.reset()[0])
+    np.testing.assert_allclose(first, np.clip(pd_first, -1, 1), atol=1e-6)
+    n = len(second)
+    lead = e_first[np.minimum(np.arange(n) + 3, n)]
+    v = np.clip(np.asarray(GAIN_SCALE_NM_PER_RAD) / limits * lead, -1, 1)
+    np.testing.assert_allclose(second, np.clip(pd_second + v, -1, 1), atol=1e-5)
+    assert np.abs(v).max() > 1e-3  # the check has something to see
     env.close()
 
 

@@ -1,6 +1,6 @@
 """Reinforcement-learning baselines: stable-baselines3 PPO, SAC and TD3 on ``BRHL/Track-v0``.
 
-Five variants per algorithm, with the same reward:
+Six variants per algorithm, with the same reward:
 
 - ``torque``: the agent's action is the bionic leg's normalized torque;
 - ``residual``: the action, scaled by :data:`RESIDUAL_SCALE`, is added to the PD baseline's;
@@ -12,6 +12,11 @@ Five variants per algorithm, with the same reward:
   v_k[n] = v_{k-1}[n] + s r_k[n] (s = :data:`INCREMENT_SCALE`, v_0 = 0). That is the structure of the
   open-closed law of the paper's Eq. 2: PD is the current-cycle term, and the agent's r_k takes the place
   of the learning term G' e_{k-1}[n + m].
+- ``learned_gain``: as ``increment``, but the agent sets the learning gain, not the change:
+  v_k[n] = v_{k-1}[n] + diag(r_k[n] G0) e_{k-1}[n + m], with r_k in [-1, 1] per joint,
+  G0 = :data:`GAIN_SCALE_NM_PER_RAD` and m = 3 (the second lead of :data:`MEMORY_LEADS`). Where the last
+  trial tracked, the feedforward stays: zero error is a fixed point whatever the agent outputs, as in
+  the P-type law (``increment`` has no such fixed point).
 
 The variants that see the previous trial train across experiments of :data:`MEMORY_ITERATIONS`
 iterations with randomized plants and noise, so that what they can learn is how to improve from trial
@@ -36,7 +41,7 @@ from brhl_gym.noise import InitialStateError, ParameterMismatch, SensorNoise, To
 from brhl_gym.wrappers import ExperimentCycle, PreviousTrial, TrialMemory, bionic_error, memory_observation_space
 
 ALGORITHMS = ("ppo", "sac", "td3")
-VARIANTS = ("torque", "residual", "memory", "residual_memory", "increment")
+VARIANTS = ("torque", "residual", "memory", "residual_memory", "increment", "learned_gain")
 RESIDUAL_SCALE = 0.3
 """The residual variant's action is this fraction of the torque limits, added to the PD action."""
 INCREMENT_SCALE = 0.1
@@ -44,6 +49,9 @@ INCREMENT_SCALE = 0.1
 feedforward at a step from one trial to the next."""
 MEMORY_LEADS = (0, 3)
 """Leads j of the memory variant's :class:`~brhl_gym.wrappers.PreviousTrial` (j = 3: the tuned ILC's lead m)."""
+GAIN_SCALE_NM_PER_RAD = (600.0, 300.0, 60.0)
+"""G0 of the learned_gain variant (hip, knee, ankle; N m/rad): the PD base gains, twice the tuned ILC's G'."""
+FEEDFORWARD_VARIANTS = ("increment", "learned_gain")
 MEMORY_ITERATIONS = 30
 """Iterations per training experiment of the memory variant (the leaderboard's K)."""
 MEMORY_TRAINING_DISTURBANCES = (TorqueNoise(5.0), SensorNoise(math.radians(0.5)), InitialStateError(math.radians(2.0)),
@@ -102,15 +110,18 @@ class AgentAction:
       INCREMENT_SCALE clip(r)) is kept here from trial to trial (v = 0 in an experiment's first iteration;
       steps a trial did not reach keep v_{k-1}). :meth:`forget` starts an experiment, :meth:`end_trial`
       a trial after the first.
+    - ``learned_gain``: the same, with the change clip(r) G0 e_{k-1}[n + m] / torque limits, e_{k-1} read
+      from the previous trial's :class:`~brhl_gym.wrappers.TrialMemory` (``memory``).
     """
 
     def __init__(self, variant: str, torque_limits=None, n_steps: int = 160) -> None:
         check_choice("variant", variant, VARIANTS)
         self.variant = variant
-        if is_residual(variant) or variant == "increment":
+        if is_residual(variant) or variant in FEEDFORWARD_VARIANTS:
             if torque_limits is None:
                 raise ArgumentError(f"torque_limits must be given for variant={variant!r}")
             self.residual = ResidualPD(torque_limits)
+            self.gain = np.asarray(GAIN_SCALE_NM_PER_RAD) / np.asarray(torque_limits, dtype=float)[:3]
         self.n_steps = n_steps
         self.forget()
 
@@ -125,13 +136,17 @@ class AgentAction:
         self.feedforward = self._next.copy()
         self.step = 0
 
-    def __call__(self, observation: np.ndarray, action: np.ndarray) -> np.ndarray:
+    def __call__(self, observation: np.ndarray, action: np.ndarray, memory: TrialMemory | None = None) -> np.ndarray:
         """The action to apply at the current step (float32)."""
         if is_residual(self.variant):
             return self.residual(observation, action)
-        if self.variant == "increment":
+        if self.variant in FEEDFORWARD_VARIANTS:
             n = min(self.step, self.n_steps - 1)
-            change = INCREMENT_SCALE * np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[:3], -1.0, 1.0)
+            r = np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[:3], -1.0, 1.0)
+            if self.variant == "increment":
+                change = INCREMENT_SCALE * r
+            else:
+                change = r * self.gain * memory.previous_error(MEMORY_LEADS[1])
             self._next[n] = np.clip(self.feedforward[n] + change, -1.0, 1.0)
             self.step += 1
             base = self.residual.pd.act(np.asarray(observation, dtype=np.float64), 0)
@@ -150,6 +165,7 @@ class AgentActionWrapper(gym.Wrapper):
         super().__init__(env)
         raw = env.unwrapped
         self.compose = AgentAction(variant, raw.params.bionic.torque_limits, raw.n_steps)
+        self.memory = env.get_wrapper_attr("memory") if uses_memory(variant) else None
         self._obs: np.ndarray | None = None
 
     def reset(self, **kwargs):
@@ -163,7 +179,7 @@ class AgentActionWrapper(gym.Wrapper):
 
     def step(self, action):
         """Step with the applied action of the variant."""
-        obs, reward, terminated, truncated, info = self.env.step(self.compose(self._obs, action))
+        obs, reward, terminated, truncated, info = self.env.step(self.compose(self._obs, action, self.memory))
         self._obs = obs
         return obs, reward, terminated, truncated, info
 
@@ -173,8 +189,8 @@ ResidualActionWrapper = AgentActionWrapper
 
 
 def uses_memory(variant: str) -> bool:
-    """Whether the agent of ``variant`` sees the previous trial (``memory``, ``residual_memory``, ``increment``)."""
-    return variant in ("memory", "residual_memory", "increment")
+    """Whether the agent of ``variant`` sees the previous trial (every variant but ``torque`` and ``residual``)."""
+    return variant in ("memory", "residual_memory", *FEEDFORWARD_VARIANTS)
 
 
 def is_residual(variant: str) -> bool:
@@ -262,7 +278,7 @@ class RLController:
             shown = self.memory.observe(observation, self._space)
         action, state = self.model.predict(shown, state=state, episode_start=episode_start,
                                            deterministic=deterministic)
-        action = self.compose(observation, action)
+        action = self.compose(observation, action, self.memory)
         if self.memory is not None:
             self.memory.record_action(action)
         return action, state

@@ -4,9 +4,9 @@
 # exploration noise on the normalized action.
 # Variants: `torque` (the agent's action is the bionic torque), `residual` (the action is added,
 # scaled by 0.3, to the PD baseline's), `memory` (the torque, with the previous trial in the
-# observation), `residual_memory` (the residual, with that observation) and `increment` (that
-# observation; the action, scaled by 0.3, is added to the previous trial's action at the same step);
-# see baselines/brhl_baselines/rl.py.
+# observation), `residual_memory` (the residual, with that observation), `increment` (that
+# observation; the PD action plus a feedforward the action changes from trial to trial) and
+# `learned_gain` (the same feedforward, the action its learning gain); see baselines/brhl_baselines/rl.py.
 ppo:
   torque:
     learning_rate: 0.0003
@@ -49,6 +49,17 @@ ppo:
     ent_coef: 0.0
     policy_kwargs: {net_arch: [64, 64]}
   increment:
+    learning_rate: 0.0003
+    n_steps: 4800          # one experiment of 30 trials per rollout
+    batch_size: 480
+    n_epochs: 10
+    gamma: 0.98
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    # exploration noise accumulates from trial to trial through u_{k-1}: start it at std 0.37, not 1
+    policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
+  learned_gain:
     learning_rate: 0.0003
     n_steps: 4800          # one experiment of 30 trials per rollout
     batch_size: 480
@@ -110,6 +121,16 @@ sac:
     train_freq: 1
     gradient_steps: 1
     policy_kwargs: {net_arch: [64, 64]}
+  learned_gain:
+    learning_rate: 0.0003
+    buffer_size: 100000
+    learning_starts: 800
+    batch_size: 256
+    tau: 0.005
+    gamma: 0.98
+    train_freq: 1
+    gradient_steps: 1
+    policy_kwargs: {net_arch: [64, 64]}
 td3:
   torque:
     learning_rate: 0.001
@@ -156,6 +177,17 @@ td3:
     action_noise_std: 0.1
     policy_kwargs: {net_arch: [64, 64]}
   increment:
+    learning_rate: 0.001
+    buffer_size: 100000
+    learning_starts: 800
+    batch_size: 256
+    tau: 0.005
+    gamma: 0.98
+    train_freq: 1
+    gradient_steps: 1
+    action_noise_std: 0.1
+    policy_kwargs: {net_arch: [64, 64]}
+  learned_gain:
     learning_rate: 0.001
     buffer_size: 100000
     learning_starts: 800
