@@ -61,7 +61,8 @@ def test_tiny_protocol_end_to_end(tiny_run):
     assert "## Across scenarios" in md and "2 seeds x 2 scenarios (nominal, white_noise)" in md
     across = report["data"]["across_scenarios"]["track"]
     assert across["scenarios"] == ["nominal", "white_noise"] and set(across["aggregates"]) == {"pd", "open_closed_ilc"}
-    assert (out / "figures" / "performance_profile.png").stat().st_size > 0
+    for name in ("performance_profile.png", "fig_intervals.png", "fig_heatmap.png"):
+        assert (out / "figures" / name).stat().st_size > 0
 
 
 def test_in_sample_names_known_entries_and_scenarios_and_no_held_out_one():

@@ -116,6 +116,22 @@ observations) and norm-optimal ILC (its lifted model assumes the fixed crotch, o
 leg does not move the bionic one)."""
 
 
+def family(entry: str) -> str:
+    """The family an entry belongs to, for the figures: ILC, model-based ILC, feedback, RL, RL with memory."""
+    base = base_entry(entry)
+    if base in ("open_closed_ilc_auto", "norm_optimal_ilc"):
+        return "model-based ILC"
+    if base.endswith("_ilc") or base.endswith("_ilc_paper"):
+        return "ILC"
+    if base in ("pd", "computed_torque"):
+        return "feedback"
+    if base in MEMORY_AGENTS:
+        return "RL with memory"
+    if base in RL_AGENTS:
+        return "RL"
+    return "other"
+
+
 def in_sample(entry: str, scenario: str) -> bool:
     """Whether ``entry``'s result in ``scenario`` is in-sample: its conditions selected or trained the entry."""
     return scenario in IN_SAMPLE.get(base_entry(entry), ())

@@ -265,75 +265,6 @@ def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dic
     return "\n".join(lines)
 
 
-def figures(aggregates: list[dict], protocol, out: Path, across_scenarios: dict | None = None) -> list[Path]:
-    """The paper's Fig. 2 (knee tracking, first and last iteration), Fig. 3 and Fig. 4 (E_RMS curves).
-
-    Without matplotlib (a plain ``pip install brhl-gym``), no figures: a line on stderr says so.
-    """
-    try:
-        import matplotlib
-    except ImportError:
-        print("brhl-bench: no figures: they need matplotlib (pip install 'brhl-gym[bench]')", file=sys.stderr)
-        return []
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from brhl_benchmarks.entries import rl_training_curve
-
-    folder = out / "figures"
-    folder.mkdir(parents=True, exist_ok=True)
-    written = []
-    k = protocol.iterations
-    for scenario, fig_name, title in (("nominal", "fig3_rms_nominal.png", "Fig. 3: E_RMS, nominal"),
-                                      ("white_noise", "fig4_rms_white_noise.png", "Fig. 4: E_RMS, white noise")):
-        recs = [r for r in aggregates if r["scenario"] == scenario and r["mean_curve"]]
-        if not recs:
-            continue
-        fig, ax = plt.subplots(figsize=(8, 5))
-        has_rl = False
-        colours = plt.cm.tab20(np.linspace(0, 1, 20))
-        for i, r in enumerate(recs):
-            line, = ax.plot(np.arange(1, len(r["mean_curve"]) + 1), r["mean_curve"], marker=".", label=r["entry"],
-                            color=colours[(2 * i) % 20 if i < 10 else (2 * i + 1) % 20])
-            curve = rl_training_curve(r["entry"])
-            if curve:  # the RL agent's training curve on the same axis (episode = iteration)
-                has_rl = True
-                ax.plot([max(c["episode"], 1) for c in curve], [c["rms_deg"] for c in curve], ls="--",
-                        color=line.get_color(), alpha=0.6)
-        ax.axhline(THRESHOLD_DEG, color="grey", lw=0.8, ls=":")
-        ax.set_yscale("log")
-        if has_rl:
-            ax.set_xscale("log")
-        ax.set_xlabel("iteration (RL, dashed: training episode)" if has_rl else "iteration")
-        ax.set_ylabel("E_RMS of the bionic knee (deg)")
-        ax.set_title(f"{title}, mean over seeds {list(protocol.seeds)}, K = {k}")
-        ax.legend(fontsize=7, ncol=2)
-        fig.tight_layout()
-        fig.savefig(folder / fig_name, dpi=110)
-        plt.close(fig)
-        written.append(folder / fig_name)
-    # Fig. 2 from the saved arrays of the first open-closed (else any) nominal cell
-    entry = next((e for e in ("open_closed_ilc", *protocol.entries) if e in protocol.entries), None)
-    npz = out / "cells" / f"{entry}__nominal__{protocol.seeds[0]}.npz"
-    if entry is not None and npz.is_file():
-        data = np.load(npz)
-        fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
-        for ax, which, label in zip(axes, ("first", "last"), ("iteration 1", f"iteration {k}"), strict=True):
-            ax.plot(data[f"{which}_time"], np.degrees(data[f"{which}_reference"]), label="reference (master, delayed)")
-            ax.plot(data[f"{which}_time"], np.degrees(data[f"{which}_knee"]), ls="--", label="bionic knee")
-            ax.set_title(f"{entry}, {label}")
-            ax.set_xlabel("t (s)")
-        axes[0].set_ylabel("relative knee angle (deg)")
-        axes[0].legend(fontsize=8)
-        fig.suptitle("Fig. 2: tracking of the relative knee angle, nominal")
-        fig.tight_layout()
-        fig.savefig(folder / "fig2_knee_tracking.png", dpi=110)
-        plt.close(fig)
-        written.append(folder / "fig2_knee_tracking.png")
-    return written + profile_figure(across_scenarios or {}, folder)
-
-
 def across(rows: list[dict], protocol) -> dict:
     """Aggregates across scenarios (:mod:`brhl_benchmarks.intervals`): every Track-v0 scenario, and the held-out ones.
 
@@ -393,31 +324,6 @@ def across_markdown(result: dict, protocol) -> list[str]:
     return lines
 
 
-def profile_figure(result: dict, folder: Path) -> list[Path]:
-    """Performance profiles of every entry, one panel per scenario set."""
-    import matplotlib.pyplot as plt
-
-    if not result:
-        return []
-    fig, axes = plt.subplots(1, len(result), figsize=(7 * len(result), 5), squeeze=False)
-    colours = plt.cm.tab20(np.linspace(0, 1, 20))
-    for ax, (name, res) in zip(axes[0], result.items(), strict=True):
-        for i, e in enumerate(res["order"]):
-            prof = res["profiles"][e]
-            line, = ax.plot(prof["tau_deg"], prof["fraction"], label=e, color=colours[i % 20])
-            ax.fill_between(prof["tau_deg"], prof["low"], prof["high"], color=line.get_color(), alpha=0.15)
-        ax.set_xscale("log")
-        ax.set_xlabel("tau: E_RMS threshold (deg)")
-        ax.set_ylabel("fraction of runs x scenarios with E_RMS < tau")
-        ax.set_title(f"{ACROSS_TITLES.get(name, name)} ({len(res['seeds'])} seeds x {len(res['scenarios'])})")
-        ax.legend(fontsize=6, ncol=2)
-    fig.tight_layout()
-    path = folder / "performance_profile.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [path]
-
-
 def save_json(path: Path, data) -> None:
     """Write ``data`` as indented JSON to ``path`` (folders created) and say so."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -443,6 +349,8 @@ def write_report(rows: list[dict], protocol, out: Path, command: str, wall_s: fl
                                          "env_kwargs": protocol.env_kwargs},
             "aggregates": aggregates, "across_scenarios": across_scenarios}
     (out / "leaderboard.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
+    from brhl_benchmarks.figures import figures
+
     figs = figures(aggregates, protocol, out, across_scenarios)
     return {"markdown": md, "data": data, "figures": [str(f) for f in figs]}
 
@@ -465,6 +373,8 @@ def regenerate(out: Path) -> dict:
     (out / "leaderboard.md").write_text(md + "\n")
     data = {"header": head, "protocol": p, "aggregates": aggregates, "across_scenarios": across_scenarios}
     (out / "leaderboard.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
+    from brhl_benchmarks.figures import figures
+
     figures(aggregates, protocol, out, across_scenarios)
     return {"markdown": md, "data": data}
 
