@@ -122,7 +122,8 @@ def family_curves(aggregates: list[dict], protocol, folder: Path, scenario: str,
     recs = {r["entry"]: r for r in aggregates if r["scenario"] == scenario and r["mean_curve"]}
     if not recs:
         return None
-    panels = [("the paper's schemes (tuned)", [e for e in PAPER_SCHEMES if e in recs])]
+    paper = [e for e in PAPER_SCHEMES if e in recs]
+    panels = [("the paper's schemes (tuned)", paper)] if paper else []
     for fam in FAMILY_COLOURS:
         members = [e for e in recs if family(e) == fam and "__seed" not in e]
         if members:
