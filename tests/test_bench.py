@@ -300,3 +300,43 @@ def test_cells_run_dearest_first_and_the_header_has_the_overhead_factor(tiny_run
     assert physics["cells_run"] == 8 and physics["physics_s"] == pytest.approx(expected, abs=0.1)
     assert physics["overhead_factor"] == pytest.approx(physics["cells_wall_s"] / physics["physics_s"], rel=0.05)
     assert "overhead factor" in report["markdown"]
+
+
+def test_a_scenario_without_randomness_runs_once_only_after_two_seeds_agree(tmp_path, monkeypatch):
+    """Seeds 2 and 3 of `nominal` are copies of seed 0 once seeds 0 and 1 agree bit for bit; they equal a run.
+
+    A controller that draws unseeded random numbers gives seeds 0 and 1 different rows: its other seeds run.
+    """
+    from brhl_benchmarks.run import run_cell
+
+    (tmp_path / "noisy_ctrl.py").write_text(
+        "import numpy as np\n"
+        "class Noisy:\n"
+        "    def __init__(self):\n"
+        "        self.rng = np.random.default_rng()  # unseeded: differs from cell to cell\n"
+        "    def predict(self, obs, state=None, episode_start=None, deterministic=True):\n"
+        "        return self.rng.uniform(-0.1, 0.1, 3).astype(np.float32), state\n"
+        "def make(env):\n"
+        "    return Noisy()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    out = tmp_path / "board"
+    report = run(["--entries", "pd,noisy_ctrl:make", "--scenarios", "nominal,white_noise", "--seeds", "0,1,2,3",
+                  "--iterations", "2", "--workers", "1", "--no-progress", "--out", str(out)])
+    cells = out / "cells"
+    assert sorted(p.name for p in cells.glob("*.copy.json")) == ["pd__nominal__2.copy.json", "pd__nominal__3.copy.json"]
+    assert report["data"]["header"]["physics"]["cells_copied"] == 2
+    assert report["data"]["header"]["physics"]["cells_run"] == 14
+    copied = read_cell(out, Cell("pd", "nominal", 3, 2))
+    ran, _ = run_cell(Cell("pd", "nominal", 3, 2))
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa: E731
+    assert strip(copied) == strip(ran) and all(math.isnan(r["wall_s"]) for r in copied)
+    rec = next(r for r in report["data"]["aggregates"] if r["entry"] == "pd" and r["scenario"] == "nominal")
+    assert rec["deterministic"] and rec["seeds"] == [0, 1, 2, 3]
+    noisy = next(r for r in report["data"]["aggregates"]
+                 if r["entry"] == "noisy_ctrl:make" and r["scenario"] == "nominal")
+    assert not noisy["deterministic"] and noisy["runs"] == 4
+    # a resume keeps the copies and reruns nothing
+    again = run(["--entries", "pd,noisy_ctrl:make", "--scenarios", "nominal,white_noise", "--seeds", "0,1,2,3",
+                 "--iterations", "2", "--workers", "1", "--no-progress", "--out", str(out), "--resume"])
+    assert again["data"]["header"]["physics"]["cells_run"] == 0
+    assert again["data"]["header"]["physics"]["cells_copied"] == 2

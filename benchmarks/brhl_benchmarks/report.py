@@ -218,7 +218,11 @@ def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dic
         costs = ", ".join(f"{k} {v:g} µs" for k, v in ph["raw_step_us"].items())
         lines[5:5] = [f"Raw PyBullet control step, measured at the run's start: {costs}. {ph['cells_run']} cells "
                       f"run on {ph['workers']} worker(s) in {ph['cells_wall_s']:g} s for {ph['physics_s']:g} s "
-                      f"of raw physics: overhead factor {ph['overhead_factor']} (wall x workers / physics).", ""]
+                      f"of raw physics: overhead factor {ph['overhead_factor']} (wall x workers / physics)."
+                      + (f" {ph['cells_copied']} cells of scenarios without randomness were not run: for each "
+                         "entry there, the first two seeds gave bit-identical rows and arrays, and the other "
+                         "seeds' cells are copies of the first's (`cells/*.copy.json`, no wall time)."
+                         if ph.get("cells_copied") else ""), ""]
     if "report_regenerated" in head:
         lines[4:4] = [f"Report regenerated from these results: {head['report_regenerated']}", ""]
     for scenario in protocol.scenarios:

@@ -147,10 +147,19 @@ def _atomic_write(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def write_cell(out: Path, cell: Cell, rows: list[dict], arrays: dict) -> None:
-    """Write a finished cell atomically: the arrays first, then the rows (whose file marks it done)."""
+def write_cell(out: Path, cell: Cell, rows: list[dict], arrays: dict, copy_of: dict | None = None) -> None:
+    """Write a finished cell atomically: the arrays first, then the rows (whose file marks it done).
+
+    ``copy_of``: for a proved copy (:func:`copy_proved`), the record written as ``<cell>.copy.json``
+    before the rows; a cell that ran loses any such record left from before.
+    """
     cells = out / "cells"
     cells.mkdir(parents=True, exist_ok=True)
+    marker = cells / f"{cell.name}.copy.json"
+    if copy_of is not None:
+        _atomic_write(marker, json.dumps(copy_of).encode())
+    else:
+        marker.unlink(missing_ok=True)
     if arrays:
         buf = io.BytesIO()
         np.savez(buf, **arrays)
@@ -295,6 +304,55 @@ def run_cells(cells: list[Cell], out: Path, workers: int, executor: str = "proce
         if bar is not None:
             bar.close()
     return {"skipped": len(done), "run": len(todo), "cells_run": todo}
+
+
+def proof_seeds(protocol: Protocol) -> tuple[int, ...]:
+    """The seeds whose cells must agree bit for bit before a scenario without randomness is run once."""
+    return protocol.seeds[:2] if len(protocol.seeds) > 2 else ()
+
+
+def deferred_cells(protocol: Protocol, cells: list[Cell]) -> list[Cell]:
+    """The cells that may be copies: other seeds of scenarios without disturbances (nothing drawn from a seed)."""
+    from brhl_benchmarks.scenarios import SCENARIOS
+
+    proof = proof_seeds(protocol)
+    return [c for c in cells if proof and SCENARIOS[c.scenario] == () and c.seed not in proof]
+
+
+def _same_cell(out: Path, a: Cell, b: Cell) -> bool:
+    """Whether two finished cells have bit-identical rows (seed and wall time aside) and arrays."""
+    ra, rb = read_cell(out, a), read_cell(out, b)
+    if ra is None or rb is None or any(r["status"] != "ok" and not r["status"].startswith("terminated")
+                                       for r in ra + rb):
+        return False
+    strip = [{k: v for k, v in r.items() if k not in ("seed", "wall_s")} for r in ra], \
+        [{k: v for k, v in r.items() if k not in ("seed", "wall_s")} for r in rb]
+    if repr(strip[0]) != repr(strip[1]):  # repr: bit for bit, NaN equal to NaN
+        return False
+    pa, pb = out / "cells" / f"{a.name}.npz", out / "cells" / f"{b.name}.npz"
+    with np.load(pa) as xa, np.load(pb) as xb:
+        return set(xa) == set(xb) and all(np.array_equal(xa[k], xb[k]) for k in xa)
+
+
+def copy_proved(out: Path, protocol: Protocol, deferred: list[Cell], resume: bool) -> tuple[list[Cell], list[Cell]]:
+    """Write each deferred cell as a copy where its scenario's proof seeds agree; (copied, still to run).
+
+    A copy has the first proof seed's rows with its own seed and no wall time (NaN), the same arrays, and
+    a ``<cell>.copy.json`` beside it naming the cells that proved it.
+    """
+    copied, rest = [], []
+    for cell in deferred:
+        if resume and read_cell(out, cell) is not None and not read_cell(out, cell)[0]["status"].startswith("failed"):
+            continue  # done before (a copy or a run)
+        a, b = (Cell(cell.entry, cell.scenario, s, cell.iterations, cell.env_kwargs) for s in proof_seeds(protocol))
+        if not _same_cell(out, a, b):
+            rest.append(cell)
+            continue
+        rows = [{**r, "seed": cell.seed, "wall_s": math.nan} for r in read_cell(out, a)]
+        with np.load(out / "cells" / f"{a.name}.npz") as arrays:
+            write_cell(out, cell, rows, dict(arrays), {"copy_of": a.name, "proved_by": [a.name, b.name]})
+        copied.append(cell)
+    return copied, rest
 
 
 def _run_pool(cells: list[Cell], finished, workers: int) -> None:
@@ -458,6 +516,11 @@ def _check_env_kwargs(kwargs: dict, scenarios: tuple[str, ...]) -> None:
         env.close()
 
 
+def copied_cells(out: Path, cells: list[Cell]) -> int:
+    """How many of ``cells`` are proved copies (:func:`copy_proved`), this run's or a resumed run's."""
+    return sum((out / "cells" / f"{c.name}.copy.json").is_file() for c in cells)
+
+
 def physics_overhead(cells_run: list[Cell], costs: dict[str, dict], wall_s: float, args) -> dict:
     """The run's overhead factor: wall time x workers / (control steps simulated x their raw cost).
 
@@ -501,16 +564,26 @@ def run(argv: list[str] | None = None) -> dict:
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     costs = raw_costs(cells)
-    counts = run_cells(longest_first(cells, costs), args.out, args.workers, args.executor, args.ray_address,
+    deferred = deferred_cells(protocol, cells)
+    first = [c for c in cells if c not in set(deferred)]
+    counts = run_cells(longest_first(first, costs), args.out, args.workers, args.executor, args.ray_address,
                        args.resume, args.progress)
+    copied, rest = copy_proved(args.out, protocol, deferred, args.resume)
+    more = run_cells(longest_first(rest, costs), args.out, args.workers, args.executor, args.ray_address,
+                     args.resume, args.progress)
+    counts = {"skipped": counts["skipped"] + more["skipped"] + len(deferred) - len(copied) - len(rest),
+              "run": counts["run"] + more["run"], "cells_run": counts["cells_run"] + more["cells_run"],
+              "copied": len(copied)}
     cells_wall = time.perf_counter() - start
     rows = merge(args.out, cells)
     command = "brhl-bench " + " ".join(shlex.quote(a) for a in argv)
     report = write_report(rows, protocol, args.out, command.strip(), time.perf_counter() - start,
-                          physics_overhead(counts["cells_run"], costs, cells_wall, args))
+                          physics_overhead(counts["cells_run"], costs, cells_wall, args)
+                          | {"cells_copied": copied_cells(args.out, cells)})
     report["failed_cells"] = sorted({f"{r['entry']}__{r['scenario']}__{r['seed']}: {r['status']}"
                                      for r in rows if r["status"].startswith("failed")})
-    print(f"brhl-bench: {len(cells)} cells ({counts['skipped']} resumed, {counts['run']} run) in "
+    print(f"brhl-bench: {len(cells)} cells ({counts['skipped']} resumed, {counts['run']} run, "
+          f"{counts['copied']} copied after a proof of determinism) in "
           f"{time.perf_counter() - start:.0f} s; results in {args.out}", file=sys.stderr)
     return report
 
