@@ -76,7 +76,7 @@ def test_a_successful_run_exits_0_with_the_report_alone_on_stdout(tmp_path) -> N
     assert res.stdout.startswith("# BRHL leaderboard")
     assert "`pd`" in res.stdout and "cells" not in res.stdout.splitlines()[-1]
     assert "'markdown'" not in res.stderr and "Traceback" not in res.stderr
-    assert re.search(r"brhl-bench: 1 cells \(0 resumed, 1 run\)", res.stderr)
+    assert re.search(r"brhl-bench: 1 cells \(0 resumed, 1 run, 0 copied after a proof of determinism\)", res.stderr)
     assert (tmp_path / "x" / "leaderboard.md").read_text().strip() == res.stdout.strip()
 
 
@@ -147,7 +147,7 @@ def test_a_module_callable_entry_runs_in_a_pool_and_resumes_under_its_own_name(u
     (cell,) = (pool / "cells").glob("user_entries%3Amake_controller__nominal__1.csv")
     cell.unlink()
     res = bench([*args, "--workers", "2", "--out", str(pool), "--resume"], cwd=user_dir, pythonpath=user_dir)
-    assert res.returncode == 0 and "(5 resumed, 1 run)" in res.stderr
+    assert res.returncode == 0 and "(5 resumed, 1 run, 0 copied" in res.stderr
     assert [r["rms_deg"] for r in rows(pool)] == [r["rms_deg"] for r in got]
 
 
@@ -192,7 +192,7 @@ def test_env_kwargs_reach_every_scenario_and_the_report(tmp_path) -> None:
     # the cells of another env are other files, so a resume into the same folder cannot mix them
     res = bench([*base, "--out", str(plain), "--resume", "--env-kwargs", '{"delay": 0.2, "reference": "planned"}'],
                 cwd=tmp_path)
-    assert res.returncode == 0 and "(0 resumed, 2 run)" in res.stderr
+    assert res.returncode == 0 and "(0 resumed, 2 run, 0 copied" in res.stderr
 
 
 def readme_example() -> tuple[str, str]:
