@@ -26,7 +26,9 @@ BUDGETS: dict[tuple[str, str], dict] = {
     ("sac", "residual"): {"steps": 300_000, "eval_every": 200},
     ("td3", "torque"): {"steps": 300_000, "eval_every": 200},
     ("td3", "residual"): {"steps": 300_000, "eval_every": 200},
-    ("ppo", "memory"): MEMORY, ("ppo", "residual_memory"): MEMORY, ("ppo", "increment"): MEMORY,
+    ("ppo", "memory"): MEMORY, ("ppo", "residual_memory"): MEMORY,
+    ("ppo", "increment"): MEMORY | {"steps": 2_000_000},  # 1 M, then resumed to 2 M
+    ("ppo", "learned_gain"): MEMORY | {"eval_iterations": 30},
 }
 """The training settings of each shipped model (:class:`~brhl_baselines.train_rl.Settings` fields; the
 budget in episodes of 160 steps, or in steps)."""
