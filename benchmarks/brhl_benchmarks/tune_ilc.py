@@ -74,15 +74,23 @@ def grid(scheme: str) -> list[ILCConfig]:
     raise ValueError(f"scheme must be one of open_closed, open_loop, closed_loop; got {scheme!r}")
 
 
+def tuning_curves(make, runs, iterations: int) -> list[list[float]]:
+    """E_RMS per iteration of ``make(env)``'s controller on each (scenario, seed) of ``runs``.
+
+    A trial that blew up scores infinity, so that it never counts as below a threshold.
+    """
+    curves = []
+    for scenario, seed in runs:
+        env = make_env(scenario)
+        records = evaluate(make(env), env, iterations, seed=seed)
+        env.close()
+        curves.append([r.rms_deg if r.status == "ok" else float("inf") for r in records])
+    return curves
+
+
 def score(config: ILCConfig, iterations: int) -> dict:
     """Run ``config`` on every tuning run; its score and curves."""
-    curves = []
-    for scenario, seed in TUNING_RUNS:
-        env = make_env(scenario)
-        records = evaluate(OpenClosedILC.for_env(env, config), env, iterations, seed=seed)
-        env.close()
-        curve = [r.rms_deg if r.status == "ok" else float("inf") for r in records]
-        curves.append(curve)
+    curves = tuning_curves(lambda env: OpenClosedILC.for_env(env, config), TUNING_RUNS, iterations)
     reached = [iterations_to(c) or iterations + 1 for c in curves]
     final = [c[-1] for c in curves]
     return {"config": asdict(config), "iterations_to_2deg": float(np.mean(reached)),

@@ -25,11 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from brhl_baselines.contract import evaluate
 from brhl_baselines.norm_optimal import NormOptimalConfig, NormOptimalILC
 from brhl_baselines.presets import NORM_OPTIMAL_TUNED_PATH, tuned_config
 from brhl_benchmarks.report import settled_at
-from brhl_benchmarks.scenarios import make_env
+from brhl_benchmarks.tune_ilc import tuning_curves
 
 TUNING_RUNS = (("nominal", 1000), ("white_noise", 1001), ("white_noise", 1002), ("mismatch", 1000), ("mismatch", 1001))
 """(scenario, seed) of every tuning run; the leaderboard's seeds are 0-4."""
@@ -47,12 +46,7 @@ def grid() -> list[NormOptimalConfig]:
 
 def score(config: NormOptimalConfig, iterations: int) -> dict:
     """Run ``config`` on every tuning run; its curves and score (a blown-up trial never counts as below)."""
-    curves = []
-    for scenario, seed in TUNING_RUNS:
-        env = make_env(scenario)
-        records = evaluate(NormOptimalILC.for_env(env, config), env, iterations, seed=seed)
-        env.close()
-        curves.append([r.rms_deg if r.status == "ok" else float("inf") for r in records])
+    curves = tuning_curves(lambda env: NormOptimalILC.for_env(env, config), TUNING_RUNS, iterations)
     settled = [settled_at(c) or iterations + 1 for c in curves]
     return {"config": asdict(config), "iterations_to_settle": float(np.mean(settled)),
             "final_rms_deg": float(np.mean([c[-1] for c in curves])), "curves": curves}
