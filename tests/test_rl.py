@@ -221,12 +221,13 @@ def test_memory_training_checkpoints_and_resumes(tmp_path: Path) -> None:
     save = tmp_path / "ppo_memory.zip"
     common = dict(algo="ppo", variant="memory", eval_every=1, eval_seeds=(100,), eval_iterations=2, out=tmp_path,
                   save=save, progress=False, extra=TINY["ppo"])
-    first = main(Settings(steps=160, **common))
+    first = main(Settings(steps=160, command="first run", **common))
     assert first["complete"] and first["total_steps"] == 160
     point = first["curve"][-1]
     assert point["iterations"] == 2 and np.isfinite(point["rms_deg_first"])
-    resumed = main(Settings(steps=320, resume=save, **common))
+    resumed = main(Settings(steps=320, resume=save, command="the resume", **common))
     assert resumed["total_steps"] == 320 and resumed["run"] == first["run"]
+    assert resumed["command"] == "first run && the resume"  # the record names every command that trained it
     assert [c["episode"] for c in resumed["curve"]] == [0, 1, 2]
 
 

@@ -176,7 +176,8 @@ def main(args: Settings | list[str] | None = None) -> dict:
         model = algorithm_class(settings.algo).load(settings.resume, env=env, device="cpu")
         before = json.loads(settings.resume.with_suffix(".json").read_text())
         curve, previous_wall = before["curve"], before["wall_s"]
-        run_name, command = before["run"], before["command"]
+        # the record keeps every command that trained the model: the first run's, then each resume's
+        run_name, command = before["run"], f"{before['command']} && {command}"
     else:
         noise_std = params.pop("action_noise_std", None)
         if noise_std is not None:
