@@ -337,7 +337,7 @@ def save_json(path: Path, data) -> None:
 
 def write_report(rows: list[dict], protocol, out: Path, command: str, wall_s: float,
                  physics: dict | None = None) -> dict:
-    """``leaderboard.md``, ``leaderboard.json`` and the figures in ``out``; returns them.
+    """``leaderboard.md``, ``leaderboard.json``, the figures and ``leaderboard.html`` in ``out``; returns them.
 
     ``physics``: the run's raw step costs and overhead factor (:func:`brhl_benchmarks.run.physics_overhead`).
     """
@@ -354,8 +354,10 @@ def write_report(rows: list[dict], protocol, out: Path, command: str, wall_s: fl
             "aggregates": aggregates, "across_scenarios": across_scenarios}
     (out / "leaderboard.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
     from brhl_benchmarks.figures import figures
+    from brhl_benchmarks.page import write_page
 
     figs = figures(aggregates, protocol, out, across_scenarios)
+    write_page(out)
     return {"markdown": md, "data": data, "figures": [str(f) for f in figs]}
 
 
@@ -378,8 +380,10 @@ def regenerate(out: Path) -> dict:
     data = {"header": head, "protocol": p, "aggregates": aggregates, "across_scenarios": across_scenarios}
     (out / "leaderboard.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
     from brhl_benchmarks.figures import figures
+    from brhl_benchmarks.page import write_page
 
     figures(aggregates, protocol, out, across_scenarios)
+    write_page(out)
     return {"markdown": md, "data": data}
 
 
