@@ -73,3 +73,22 @@ def test_in_chromium_a_click_sorts_the_table_and_nothing_logs_an_error(board: Pa
         assert errors == []
     finally:
         driver.quit()
+
+
+def test_the_page_command_refuses_a_folder_without_a_board_and_names_it(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-m", "brhl_benchmarks.page", str(tmp_path)], capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 2 and "has no leaderboard.json" in res.stderr and str(tmp_path) in res.stderr
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium is not installed")
+def test_the_page_command_writes_two_screenshots(board: Path) -> None:
+    from brhl_benchmarks.page import WINDOWS, main
+
+    assert main([str(board)]) == 0
+    for name in WINDOWS:
+        shot = board / f"page_{name}.png"
+        assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and shot.stat().st_size > 10_000

@@ -2,14 +2,23 @@
 
 The header of the run, a selector for the scenario, one table per scenario that sorts by any column when
 its header is clicked (numbers by value, a missing value last), the aggregates across scenarios, and
-the figures (``figures/*.png`` beside the page). Written by the report beside ``leaderboard.md``.
+the figures (``figures/*.png`` beside the page). Written by the report beside ``leaderboard.md``;
+this module's command writes it again and takes screenshots at a laptop's and a phone's window size
+with headless Chromium (``OUT/page_laptop.png``, ``OUT/page_phone.png``):
+
+    python -m brhl_benchmarks.page benchmarks/results/leaderboard
 """
 
 from __future__ import annotations
 
+import argparse
 import html
 import json
 import math
+import shutil
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 
 FIGURES = (("fig_intervals.png", "E_RMS at iteration K: IQM and 95 % interval per entry and scenario"),
@@ -176,4 +185,47 @@ def write_page(out: Path) -> Path:
     return path
 
 
-__all__ = ["page", "write_page"]
+WINDOWS = {"laptop": (1366, 900), "phone": (390, 844)}
+CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                  "--hide-scrollbars")
+
+
+def screenshots(path: Path) -> list[Path]:
+    """Screenshots of the page at each window size of :data:`WINDOWS`, beside it (needs Debian's chromium)."""
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        raise FileNotFoundError("chromium is not installed (Debian: apt-get install chromium)")
+    out = []
+    for name, (w, h) in WINDOWS.items():
+        shot = path.with_name(f"page_{name}.png")
+        with tempfile.TemporaryDirectory() as profile:
+            subprocess.run([chromium, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", f"--window-size={w},{h}",
+                            f"--screenshot={shot}", path.resolve().as_uri()], check=True, capture_output=True,
+                           timeout=120)
+        out.append(shot)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="write leaderboard.html and take its screenshots")
+    parser.add_argument("out", type=Path, help="a leaderboard folder (with leaderboard.json)")
+    args = parser.parse_args(argv)
+    if not (args.out / "leaderboard.json").is_file():
+        parser.error(f"{args.out} has no leaderboard.json: give a folder that brhl-bench wrote")
+    path = write_page(args.out)
+    print(f"saved {path}")
+    try:
+        for shot in screenshots(path):
+            print(f"saved {shot}")
+    except (FileNotFoundError, subprocess.SubprocessError) as exc:
+        print(f"no screenshots: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+__all__ = ["main", "page", "screenshots", "write_page"]
+
+
+if __name__ == "__main__":
+    sys.exit(main())
