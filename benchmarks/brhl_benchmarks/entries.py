@@ -9,10 +9,10 @@
   ``sac_residual``, ``td3_residual``. They do not learn during the benchmark: each iteration is the
   same policy. Their learning curve on the episode axis comes from the training record shipped with
   the model.
-- The memory agents ``ppo_memory``, ``ppo_residual_memory`` and ``ppo_increment``: the same fixed
-  policy, but it sees the previous trial (:class:`brhl_gym.wrappers.PreviousTrial`), so its trials can
-  improve from one iteration to the next as an ILC law's do (``ppo_increment`` also keeps a
-  feedforward that its actions change from trial to trial: :mod:`brhl_baselines.rl`).
+- The memory agents ``ppo_memory``, ``ppo_residual_memory``, ``ppo_increment`` and ``ppo_learned_gain``:
+  the same fixed policy, but it sees the previous trial (:class:`brhl_gym.wrappers.PreviousTrial`), so
+  its trials can improve from one iteration to the next as an ILC law's do (the last two also keep a
+  feedforward that their actions change from trial to trial: :mod:`brhl_baselines.rl`).
 - The other training seeds of a shipped agent, ``<agent>__seed<k>`` (``models/seeds/``): rows of their
   own, and more runs of their agent in the aggregates across scenarios.
 
@@ -41,7 +41,7 @@ from brhl_baselines.rl import MODELS
 from brhl_gym.errors import ArgumentError
 
 ILC_SCHEMES = {"open_closed_ilc": "open_closed", "open_loop_ilc": "open_loop", "closed_loop_ilc": "closed_loop"}
-MEMORY_AGENTS = ("ppo_memory", "ppo_residual_memory", "ppo_increment")
+MEMORY_AGENTS = ("ppo_memory", "ppo_residual_memory", "ppo_increment", "ppo_learned_gain")
 RL_AGENTS = ("ppo", "sac", "td3", "ppo_residual", "sac_residual", "td3_residual", *MEMORY_AGENTS)
 SEED_MARK = "__seed"
 """``<agent>__seed<k>``: the agent trained with training seed k (``models/seeds/``); the shipped one is seed 0."""
