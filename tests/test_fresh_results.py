@@ -16,8 +16,11 @@ from brhl_benchmarks.run import Cell, run_cell
 BOARD = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "leaderboard" / "results.csv"
 CELLS = [("pd", "nominal", 0), ("open_closed_ilc", "mismatch", 1), ("ppo_memory", "combined", 2),
          ("open_closed_ilc_paper", "white_noise", 3), ("closed_loop_ilc", "walk_nominal", 4),
-         ("sac_residual", "sensor_noise", 0)]
-"""Cells of every kind: feedback, ILC, a memory agent, a preset whose trials blow up, walking, an SAC export."""
+         ("sac_residual", "sensor_noise", 0), ("ppo_learned_gain", "heldout_period", 1),
+         ("norm_optimal_ilc", "heldout_initial", 2), ("ppo__seed1", "white_noise", 3)]
+"""Cells of every kind: feedback, ILC, a memory agent, a preset whose trials blow up, walking (seed 4 of a
+scenario without randomness: a proved copy), an SAC export, the held-out scenarios, model-based ILC, and
+an RL agent's other training seed."""
 
 
 def committed_rows() -> dict[tuple[str, str, int], list[dict]]:
