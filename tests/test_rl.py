@@ -241,3 +241,11 @@ def test_the_hyperparameter_grid_varies_only_what_it_says() -> None:
         (lr, (w, w)) for lr in LEARNING_RATES for w in WIDTHS}
     log_std = hyperparameters("ppo", "increment")["policy_kwargs"]["log_std_init"]
     assert all(c["policy_kwargs"]["log_std_init"] == log_std for c in configs)
+
+
+def test_the_flattening_measure_compares_the_last_fifth_with_the_fifth_before() -> None:
+    from brhl_benchmarks.rl_report import last_fifth_change
+
+    curve = [{"steps": s, "rms_deg": v} for s, v in ((0, 9.0), (65, 2.0), (75, 2.0), (85, 1.0), (100, 1.0))]
+    assert last_fifth_change(curve, 100) == pytest.approx(-0.5)  # still falling: not flat
+    assert last_fifth_change(curve[:2], 100) is None  # nothing in the last fifth

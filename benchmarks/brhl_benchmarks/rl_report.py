@@ -85,6 +85,18 @@ SEEDS_DIR = MODELS / "seeds"
 """Further training seeds of a shipped model: ``<model>__seed<k>.zip`` (the shipped model is seed 0)."""
 
 
+def last_fifth_change(curve: list[dict], total_steps: int) -> float | None:
+    """Relative change of the mean evaluated E_RMS over the last 20 % of training against the 20 % before.
+
+    The issue's "flattened" test: under 5 % of improvement (> -0.05) means the curve has flattened.
+    """
+    last = [c["rms_deg"] for c in curve if c["steps"] > 0.8 * total_steps]
+    before = [c["rms_deg"] for c in curve if 0.6 * total_steps < c["steps"] <= 0.8 * total_steps]
+    if not last or not before:
+        return None
+    return float(np.mean(last) / np.mean(before) - 1.0)
+
+
 def score(path: Path) -> dict:
     """One saved model: its record's figures, and E_RMS nominal and under white noise on seeds 0-4."""
     record = json.loads(path.with_suffix(".json").read_text())
@@ -95,6 +107,7 @@ def score(path: Path) -> dict:
            "episodes": record["episodes"], "steps": record["total_steps"],
            "steps_per_second": record["steps_per_second"], "complete": record.get("complete", True),
            "training_episodes_to_2deg": record["episodes_to_2deg"], "training_best_rms_deg": record["best_rms_deg"],
+           "training_last_fifth_change": last_fifth_change(record["curve"], record["total_steps"]),
            "command": record["command"]}
     for scenario in ("nominal", "white_noise"):
         env = make_env(scenario)
