@@ -69,8 +69,8 @@ def test_learning_ratio_is_one_without_memory_and_above_one_with_learning(tmp_pa
 @pytest.mark.slow
 def test_rl_report_scores_a_shipped_model_and_draws_the_curves(tmp_path: Path) -> None:
     out = tmp_path / "rl_models.json"
-    run_module("brhl_benchmarks.rl_report", "--only", "ppo_residual", "--out", str(out))
+    run_module("brhl_benchmarks.rl_report", "--only", "td3_residual", "--out", str(out))  # one training seed
     (row,) = json.loads(out.read_text())["models"]
-    assert row["model"] == "ppo_residual" and row["variant"] == "residual"
+    assert row["model"] == "td3_residual" and row["variant"] == "residual"
     assert 0 < row["nominal_rms_deg"] < 45 and 0 < row["white_noise_rms_deg"] < 45
     assert (tmp_path / "fig_rl_training.png").stat().st_size > 10_000
