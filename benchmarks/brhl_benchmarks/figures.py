@@ -128,8 +128,11 @@ def family_curves(aggregates: list[dict], protocol, folder: Path, scenario: str,
         members = [e for e in recs if family(e) == fam and "__seed" not in e]
         if members:
             panels.append((fam, members))
-    training = [e for e in recs if rl_training_curve(e)]
-    n = len(panels) + (1 if training else 0)
+    # the RL training curves, a panel per RL family (the training-seed entries left out)
+    training = [(fam, [e for e in recs if family(e) == fam and "__seed" not in e and rl_training_curve(e)])
+                for fam in ("RL", "RL with memory")]
+    training = [(fam, members) for fam, members in training if members]
+    n = len(panels) + len(training)
     cols = 3
     fig, axes = plt.subplots(math.ceil(n / cols), cols, figsize=(15, 4 * math.ceil(n / cols)), squeeze=False)
     flat = list(axes.flat)
@@ -143,9 +146,8 @@ def family_curves(aggregates: list[dict], protocol, folder: Path, scenario: str,
         ax.set_ylabel("E_RMS (deg)")
         ax.axhline(THRESHOLD_DEG, color="grey", lw=0.8, ls=":")
         ax.legend(fontsize=7)
-    if training:
-        ax = flat[len(panels)]
-        for e in training:
+    for ax, (label, members) in zip(flat[len(panels):], training, strict=False):
+        for e in members:
             curve = rl_training_curve(e)
             ax.plot([max(c["steps"], 1) for c in curve], [c["rms_deg"] for c in curve], label=e)
         if "open_closed_ilc" in recs:
@@ -156,7 +158,7 @@ def family_curves(aggregates: list[dict], protocol, folder: Path, scenario: str,
         ax.axhline(THRESHOLD_DEG, color="grey", lw=0.8, ls=":")
         ax.set_xlabel("environment steps")
         ax.set_ylabel("E_RMS during training (deg)")
-        ax.set_title("RL training curves (their own evaluation seeds)", fontsize=9)
+        ax.set_title(f"{label}: training curves (their own evaluation seeds)", fontsize=9)
         ax.legend(fontsize=6)
     for ax in flat[n:]:
         ax.axis("off")
