@@ -531,7 +531,7 @@ def physics_overhead(cells_run: list[Cell], costs: dict[str, dict], wall_s: floa
                   for c in cells_run)
     workers = 1 if args.executor != "ray" and args.workers <= 1 else args.workers
     return {"raw_step_us": {k: round(v["step_s"] * 1e6, 1) for k, v in costs.items()}, "workers": workers,
-            "cells_run": len(cells_run), "physics_s": round(physics, 1), "cells_wall_s": round(wall_s, 1),
+            "cells_run": len(cells_run), "physics_s": round(physics, 3), "cells_wall_s": round(wall_s, 3),
             "overhead_factor": round(wall_s * workers / physics, 2) if physics > 0 else None}
 
 
