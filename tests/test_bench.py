@@ -298,7 +298,8 @@ def test_cells_run_dearest_first_and_the_header_has_the_overhead_factor(tiny_run
     # 8 cells of 3 trials of 160 steps at the measured raw cost, against the cells' wall time on one worker
     expected = 8 * 3 * 160 * physics["raw_step_us"]["BRHL/Track-v0"] * 1e-6
     assert physics["cells_run"] == 8 and physics["physics_s"] == pytest.approx(expected, rel=1e-3)
-    assert physics["overhead_factor"] == pytest.approx(physics["cells_wall_s"] / physics["physics_s"], abs=0.01)
+    # both parts rounded to 1 ms and the factor to 0.01: within 0.02
+    assert physics["overhead_factor"] == pytest.approx(physics["cells_wall_s"] / physics["physics_s"], abs=0.02)
     assert "overhead factor" in report["markdown"]
 
 

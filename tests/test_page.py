@@ -8,11 +8,10 @@ from pathlib import Path
 
 import pytest
 
+from brhl_benchmarks.page import CHROMIUM_FLAGS
 from brhl_benchmarks.run import run
 
 CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
-CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync")
 
 
 @pytest.fixture(scope="module")

@@ -102,7 +102,7 @@ def _rows(recs: list[dict], k: int) -> list[str]:
         st = r["settling"]["2"]
         settle = (f"{st['median']:g} ({st['settled']}/{st['of']})" if st["settled"]
                   else f"not settled (0/{st['of']})")
-        q = r["rms_deg_at"][str(k)] if str(k) in r["rms_deg_at"] else r["rms_deg_at"][k]
+        q = r["rms_deg_at"][str(k)]  # page() keys the iterations as strings, as the JSON file does
         ci = ("deterministic" if r.get("deterministic") else
               f"{q['iqm']:.2f} [{q['ci95'][0]:.2f}, {q['ci95'][1]:.2f}]" if q["n"] else "-")
         label = html.escape(r["entry"])

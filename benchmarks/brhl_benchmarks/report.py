@@ -295,6 +295,8 @@ def across_markdown(result: dict, protocol) -> list[str]:
     """The section of the aggregates across scenarios."""
     if not result:
         return []
+    from brhl_benchmarks.entries import in_sample
+
     k = protocol.iterations
     lines = ["## Across scenarios", "",
              f"Scores: E_RMS @{k} (deg) of every run, a matrix of runs (seeds) x scenarios per entry, aggregated "
@@ -311,8 +313,6 @@ def across_markdown(result: dict, protocol) -> list[str]:
                   f"scenarios ({', '.join(res['scenarios'])})", "",
                   f"| entry | runs per scenario | IQM @{k} [95 % CI] | median @{k} [95 % CI] | in-sample scenarios "
                   "among them |", "|---|---|---|---|---|"]
-        from brhl_benchmarks.entries import in_sample
-
         for e in res["order"]:
             a = res["aggregates"][e]
             own = [s for s in res["scenarios"] if in_sample(e, s)]

@@ -274,14 +274,16 @@ def warm_caches(cells: list[Cell]) -> None:
                 continue
 
 
+def finished_ok(out: Path, cell: Cell) -> bool:
+    """Whether ``cell`` is finished in ``out`` and did not fail (a failed cell is tried again)."""
+    rows = read_cell(out, cell)
+    return rows is not None and not rows[0]["status"].startswith("failed")
+
+
 def run_cells(cells: list[Cell], out: Path, workers: int, executor: str = "process",
               ray_address: str | None = None, resume: bool = False, progress: bool = True) -> dict[str, int]:
     """Run every cell not already done (with ``resume``), writing each as soon as it finishes."""
-    def finished_ok(cell: Cell) -> bool:  # a failed cell is tried again
-        rows = read_cell(out, cell)
-        return rows is not None and not rows[0]["status"].startswith("failed")
-
-    done = {c for c in cells if resume and finished_ok(c)}
+    done = {c for c in cells if resume and finished_ok(out, c)}
     todo = [c for c in cells if c not in done]
     if executor != "ray" and workers > 1:
         warm_caches(todo)
@@ -341,11 +343,16 @@ def copy_proved(out: Path, protocol: Protocol, deferred: list[Cell], resume: boo
     a ``<cell>.copy.json`` beside it naming the cells that proved it.
     """
     copied, rest = [], []
+    proofs: dict[tuple[str, str], tuple[Cell, Cell, bool]] = {}  # one proof per entry and scenario
     for cell in deferred:
-        if resume and read_cell(out, cell) is not None and not read_cell(out, cell)[0]["status"].startswith("failed"):
+        if resume and finished_ok(out, cell):
             continue  # done before (a copy or a run)
-        a, b = (Cell(cell.entry, cell.scenario, s, cell.iterations, cell.env_kwargs) for s in proof_seeds(protocol))
-        if not _same_cell(out, a, b):
+        key = (cell.entry, cell.scenario)
+        if key not in proofs:
+            a, b = (Cell(cell.entry, cell.scenario, s, cell.iterations, cell.env_kwargs) for s in proof_seeds(protocol))
+            proofs[key] = (a, b, _same_cell(out, a, b))
+        a, b, same = proofs[key]
+        if not same:
             rest.append(cell)
             continue
         rows = [{**r, "seed": cell.seed, "wall_s": math.nan} for r in read_cell(out, a)]
@@ -565,7 +572,8 @@ def run(argv: list[str] | None = None) -> dict:
     start = time.perf_counter()
     costs = raw_costs(cells)
     deferred = deferred_cells(protocol, cells)
-    first = [c for c in cells if c not in set(deferred)]
+    later = set(deferred)
+    first = [c for c in cells if c not in later]
     counts = run_cells(longest_first(first, costs), args.out, args.workers, args.executor, args.ray_address,
                        args.resume, args.progress)
     copied, rest = copy_proved(args.out, protocol, deferred, args.resume)

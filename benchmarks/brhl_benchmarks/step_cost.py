@@ -41,14 +41,9 @@ def raw_trial(sim, torques: np.ndarray) -> float:
     return time.perf_counter() - start
 
 
-def raw_step_seconds(env, trials: int = 5, seed: int = 0) -> float:
-    """The raw PyBullet cost of one control step of ``env`` (s): the median over ``trials`` replays.
-
-    One trial of small random actions records the joint torques; :func:`raw_trial` replays them. A
-    trial that ends early (a fall on the walking rig) is replayed up to there.
-    """
+def recorded_torques(env, actions: np.ndarray, seed: int = 0) -> np.ndarray:
+    """The joint torques (n, 6) of one trial of ``actions`` from ``reset(seed)``, up to an early end."""
     raw = env.unwrapped
-    actions = np.random.default_rng(seed).uniform(-0.3, 0.3, (raw.n_steps, 3)).astype(np.float32)
     raw.reset(seed=seed)
     torques = []
     for a in actions:
@@ -56,7 +51,19 @@ def raw_step_seconds(env, trials: int = 5, seed: int = 0) -> float:
         torques.append(info["torque"])
         if terminated or truncated:
             break
-    torques = np.array(torques)
+    return np.array(torques)
+
+
+def raw_step_seconds(env, trials: int = 5, seed: int = 0) -> float:
+    """The raw PyBullet cost of one control step of ``env`` (s): the median over ``trials`` replays.
+
+    One trial of small random actions records the joint torques (:func:`recorded_torques`);
+    :func:`raw_trial` replays them. A trial that ends early (a fall on the walking rig) is replayed up to
+    there.
+    """
+    raw = env.unwrapped
+    actions = np.random.default_rng(seed).uniform(-0.3, 0.3, (raw.n_steps, 3)).astype(np.float32)
+    torques = recorded_torques(env, actions, seed)
     times = []
     for _ in range(trials):
         raw.reset()
@@ -90,8 +97,7 @@ def main(argv: list[str] | None = None) -> dict:
     env = wrapped.unwrapped
     rng = np.random.default_rng(0)
     actions = rng.uniform(-0.3, 0.3, (env.n_steps, 3)).astype(np.float32)
-    env.reset(seed=0)
-    torques = np.array([env.step(a)[4]["torque"] for a in actions])
+    torques = recorded_torques(env, actions)
     n = env.n_steps
     times = {"raw": [], "unwrapped": [], "wrapped": []}
     for _ in range(args.blocks):
