@@ -26,11 +26,19 @@ force.
 
 D_icr and r are taken at the start of each control step (5 ms; the knee turns by well under a degree),
 r interpolated in a table of the linkage's kinematics at 0.1 deg steps (:class:`DriveRatio`).
-The piston velocity and the force are updated at every physics step. PyBullet applies the damper as a
-brake: a velocity motor on the drive joint with target 0 whose torque is bounded by the damper's
-torque. The constraint solver thus applies the damper's torque against the motion, or less if that is
-enough to stop the joint. An explicitly applied torque would overshoot through zero velocity in one
-physics step at the damper's yield force, and deliver power while doing so.
+The piston velocity and the force are updated at every physics step.
+
+How PyBullet applies the damper's torque (``brake``, :data:`BRAKES`): it must never deliver power. An
+explicitly applied torque at the damper's yield force could overshoot through zero velocity within one
+physics step and then push the knee. The velocity motor of ``"motor"`` cannot: target 0, its torque
+bounded by the damper's, solved implicitly with the constraints, so it applies the damper's torque against
+the motion, or less if that is enough to stop the joint. But every physics step with the motor costs the
+solver a row and, when it holds the knee, most of its iterations (``python -m
+brhl_benchmarks.damper_brake``). ``"hybrid"`` (the default) uses the motor only where it is needed: when
+one physics step of the damper's torque T could stop the drive joint, |T| kappa dt >= |omega|, with kappa
+an upper bound on the drive joint's acceleration per unit drive torque, r^2
+:data:`KNEE_INVERSE_INERTIA_BOUND`. Elsewhere the torque -T sgn(omega) is applied explicitly: it cannot
+reverse the joint within the step, so it only ever brakes, as the motor would have.
 """
 
 from __future__ import annotations
@@ -48,6 +56,12 @@ KNEE_ACTUATORS = ("ideal", "mr_damper")
 """Allowed values of the environment's ``knee_actuator`` argument."""
 TABLE_RANGE = (np.radians(-20.0), np.radians(130.0))
 """Flexion range (rad) of the tabulated linkage ratio, beyond the knee's stops (-5 to 100 deg)."""
+BRAKES = ("hybrid", "motor")
+"""How PyBullet applies the damper's torque (see the module docstring)."""
+KNEE_INVERSE_INERTIA_BOUND = 100.0
+"""Bound (rad/s^2 per N m) on the knee's flexion acceleration per unit knee torque, the rest of the robot
+free: about twice the largest measured on Track-v0 and Walk-v0, nominal and with the plant mismatch of the
+leaderboard (``python -m brhl_benchmarks.damper_brake``; a test reads it back from PyBullet)."""
 
 
 class DriveRatio:
@@ -128,11 +142,13 @@ class DamperKnee:
         geometry: the four-bar.
         model: the damper model's name (:data:`brhl_gym.mr_damper.MODELS`).
         physics_dt: the physics step (s).
+        brake: how PyBullet applies the damper's torque, one of :data:`BRAKES`.
     """
 
-    def __init__(self, geometry: FourBarGeometry, model: str, physics_dt: float) -> None:
+    def __init__(self, geometry: FourBarGeometry, model: str, physics_dt: float, brake: str = "hybrid") -> None:
         expect(model in MODELS, "damper_model", model, f"one of {sorted(MODELS)}")
-        self.model, self.physics_dt = model, physics_dt
+        expect(brake in BRAKES, "brake", brake, f"one of {list(BRAKES)}")
+        self.model, self.physics_dt, self.brake = model, physics_dt, brake
         self.damper = MRDamper(model)
         # the local driver inverts a Bingham model; for Bouc-Wen, the Bingham model of the same coil
         p = self.damper.params
@@ -149,6 +165,7 @@ class DamperKnee:
         and the joint's rates read back from PyBullet (:meth:`applied`): never positive beyond
         integration error."""
         self._ratio = self._lever = self._desired = self._rate = self._work_at_step = 0.0
+        self.reversal_per_torque = math.inf
         self._torques: list[float] = []
 
     def begin_step(self, knee_angle: float, lever: float, desired_t2: float) -> None:
@@ -157,6 +174,10 @@ class DamperKnee:
         # a lever of 0 (an axis through the ICR) or NaN (the ICR at infinity) transmits no force
         self._lever = lever if lever > 1e-9 else 0.0
         self._desired = desired_t2 * self._ratio / lever if self._lever else 0.0  # F*, N against extension
+        self.reversal_per_torque = (KNEE_INVERSE_INERTIA_BOUND * self._ratio * self._ratio * self.physics_dt
+                                    if self.brake == "hybrid" else math.inf)
+        """An upper bound on the drive joint's rate change (rad/s) in one physics step per N m of drive torque;
+        infinite with the ``"motor"`` brake, which applies every step through the motor."""
         self._torques = []
         self._work_at_step = self.work
 

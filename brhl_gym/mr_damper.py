@@ -43,6 +43,8 @@ _CM = 0.01  # m per cm: Spencer et al. (1997) give their parameters in cm units
 
 def _check_real(name: str, value: object, allowed: str) -> float:
     """``value`` as a float, or :class:`ArgumentError` unless it is a finite real number."""
+    if type(value) is float and value - value == 0.0:  # the per-step path: a finite float, no ABC check
+        return value
     expect(isinstance(value, numbers.Real) and math.isfinite(value), name, value, allowed)
     return float(value)
 

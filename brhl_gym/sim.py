@@ -254,7 +254,8 @@ class BRHLSim:
 
         ``knee``: an actuator that sets the four-bar drive's brake (index 4) at every physics step from the
         drive joint's rate, such as :class:`brhl_gym.knee_actuator.DamperKnee`; ``torques[4]`` then acts
-        beside it (a disturbance).
+        beside it (a disturbance). The brake is an explicit torque against the motion where one physics step
+        of it cannot stop the joint (``knee.reversal_per_torque``), else a velocity motor with target 0.
 
         The knee's stops (:attr:`stop`) are checked before every substep when the last :meth:`read` found
         the knee near one, or when no read came since the last step.
@@ -277,24 +278,42 @@ class BRHLSim:
             return
         drive = joints[4]
         rate = pb.getJointState(body, drive, physicsClientId=cid)[1]
+        reversal = knee.reversal_per_torque  # the most one physics step of 1 N m can change the drive's rate
+        motor_on = True  # the brake motor may still hold its last bound: switch it off before a torque step
         for _ in range(self.substeps):
-            brake = knee.substep(rate)
+            bound = abs(knee.substep(rate))
             stopped = check and self._stop_substep() is not None
-            if not stopped:
-                # a damper only resists motion: a velocity motor with target 0 and the damper's torque as its
-                # bound, solved implicitly with the constraints, so that it cannot reverse the joint's motion
-                pb.setJointMotorControl2(body, drive, pb.VELOCITY_CONTROL, targetVelocity=0.0, force=abs(brake),
-                                         physicsClientId=cid)
-            pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
+            explicit = not stopped and bound * reversal < abs(rate)
+            if explicit:
+                # too weak to stop the joint within the step: an explicit torque against the motion does the same
+                # work as the motor and costs the solver nothing
+                if motor_on:
+                    pb.setJointMotorControl2(body, drive, pb.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0,
+                                             physicsClientId=cid)
+                    motor_on = False
+                torque = -bound if rate > 0.0 else bound
+                step_forces = forces.copy()
+                step_forces[4] += torque
+            else:
+                step_forces = forces
+                if not stopped:
+                    # strong enough to stop the joint: a velocity motor with target 0 and the damper's torque as
+                    # its bound, solved implicitly with the constraints, so that it cannot reverse the motion
+                    pb.setJointMotorControl2(body, drive, pb.VELOCITY_CONTROL, targetVelocity=0.0, force=bound,
+                                             physicsClientId=cid)
+                    motor_on = True
+            pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=step_forces, physicsClientId=cid)
             pb.stepSimulation(physicsClientId=cid)
             if ground is not None:
                 ground.substep()
-            _, rate, _, reported = pb.getJointState(body, drive, physicsClientId=cid)
-            bound = abs(brake)  # PyBullet reports the motor's last torque even when its bound is now 0
-            if stopped:  # the stop's motor held the drive joint; the damper resisted at its bound beside it
-                knee.applied(-math.copysign(bound, rate) if rate else 0.0, rate)
-            else:
-                knee.applied(min(max(reported, -bound), bound), rate)
+            _, new_rate, _, reported = pb.getJointState(body, drive, physicsClientId=cid)
+            if explicit:
+                knee.applied(torque, new_rate)
+            elif stopped:  # the stop's motor held the drive joint; the damper resisted at its bound beside it
+                knee.applied(-math.copysign(bound, new_rate) if new_rate else 0.0, new_rate)
+            else:  # PyBullet reports the motor's last torque even when its bound is now 0
+                knee.applied(min(max(reported, -bound), bound), new_rate)
+            rate = new_rate
 
     def _stop_substep(self) -> float | None:
         """Set the knee stop's motors for the next physics step; the rate imposed on the drive joint, or None."""

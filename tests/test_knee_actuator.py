@@ -277,3 +277,37 @@ def test_the_drive_ratio_of_a_nan_angle_is_nan_not_an_error(params) -> None:
 
     ratio = DriveRatio(params.bionic.fourbar)
     assert math.isnan(ratio(math.nan)) and math.isfinite(ratio(0.3))
+
+
+# -- the brake: the velocity motor only where one step of the damper could stop the joint ----------------------
+def test_an_unknown_brake_is_refused() -> None:
+    with pytest.raises(ArgumentError, match="brake"):
+        DamperKnee(GEOMETRY, "bingham", DT, brake="spring")
+
+
+def test_the_knee_inverse_inertia_read_back_from_pybullet_stays_under_the_bound(make_env) -> None:
+    """The hybrid brake's premise: a drive torque impulse changes the knee's rate by at most the bound's
+    share, at states along a tracking trial (measured from saved states, one physics step each)."""
+    from brhl_benchmarks.damper_brake import knee_inverse_inertia
+    from brhl_gym.knee_actuator import KNEE_INVERSE_INERTIA_BOUND
+
+    values = knee_inverse_inertia(make_env(), "random", every=8)
+    assert len(values) >= 15
+    assert min(values) > 0.5  # a real response, in the right direction
+    assert max(values) < KNEE_INVERSE_INERTIA_BOUND / 1.5
+
+
+def test_the_hybrid_brake_moves_the_knee_as_the_motor_does(make_env) -> None:
+    """The explicit steps of ``"hybrid"`` brake as the motor would have: the same tracking trial ends within
+    a small fraction of its error, with a large share of the physics steps taken without the motor."""
+    from brhl_benchmarks.damper_brake import count_explicit, make, tracking_trials
+
+    knees, counts = {}, {}
+    for brake in ("motor", "hybrid"):
+        env = make("bingham", brake)
+        counts[brake] = count_explicit(env.unwrapped.knee)
+        knees[brake] = np.array([info["knee_angle"] for info, _ in tracking_trials(env)])
+        env.close()
+    assert counts["motor"][0] == 0 and counts["hybrid"][0] > 0.3 * counts["hybrid"][1]
+    assert np.max(np.abs(knees["hybrid"] - knees["motor"])) < math.radians(0.05)  # measured: 0.006 deg
+    assert not np.array_equal(knees["hybrid"], knees["motor"])  # two formulations, not one
