@@ -434,14 +434,45 @@ class MRDamper:
         h = dt / n_sub
         half_decay, decay = math.exp(-0.5 * p.eta * h), math.exp(-p.eta * h)
         y, z, e = self._y, self._z, self.current - i_cmd  # e: the current's distance to the command (A)
+        # bouc_wen_rates written out, with the voltage-dependent coefficients computed once per voltage and,
+        # for Spencer's n = 2, |z|^(n-1) = |z| and |z|^n = z^2: the same sums, fewer Python operations
+        volts, k0, a, beta, gamma, n = p.v_max / p.i_max, p.k0, p.a, p.beta, p.gamma, p.n
+        square = n == 2.0
+
+        def coefficients(current: float) -> tuple[float, float, float]:
+            """alpha (N/m), c0 xdot (N) and 1 / (c0 + c1) (m/(N s)) at a coil current (A)."""
+            u = volts * current
+            c0 = p.c0a + p.c0b * u
+            return p.alpha_a + p.alpha_b * u, c0 * xdot, 1.0 / (c0 + p.c1a + p.c1b * u)
+
+        def zdot(r: float, z: float) -> float:
+            az = abs(z)
+            return r * (a - beta * az**n) - gamma * abs(r) * z * az ** (n - 1.0)
+
+        alpha_a, c0x_a, inv_a = coefficients(i_cmd + e)
+        half_h, sixth_h = 0.5 * h, h / 6.0
         for k in range(n_sub):
             xa = x_start + xdot * (k * h)
-            ua, um, ub = p.voltage(i_cmd + e), p.voltage(i_cmd + e * half_decay), p.voltage(i_cmd + e * decay)
-            y1, z1 = bouc_wen_rates(p, xa, xdot, y, z, ua)
-            y2, z2 = bouc_wen_rates(p, xa + 0.5 * h * xdot, xdot, y + 0.5 * h * y1, z + 0.5 * h * z1, um)
-            y3, z3 = bouc_wen_rates(p, xa + 0.5 * h * xdot, xdot, y + 0.5 * h * y2, z + 0.5 * h * z2, um)
-            y4, z4 = bouc_wen_rates(p, xa + h * xdot, xdot, y + h * y3, z + h * z3, ub)
-            y += h / 6.0 * (y1 + 2.0 * y2 + 2.0 * y3 + y4)
-            z += h / 6.0 * (z1 + 2.0 * z2 + 2.0 * z3 + z4)
+            xm, xb = xa + half_h * xdot, xa + h * xdot
+            alpha_m, c0x_m, inv_m = coefficients(i_cmd + e * half_decay)
+            alpha_b, c0x_b, inv_b = coefficients(i_cmd + e * decay)
+            y1 = (alpha_a * z + c0x_a + k0 * (xa - y)) * inv_a
+            r = xdot - y1
+            z1 = r * (a - beta * z * z) - gamma * abs(r) * z * abs(z) if square else zdot(r, z)
+            ys, zs = y + half_h * y1, z + half_h * z1
+            y2 = (alpha_m * zs + c0x_m + k0 * (xm - ys)) * inv_m
+            r = xdot - y2
+            z2 = r * (a - beta * zs * zs) - gamma * abs(r) * zs * abs(zs) if square else zdot(r, zs)
+            ys, zs = y + half_h * y2, z + half_h * z2
+            y3 = (alpha_m * zs + c0x_m + k0 * (xm - ys)) * inv_m
+            r = xdot - y3
+            z3 = r * (a - beta * zs * zs) - gamma * abs(r) * zs * abs(zs) if square else zdot(r, zs)
+            ys, zs = y + h * y3, z + h * z3
+            y4 = (alpha_b * zs + c0x_b + k0 * (xb - ys)) * inv_b
+            r = xdot - y4
+            z4 = r * (a - beta * zs * zs) - gamma * abs(r) * zs * abs(zs) if square else zdot(r, zs)
+            y += sixth_h * (y1 + 2.0 * y2 + 2.0 * y3 + y4)
+            z += sixth_h * (z1 + 2.0 * z2 + 2.0 * z3 + z4)
             e *= decay
+            alpha_a, c0x_a, inv_a = alpha_b, c0x_b, inv_b
         self._y, self._z = y, z
