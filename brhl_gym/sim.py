@@ -154,6 +154,7 @@ class BRHLSim:
         self._stop_joints = [self.joint[f"{b}knee_anterior"], self.joint[f"{b}knee_coupler"]]
         self._stop_engaged = False
         self._near_stop = True  # until a read says otherwise
+        self._near_stop_for = True  # whether the rest of a step must check the stop (:meth:`_stop_substep`)
 
     def reload(self, params: BRHLParams) -> None:
         """Rebuild the simulation for new plant parameters (used by parameter mismatch)."""
@@ -258,7 +259,8 @@ class BRHLSim:
         of it cannot stop the joint (``knee.reversal_per_torque``), else a velocity motor with target 0.
 
         The knee's stops (:attr:`stop`) are checked before every substep when the last :meth:`read` found
-        the knee near one, or when no read came since the last step.
+        the knee near one, or when no read came since the last step, until a check finds the stop released and
+        out of reach for the rest of the step (:meth:`_stop_substep`).
         """
         cid, body, joints, ground = self.client, self.body, self._torque_joints, self.ground
         forces = torques if isinstance(torques, list) else np.asarray(torques, dtype=float).tolist()
@@ -267,10 +269,12 @@ class BRHLSim:
         check, self._near_stop = self._near_stop, True  # the next read says whether the next step checks
         if not check and self._stop_engaged:
             self._release_stop()
+        substeps = self.substeps
         if knee is None:
-            for _ in range(self.substeps):
+            for i in range(substeps):
                 if check:
-                    self._stop_substep()
+                    self._stop_substep(substeps - i)
+                    check = self._stop_engaged or self._near_stop_for
                 pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
                 pb.stepSimulation(physicsClientId=cid)
                 if ground is not None:
@@ -280,9 +284,10 @@ class BRHLSim:
         rate = pb.getJointState(body, drive, physicsClientId=cid)[1]
         reversal = knee.reversal_per_torque  # the most one physics step of 1 N m can change the drive's rate
         motor_on = True  # the brake motor may still hold its last bound: switch it off before a torque step
-        for _ in range(self.substeps):
+        for i in range(substeps):
             bound = abs(knee.substep(rate))
-            stopped = check and self._stop_substep() is not None
+            stopped = check and self._stop_substep(substeps - i) is not None
+            check = check and (self._stop_engaged or self._near_stop_for)
             explicit = not stopped and bound * reversal < abs(rate)
             if explicit:
                 # too weak to stop the joint within the step: an explicit torque against the motion does the same
@@ -315,14 +320,20 @@ class BRHLSim:
                 knee.applied(min(max(reported, -bound), bound), new_rate)
             rate = new_rate
 
-    def _stop_substep(self) -> float | None:
-        """Set the knee stop's motors for the next physics step; the rate imposed on the drive joint, or None."""
+    def _stop_substep(self, remaining: int) -> float | None:
+        """Set the knee stop's motors for the next physics step; the rate imposed on the drive joint, or None.
+
+        With the stop released, :attr:`_near_stop_for` says whether the knee may still reach a stop within the
+        ``remaining`` physics steps of this control step (the knee's flexion is A + C in joint coordinates);
+        if not, the rest of the step need not check.
+        """
         cid, body, stop_joints = self.client, self.body, self._stop_joints
         (qa, va, *_), (qc, vc, *_) = pb.getJointStates(body, stop_joints, physicsClientId=cid)
         ta, tc = self.stop.targets(qa, va, qc, vc, self.physics_dt)
         if ta is None and tc is None:
             if self._stop_engaged:
                 self._release_stop()
+            self._near_stop_for = self.stop.near(qa + qc, va + vc, remaining * self.physics_dt)
             return None
         rates = [0.0 if ta is None else ta, 0.0 if tc is None else tc]
         bounds = [0.0 if ta is None else STOP_FORCE, 0.0 if tc is None else STOP_FORCE]
