@@ -43,6 +43,7 @@ reverse the joint within the step, so it only ever brakes, as the motor would ha
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -64,6 +65,20 @@ free: about twice the largest measured on Track-v0 and Walk-v0, nominal and with
 leaderboard (``python -m brhl_benchmarks.damper_brake``; a test reads it back from PyBullet)."""
 
 
+@functools.lru_cache(maxsize=64)
+def _ratio_table(geometry: FourBarGeometry) -> tuple[float, float, tuple[float, ...]]:
+    """(first flexion (rad), step (rad), ratios) of :class:`DriveRatio`'s table, solved once per geometry.
+
+    Solving the loop at its 1500 points takes about 0.17 s, most of the cost of making an environment.
+    """
+    lo, hi = fourbar.flexion_limits(geometry)
+    lo, hi = max(lo + 1e-6, TABLE_RANGE[0]), min(hi - 1e-6, TABLE_RANGE[1])
+    n = int((hi - lo) / np.radians(0.1)) + 2
+    phis = np.linspace(lo, hi, n)
+    values = tuple(-fourbar.joint_rates(geometry, float(phi), 1.0).anterior for phi in phis)
+    return float(lo), float(phis[1] - phis[0]), values
+
+
 class DriveRatio:
     """r(phi): the four-bar drive joint's rate per unit knee flexion rate, tabulated at 0.1 deg steps.
 
@@ -78,12 +93,8 @@ class DriveRatio:
     """
 
     def __init__(self, geometry: FourBarGeometry) -> None:
-        lo, hi = fourbar.flexion_limits(geometry)
-        lo, hi = max(lo + 1e-6, TABLE_RANGE[0]), min(hi - 1e-6, TABLE_RANGE[1])
-        n = int((hi - lo) / np.radians(0.1)) + 2
-        phis = np.linspace(lo, hi, n)
-        self._lo, self._step = float(lo), float(phis[1] - phis[0])
-        self._values = [-fourbar.joint_rates(geometry, float(phi), 1.0).anterior for phi in phis]
+        self._lo, self._step, values = _ratio_table(geometry)
+        self._values = list(values)
 
     def __call__(self, phi: float) -> float:
         """The ratio at knee flexion ``phi`` (rad), held constant beyond the table's ends; NaN for a NaN angle.

@@ -440,7 +440,7 @@ class MRDamper:
         square = n == 2.0
 
         def coefficients(current: float) -> tuple[float, float, float]:
-            """alpha (N/m), c0 xdot (N) and 1 / (c0 + c1) (m/(N s)) at a coil current (A)."""
+            """The coefficients alpha (N/m), c0 xdot (N) and 1 / (c0 + c1) (m/(N s)) at a coil current (A)."""
             u = volts * current
             c0 = p.c0a + p.c0b * u
             return p.alpha_a + p.alpha_b * u, c0 * xdot, 1.0 / (c0 + p.c1a + p.c1b * u)

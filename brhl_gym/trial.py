@@ -7,6 +7,8 @@ default 5 ms control period. Per-joint values and the artificial leg's own error
 
 from __future__ import annotations
 
+from itertools import chain
+
 import numpy as np
 
 from brhl_gym.robot.params import JOINTS
@@ -15,6 +17,18 @@ from brhl_gym.robot.params import JOINTS
 def rms_deg(error_rad: np.ndarray) -> np.ndarray:
     """RMS over the first axis of an error in rad, in degrees."""
     return np.degrees(np.sqrt(np.mean(np.square(error_rad), axis=0)))
+
+
+def _stack(column: tuple, n: int) -> np.ndarray:
+    """The ``n`` recorded values of one field as a float array: (n,) for numbers, (n, k) for sequences of k.
+
+    ``np.fromiter`` over the flattened values: the same array as ``np.array(column)``, in half the time.
+    """
+    first = column[0]
+    if not isinstance(first, list | tuple | np.ndarray):
+        return np.fromiter(column, float, n)
+    k = len(first)
+    return np.fromiter(chain.from_iterable(column), float, n * k).reshape(n, k)
 
 
 class TrialRecorder:
@@ -63,8 +77,8 @@ class TrialRecorder:
         n = len(self.rows)
         if n == 0:
             raise RuntimeError("finish() needs at least one recorded step")
-        arrays = {name: np.array(column) for name, column in zip(self.FIELDS, zip(*self.rows, strict=True),
-                                                                  strict=True)}
+        arrays = {name: _stack(column, n) for name, column in zip(self.FIELDS, zip(*self.rows, strict=True),
+                                                                   strict=True)}
         error = arrays["reference"] - arrays["q"][:, 3:]
         master_error = arrays["planned"] - arrays["q"][:, :3]
         grid = np.arange(self.grid_every - 1, n, self.grid_every)

@@ -74,3 +74,22 @@ def test_rl_report_scores_a_shipped_model_and_draws_the_curves(tmp_path: Path) -
     assert row["model"] == "td3_residual" and row["variant"] == "residual"
     assert 0 < row["nominal_rms_deg"] < 45 and 0 < row["white_noise_rms_deg"] < 45
     assert (tmp_path / "fig_rl_training.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_damper_brake_times_both_brakes_and_finds_them_passive(tmp_path: Path) -> None:
+    out = tmp_path / "brake.json"
+    proc = run_module("brhl_benchmarks.damper_brake", "--blocks", "1", "--out", str(out))
+    data = json.loads(out.read_text())
+    for workload in ("random", "tracking"):
+        rows = data["workloads"][workload]
+        assert rows["ideal"]["ratio_to_ideal"] == 1.0
+        for model in ("bingham", "bouc_wen"):
+            motor, hybrid = rows[f"{model}_motor"], rows[f"{model}_hybrid"]
+            assert motor["explicit_share"] == 0.0 < hybrid["explicit_share"] < 1.0
+            for row in (motor, hybrid):
+                assert row["us_per_step"] > 0 and row["trials"] >= 1
+                assert 0.0 <= row["max_step_positive_work_fraction"] <= 1e-3
+        assert f"{workload}: ideal knee" in proc.stdout
+    bound = data["inverse_inertia"]
+    assert len(bound["measured"]) == 4 and bound["margin"] > 1.2

@@ -1,7 +1,7 @@
 """Recorded trajectories stay bit-identical: optimisations of the hot path must not change results.
 
-The reference was recorded on this project's CI machine (x86-64, PyBullet 3.2.7); another CPU or
-PyBullet build may differ in the last bits.
+The reference was recorded on this project's CI machine (x86-64, an AMD EPYC, PyBullet 3.2.7); another
+CPU model or PyBullet build may differ in the last bits, and there the comparison is skipped.
 """
 
 from __future__ import annotations

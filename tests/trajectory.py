@@ -65,12 +65,18 @@ def record() -> dict[str, np.ndarray]:
 
 
 def versions() -> np.ndarray:
-    """What the recording depends on: PyBullet's API version and the CPU architecture."""
+    """What the recording depends on: PyBullet's API version, the CPU architecture and the CPU model.
+
+    The model because two x86-64 CPUs (an Intel Xeon and an AMD EPYC) gave trajectories that differ in the
+    last bits.
+    """
     import platform
 
     import pybullet
 
-    return np.array([str(pybullet.getAPIVersion()), platform.machine()])
+    model = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                  if line.startswith("model name")), "") if Path("/proc/cpuinfo").exists() else ""
+    return np.array([str(pybullet.getAPIVersion()), platform.machine(), model])
 
 
 if __name__ == "__main__":

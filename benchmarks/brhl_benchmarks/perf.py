@@ -1,13 +1,16 @@
 """Speed and memory of brhl-gym, measured as ratios in one run and saved as JSON (a script, not a test).
 
 1. ``env.step`` against the raw PyBullet work it wraps (:mod:`brhl_benchmarks.step_cost`), unwrapped and
-   through ``gym.make``; targets 1.15x and 1.3x.
+   through ``gym.make``; targets 1.15x and 1.25x.
 2. One ILC iteration with the tuned open-closed ILC: the controller's own work (``predict`` and
    ``end_trial``) as a fraction of the iteration; target at most 10 %.
 3. ``gym.make_vec`` throughput (steps/s) with 1 and 2 async workers.
 4. The benchmark runner on one small protocol with 1 and 2 workers; target a speed-up of at least 1.8.
 5. Resident memory over 1000 episodes in one environment; target growth under 20 MB.
-6. ``env.step`` with the MR-damper knee (Bingham and Bouc-Wen) against the ideal knee.
+6. ``env.step`` with the MR-damper knee (Bingham and Bouc-Wen) against the ideal knee, under random actions
+   and under the leaderboard's ILC tracking the gait (:mod:`brhl_benchmarks.damper_brake`); targets 1.3x
+   (Bingham) and 1.5x (Bouc-Wen).
+7. A Walk-v0 step against a Track-v0 step.
 
     python -m brhl_benchmarks.perf [--out benchmarks/results/perf.json] [--episodes 1000]
 """
@@ -24,7 +27,7 @@ import numpy as np
 
 import brhl_gym
 from brhl_baselines.presets import make_ilc
-from brhl_benchmarks import step_cost
+from brhl_benchmarks import damper_brake, step_cost
 from brhl_benchmarks.report import cpu_name, save_json
 from brhl_benchmarks.run import Protocol, run_cells
 
@@ -113,10 +116,6 @@ def memory_growth(episodes: int) -> dict:
             "target_mb": 20.0}
 
 
-KNEES = {"ideal": ("BRHL/Track-v0", {}),
-         "mr_damper_bingham": ("BRHL/Track-v0", {"knee_actuator": "mr_damper", "damper_model": "bingham"}),
-         "mr_damper_bouc_wen": ("BRHL/Track-v0", {"knee_actuator": "mr_damper", "damper_model": "bouc_wen"})}
-"""The knee actuators timed by :func:`variant_cost`."""
 RIGS = {"track": ("BRHL/Track-v0", {}), "walk": ("BRHL/Walk-v0", {})}
 """The rigs timed by :func:`variant_cost`: the fixed crotch and the walking boom."""
 
@@ -148,12 +147,12 @@ def main(argv: list[str] | None = None) -> dict:
     result = {
         "machine": {"cpu": cpu_name(), "brhl_gym": brhl_gym.__version__},
         "step": {"us_per_step": step["us_per_step"], "ratio_unwrapped": step["ratio_unwrapped"],
-                 "ratio_wrapped": step["ratio_wrapped"], "target_unwrapped": 1.15, "target_wrapped": 1.3},
+                 "ratio_wrapped": step["ratio_wrapped"], "target_unwrapped": 1.15, "target_wrapped": 1.25},
         "ilc": ilc_overhead(),
         "make_vec_steps_per_s": {"1": vector_throughput(1), "2": vector_throughput(2)},
         "runner": runner_speedup(),
         "memory": memory_growth(args.episodes),
-        "knee_actuator": variant_cost(KNEES),
+        "knee_actuator": {w: damper_brake.cost_and_passivity(w, blocks=5) for w in damper_brake.WORKLOADS},
         "rig": variant_cost(RIGS, scale=0.1) | {"target_walk_ratio": 1.5},
     }
     ilc, runner, mem = result["ilc"], result["runner"], result["memory"]
@@ -165,9 +164,9 @@ def main(argv: list[str] | None = None) -> dict:
           f"speed-up {runner['speedup']:.2f} (target >= 1.8)")
     print(f"memory: {mem['rss_before_mb']:.1f} MB -> {mem['rss_after_mb']:.1f} MB over {mem['episodes']} episodes "
           f"(growth {mem['growth_mb']:.1f} MB, target < 20 MB)")
-    knee = result["knee_actuator"]["ratio_to_ideal"]
-    print(f"knee actuator: MR damper step {knee['mr_damper_bingham']:.2f}x the ideal knee's (Bingham), "
-          f"{knee['mr_damper_bouc_wen']:.2f}x (Bouc-Wen)")
+    for workload, rows in result["knee_actuator"].items():
+        print(f"knee actuator, {workload}: MR damper step {rows['bingham_hybrid']['ratio_to_ideal']:.2f}x the ideal "
+              f"knee's (Bingham, target <= 1.3), {rows['bouc_wen_hybrid']['ratio_to_ideal']:.2f}x (Bouc-Wen, <= 1.5)")
     rig = result["rig"]["ratio_to_track"]
     print(f"rig: a Walk-v0 step {rig['walk']:.2f}x a Track-v0 step (target <= 1.5)")
     save_json(args.out, result)

@@ -254,24 +254,28 @@ def longest_first(cells: list[Cell], costs: dict[str, dict]) -> list[Cell]:
     return sorted(cells, key=cost, reverse=True)
 
 
-def warm_caches(cells: list[Cell]) -> None:
-    """Identify norm-optimal ILC's lifted models once, here, before workers would each identify them."""
+def cache_kinds(cells: list[Cell]) -> list[tuple[str, str]]:
+    """(scenario, env_kwargs) of one cell per physics kind whose norm-optimal ILC needs a lifted model."""
+    kinds: dict[str, tuple[str, str]] = {}
+    for cell in cells:
+        if cell.entry == "norm_optimal_ilc":
+            kinds.setdefault(physics_kind(cell), (cell.scenario, cell.env_kwargs))
+    return list(kinds.values())
+
+
+def warm_cache(scenario: str, env_kwargs: str) -> None:
+    """Identify norm-optimal ILC's lifted model of one physics kind into the cache (a pool job)."""
     from brhl_baselines.analysis import lifted_model
     from brhl_benchmarks.scenarios import make_env
 
-    seen = set()
-    for cell in cells:
-        kind = physics_kind(cell)
-        if cell.entry == "norm_optimal_ilc" and kind not in seen:
-            seen.add(kind)
-            try:
-                env = make_env(cell.scenario, **json.loads(cell.env_kwargs or "{}"))
-                try:
-                    lifted_model(env)
-                finally:
-                    env.close()
-            except Exception:  # noqa: BLE001  the cell itself will fail and record why
-                continue
+    try:
+        env = make_env(scenario, **json.loads(env_kwargs or "{}"))
+        try:
+            lifted_model(env)
+        finally:
+            env.close()
+    except Exception:  # noqa: BLE001  the cell itself will fail and record why
+        return
 
 
 def finished_ok(out: Path, cell: Cell) -> bool:
@@ -285,8 +289,6 @@ def run_cells(cells: list[Cell], out: Path, workers: int, executor: str = "proce
     """Run every cell not already done (with ``resume``), writing each as soon as it finishes."""
     done = {c for c in cells if resume and finished_ok(out, c)}
     todo = [c for c in cells if c not in done]
-    if executor != "ray" and workers > 1:
-        warm_caches(todo)
     bar = _progress(sum(c.iterations for c in cells), sum(c.iterations for c in done)) if progress else None
 
     def finished(cell: Cell, result: tuple[list[dict], dict]) -> None:
@@ -370,7 +372,12 @@ def _run_pool(cells: list[Cell], finished, workers: int) -> None:
     """
     broken = []
     with ProcessPoolExecutor(workers) as pool:
-        pending = {pool.submit(run_cell, c): c for c in cells}
+        # the lifted models first, each identified once by one worker while the others run cells; the
+        # norm-optimal cells that need them last, so that they find them cached
+        for scenario, env_kwargs in cache_kinds(cells):
+            pool.submit(warm_cache, scenario, env_kwargs)
+        queue = sorted(cells, key=lambda c: c.entry == "norm_optimal_ilc")  # stable: dearest first otherwise
+        pending = {pool.submit(run_cell, c): c for c in queue}
         try:
             while pending:
                 complete, _ = wait(pending, return_when=FIRST_COMPLETED)

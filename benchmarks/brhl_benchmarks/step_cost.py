@@ -4,7 +4,7 @@ Raw work = what one control step asks of PyBullet on the same model and client: 
 ``stepSimulation`` for each substep, then the joint and link state reads, with no Python around them
 beyond the calls. The env is timed unwrapped and through ``gym.make`` (Gymnasium's default wrappers).
 Blocks of trials alternate between the three so that machine noise hits them alike; the ratios are
-medians over blocks. Targets: unwrapped at most 1.15x the raw cost, through ``gym.make`` at most 1.3x.
+medians over blocks. Targets: unwrapped at most 1.15x the raw cost, through ``gym.make`` at most 1.25x.
 
     python -m brhl_benchmarks.step_cost [--blocks 15] [--out benchmarks/results/step_cost.json]
 """
@@ -121,7 +121,7 @@ def main(argv: list[str] | None = None) -> dict:
         "ratio_unwrapped": float(np.median(np.array(times["unwrapped"]) / raw)),
         "ratio_wrapped": float(np.median(np.array(times["wrapped"]) / raw)),
         "target_unwrapped": 1.15,
-        "target_wrapped": 1.3,
+        "target_wrapped": 1.25,
     }
     wrapped.close()
     print(f"raw PyBullet    {result['us_per_step']['raw']:8.1f} us/step")
