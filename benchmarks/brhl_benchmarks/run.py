@@ -539,12 +539,15 @@ def physics_overhead(cells_run: list[Cell], costs: dict[str, dict], wall_s: floa
     """The run's overhead factor: wall time x workers / (control steps simulated x their raw cost).
 
     The steps are every trial's full length (a trial that blew up counts whole: the factor errs high);
-    the wall time is from the start (the raw-cost measurement included) to the last cell.
+    the wall time is from the start (the raw-cost measurement included) to the last cell. The raw cost per
+    kind is the lower of the measurements at the run's start and end (``raw_step_us_start``, ``_end``).
     """
     physics = sum(c.iterations * costs[physics_kind(c)]["steps_per_trial"] * costs[physics_kind(c)]["step_s"]
                   for c in cells_run)
     workers = 1 if args.executor != "ray" and args.workers <= 1 else args.workers
-    return {"raw_step_us": {k: round(v["step_s"] * 1e6, 1) for k, v in costs.items()}, "workers": workers,
+    measured = {f"raw_step_us_{when}": {k: round(v[f"step_s_{when}"] * 1e6, 1) for k, v in costs.items()}
+                for when in ("start", "end") if all(f"step_s_{when}" in v for v in costs.values())}
+    return {"raw_step_us": {k: round(v["step_s"] * 1e6, 1) for k, v in costs.items()}, **measured, "workers": workers,
             "cells_run": len(cells_run), "physics_s": round(physics, 3), "cells_wall_s": round(wall_s, 3),
             "overhead_factor": round(wall_s * workers / physics, 2) if physics > 0 else None}
 
@@ -590,6 +593,11 @@ def run(argv: list[str] | None = None) -> dict:
               "run": counts["run"] + more["run"], "cells_run": counts["cells_run"] + more["cells_run"],
               "copied": len(copied)}
     cells_wall = time.perf_counter() - start
+    # measured again after the cells, the lower of the two per kind: a burst of other work on the machine
+    # at the start (seen: a raw step measured at twice its cost) must not make the overhead factor look small
+    costs_end = raw_costs(cells)
+    costs = {kind: {**c, "step_s": min(c["step_s"], costs_end[kind]["step_s"]), "step_s_start": c["step_s"],
+                    "step_s_end": costs_end[kind]["step_s"]} for kind, c in costs.items()}
     rows = merge(args.out, cells)
     command = "brhl-bench " + " ".join(shlex.quote(a) for a in argv)
     report = write_report(rows, protocol, args.out, command.strip(), time.perf_counter() - start,
