@@ -176,7 +176,7 @@ class DamperKnee:
         and the joint's rates read back from PyBullet (:meth:`applied`): never positive beyond
         integration error."""
         self._ratio = self._lever = self._desired = self._rate = self._work_at_step = 0.0
-        self.reversal_per_torque = math.inf
+        self._reversal = math.inf
         self._torques: list[float] = []
 
     def begin_step(self, knee_angle: float, lever: float, desired_t2: float) -> None:
@@ -185,12 +185,20 @@ class DamperKnee:
         # a lever of 0 (an axis through the ICR) or NaN (the ICR at infinity) transmits no force
         self._lever = lever if lever > 1e-9 else 0.0
         self._desired = desired_t2 * self._ratio / lever if self._lever else 0.0  # F*, N against extension
-        self.reversal_per_torque = (KNEE_INVERSE_INERTIA_BOUND * self._ratio * self._ratio * self.physics_dt
-                                    if self.brake == "hybrid" else math.inf)
-        """An upper bound on the drive joint's rate change (rad/s) in one physics step per N m of drive torque;
-        infinite with the ``"motor"`` brake, which applies every step through the motor."""
+        # an upper bound on the drive joint's rate change (rad/s) in one physics step per N m of drive torque;
+        # infinite with the "motor" brake, which brakes every step through the motor
+        self._reversal = (KNEE_INVERSE_INERTIA_BOUND * self._ratio * self._ratio * self.physics_dt
+                          if self.brake == "hybrid" else math.inf)
         self._torques = []
         self._work_at_step = self.work
+
+    def brakes_explicitly(self, torque: float, rate: float) -> bool:
+        """Whether a brake of ``torque`` (N m, magnitude) is applied as an explicit torque at drive rate ``rate``.
+
+        True where one physics step of it cannot stop the drive joint (``"hybrid"``; see the module
+        docstring); never with the ``"motor"`` brake.
+        """
+        return torque * self._reversal < abs(rate)
 
     def substep(self, rate: float) -> float:
         """The damper's drive torque T2 (N m) for the next physics step, the drive joint turning at ``rate``.

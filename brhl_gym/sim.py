@@ -154,7 +154,6 @@ class BRHLSim:
         self._stop_joints = [self.joint[f"{b}knee_anterior"], self.joint[f"{b}knee_coupler"]]
         self._stop_engaged = False
         self._near_stop = True  # until a read says otherwise
-        self._near_stop_for = True  # whether the rest of a step must check the stop (:meth:`_stop_substep`)
 
     def reload(self, params: BRHLParams) -> None:
         """Rebuild the simulation for new plant parameters (used by parameter mismatch)."""
@@ -256,7 +255,7 @@ class BRHLSim:
         ``knee``: an actuator that sets the four-bar drive's brake (index 4) at every physics step from the
         drive joint's rate, such as :class:`brhl_gym.knee_actuator.DamperKnee`; ``torques[4]`` then acts
         beside it (a disturbance). The brake is an explicit torque against the motion where one physics step
-        of it cannot stop the joint (``knee.reversal_per_torque``), else a velocity motor with target 0.
+        of it cannot stop the joint (``knee.brakes_explicitly``), else a velocity motor with target 0.
 
         The knee's stops (:attr:`stop`) are checked before every substep when the last :meth:`read` found
         the knee near one, or when no read came since the last step, until a check finds the stop released and
@@ -273,8 +272,7 @@ class BRHLSim:
         if knee is None:
             for i in range(substeps):
                 if check:
-                    self._stop_substep(substeps - i)
-                    check = self._stop_engaged or self._near_stop_for
+                    _, check = self._stop_substep(substeps - i)
                 pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
                 pb.stepSimulation(physicsClientId=cid)
                 if ground is not None:
@@ -282,13 +280,12 @@ class BRHLSim:
             return
         drive = joints[4]
         rate = pb.getJointState(body, drive, physicsClientId=cid)[1]
-        reversal = knee.reversal_per_torque  # the most one physics step of 1 N m can change the drive's rate
         motor_on = True  # the brake motor may still hold its last bound: switch it off before a torque step
         for i in range(substeps):
             bound = abs(knee.substep(rate))
-            stopped = check and self._stop_substep(substeps - i) is not None
-            check = check and (self._stop_engaged or self._near_stop_for)
-            explicit = not stopped and bound * reversal < abs(rate)
+            target, check = self._stop_substep(substeps - i) if check else (None, False)
+            stopped = target is not None
+            explicit = not stopped and knee.brakes_explicitly(bound, rate)
             if explicit:
                 # too weak to stop the joint within the step: an explicit torque against the motion does the same
                 # work as the motor and costs the solver nothing
@@ -320,12 +317,12 @@ class BRHLSim:
                 knee.applied(min(max(reported, -bound), bound), new_rate)
             rate = new_rate
 
-    def _stop_substep(self, remaining: int) -> float | None:
-        """Set the knee stop's motors for the next physics step; the rate imposed on the drive joint, or None.
+    def _stop_substep(self, remaining: int) -> tuple[float | None, bool]:
+        """Set the knee stop's motors for the next physics step.
 
-        With the stop released, :attr:`_near_stop_for` says whether the knee may still reach a stop within the
-        ``remaining`` physics steps of this control step (the knee's flexion is A + C in joint coordinates);
-        if not, the rest of the step need not check.
+        Returns the rate imposed on the drive joint (None if the stop is released) and whether the rest of
+        the control step must go on checking: with the stop engaged, or while the knee may still reach a stop
+        within the ``remaining`` physics steps (the knee's flexion is A + C in joint coordinates).
         """
         cid, body, stop_joints = self.client, self.body, self._stop_joints
         (qa, va, *_), (qc, vc, *_) = pb.getJointStates(body, stop_joints, physicsClientId=cid)
@@ -333,14 +330,13 @@ class BRHLSim:
         if ta is None and tc is None:
             if self._stop_engaged:
                 self._release_stop()
-            self._near_stop_for = self.stop.near(qa + qc, va + vc, remaining * self.physics_dt)
-            return None
+            return None, self.stop.near(qa + qc, va + vc, remaining * self.physics_dt)
         rates = [0.0 if ta is None else ta, 0.0 if tc is None else tc]
         bounds = [0.0 if ta is None else STOP_FORCE, 0.0 if tc is None else STOP_FORCE]
         pb.setJointMotorControlArray(body, stop_joints, pb.VELOCITY_CONTROL, targetVelocities=rates, forces=bounds,
                                      physicsClientId=cid)
         self._stop_engaged = True
-        return ta
+        return ta, True
 
     def _release_stop(self) -> None:
         """Turn the knee stop's motors off (no force), as after loading."""

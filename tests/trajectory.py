@@ -74,9 +74,9 @@ def versions() -> np.ndarray:
 
     import pybullet
 
-    model = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                  if line.startswith("model name")), "") if Path("/proc/cpuinfo").exists() else ""
-    return np.array([str(pybullet.getAPIVersion()), platform.machine(), model])
+    from brhl_benchmarks.report import cpu_name
+
+    return np.array([str(pybullet.getAPIVersion()), platform.machine(), cpu_name()])
 
 
 if __name__ == "__main__":

@@ -88,17 +88,20 @@ WORKLOADS = {"random": random_trials, "tracking": tracking_trials}
 
 
 def count_explicit(knee) -> list[int]:
-    """Counts [explicit, all] of the damper's physics steps, kept by wrapping ``knee.substep``."""
+    """Counts [explicit, all] of the damper's physics steps, kept by wrapping ``knee``'s own decision."""
     counts = [0, 0]
-    substep = knee.substep
+    substep, brakes_explicitly = knee.substep, knee.brakes_explicitly
 
-    def counted(rate: float) -> float:
-        torque = substep(rate)
-        counts[0] += abs(torque) * knee.reversal_per_torque < abs(rate)
+    def counted_substep(rate: float) -> float:
         counts[1] += 1
-        return torque
+        return substep(rate)
 
-    knee.substep = counted
+    def counted_decision(torque: float, rate: float) -> bool:
+        explicit = brakes_explicitly(torque, rate)
+        counts[0] += explicit
+        return explicit
+
+    knee.substep, knee.brakes_explicitly = counted_substep, counted_decision
     return counts
 
 
@@ -163,11 +166,13 @@ def knee_inverse_inertia(env, workload: str, every: int = 5) -> list[float]:
         state = sim.save()
         rates = []
         sim.substeps = 1
-        for extra in (0.0, IMPULSE_NM):
-            sim.restore(state)
-            sim.step([0.0, 0.0, 0.0, 0.0, extra, 0.0])
-            rates.append(pb.getJointState(body, drive, physicsClientId=cid)[1])
-        sim.substeps = substeps
+        try:
+            for extra in (0.0, IMPULSE_NM):
+                sim.restore(state)
+                sim.step([0.0, 0.0, 0.0, 0.0, extra, 0.0])
+                rates.append(pb.getJointState(body, drive, physicsClientId=cid)[1])
+        finally:
+            sim.substeps = substeps
         sim.restore(state)
         sim.remove(state)
         ratio = raw._drive_ratio(raw._state.q[4])

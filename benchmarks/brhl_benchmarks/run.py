@@ -546,7 +546,7 @@ def physics_overhead(cells_run: list[Cell], costs: dict[str, dict], wall_s: floa
                   for c in cells_run)
     workers = 1 if args.executor != "ray" and args.workers <= 1 else args.workers
     measured = {f"raw_step_us_{when}": {k: round(v[f"step_s_{when}"] * 1e6, 1) for k, v in costs.items()}
-                for when in ("start", "end") if all(f"step_s_{when}" in v for v in costs.values())}
+                for when in ("start", "end")}
     return {"raw_step_us": {k: round(v["step_s"] * 1e6, 1) for k, v in costs.items()}, **measured, "workers": workers,
             "cells_run": len(cells_run), "physics_s": round(physics, 3), "cells_wall_s": round(wall_s, 3),
             "overhead_factor": round(wall_s * workers / physics, 2) if physics > 0 else None}
