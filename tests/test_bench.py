@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import math
 from pathlib import Path
 
@@ -301,6 +302,15 @@ def test_cells_run_dearest_first_and_the_header_has_the_overhead_factor(tiny_run
     # both parts rounded to 1 ms and the factor to 0.01: within 0.02
     assert physics["overhead_factor"] == pytest.approx(physics["cells_wall_s"] / physics["physics_s"], abs=0.02)
     assert "overhead factor" in report["markdown"]
+    # against each cell's own physics: its last trial replayed, read back from the cells' physics files
+    out, _ = tiny_run
+    replays = [json.loads(p.read_text()) for p in sorted((out / "cells").glob("*.physics.json"))]
+    assert len(replays) == 8 == physics["replays"] == physics["replays_identical"]
+    assert all(r["physics_identical"] is True for r in replays)
+    assert physics["physics_replayed_s"] == pytest.approx(sum(3 * 160 * r["physics_step_s"] for r in replays), rel=1e-3)
+    assert physics["overhead_factor_replayed"] == pytest.approx(
+        physics["cells_wall_s"] / physics["physics_replayed_s"], abs=0.02)
+    assert f"overhead factor {physics['overhead_factor_replayed']}." in report["markdown"]
 
 
 def test_a_scenario_without_randomness_runs_once_only_after_two_seeds_agree(tmp_path, monkeypatch):
@@ -328,7 +338,7 @@ def test_a_scenario_without_randomness_runs_once_only_after_two_seeds_agree(tmp_
     assert report["data"]["header"]["physics"]["cells_copied"] == 2
     assert report["data"]["header"]["physics"]["cells_run"] == 14
     copied = read_cell(out, Cell("pd", "nominal", 3, 2))
-    ran, _ = run_cell(Cell("pd", "nominal", 3, 2))
+    ran, *_ = run_cell(Cell("pd", "nominal", 3, 2))
     strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa: E731
     assert strip(copied) == strip(ran) and all(math.isnan(r["wall_s"]) for r in copied)
     rec = next(r for r in report["data"]["aggregates"] if r["entry"] == "pd" and r["scenario"] == "nominal")

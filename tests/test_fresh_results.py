@@ -46,7 +46,7 @@ def committed_rows() -> dict[tuple[str, str, int], list[dict]]:
 @pytest.mark.parametrize("entry, scenario, seed", CELLS)
 def test_a_committed_cell_reproduces_bit_for_bit(entry: str, scenario: str, seed: int) -> None:
     committed = committed_rows()[(entry, scenario, seed)]
-    rows, _ = run_cell(Cell(entry, scenario, seed, len(committed)))
+    rows, *_ = run_cell(Cell(entry, scenario, seed, len(committed)))
     assert [r["status"] for r in rows] == [r["status"] for r in committed]
     for fresh, old in zip(rows if SAME_CPU else rows[:1], committed, strict=SAME_CPU):
         for key in ("rms_deg", "rms_all_deg", "peak_err_deg", "effort_rms_nm"):

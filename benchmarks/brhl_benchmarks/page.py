@@ -146,7 +146,10 @@ def page(data: dict, figures_present: list[str]) -> str:
              "by it.</p>"]
     if physics:
         costs = ", ".join(f"{html.escape(kind)} {us:g} µs" for kind, us in physics["raw_step_us"].items())
-        lines.append(f"<p>Raw PyBullet control step: {costs}; overhead factor {physics['overhead_factor']}.</p>")
+        replayed = physics.get("overhead_factor_replayed")
+        against = f"; against the cells' own physics replayed raw, {replayed}" if replayed is not None else ""
+        lines.append(f"<p>Raw PyBullet control step (random actions): {costs}; overhead factor "
+                     f"{physics['overhead_factor']}{against}.</p>")
     lines += ["</header>", '<label for="scenario">Scenario: </label><select id="scenario">',
               '<option value="all">all</option>',
               *(f'<option value="{html.escape(s)}">{html.escape(s)}</option>' for s in scenarios), "</select>"]

@@ -216,9 +216,18 @@ def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dic
     if head.get("physics"):
         ph = head["physics"]
         costs = ", ".join(f"{k} {v:g} µs" for k, v in ph["raw_step_us"].items())
-        lines[5:5] = [f"Raw PyBullet control step, measured at the run's start: {costs}. {ph['cells_run']} cells "
+        replayed = ""
+        if ph.get("overhead_factor_replayed") is not None and ph.get("replays"):
+            kinds = ", ".join(f"{k} {v:g} µs" for k, v in ph["raw_step_us_replayed"].items())
+            replayed = (f" Against the cells' own physics, each cell's last trial replayed raw ({kinds} per step, "
+                        f"means over the cells; {ph['replays_identical']} of {ph['replays']} replays ended in their "
+                        f"trial's state bit for bit): {ph['physics_replayed_s']:g} s, overhead factor "
+                        f"{ph['overhead_factor_replayed']}.")
+        lines[5:5] = [f"Raw PyBullet control step on a trial of random actions, measured at the run's start "
+                      f"(and at its end: the lower of the two): {costs}. {ph['cells_run']} cells "
                       f"run on {ph['workers']} worker(s) in {ph['cells_wall_s']:g} s for {ph['physics_s']:g} s "
                       f"of raw physics: overhead factor {ph['overhead_factor']} (wall x workers / physics)."
+                      + replayed
                       + (f" {ph['cells_copied']} cells of scenarios without randomness were not run: for each "
                          "entry there, the first two seeds gave bit-identical rows and arrays, and the other "
                          "seeds' cells are copies of the first's (`cells/*.copy.json`, no wall time)."

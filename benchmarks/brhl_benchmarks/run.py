@@ -97,27 +97,37 @@ def canonical_env_kwargs(kwargs: dict) -> str:
     return json.dumps(kwargs, sort_keys=True, separators=(",", ":")) if kwargs else ""
 
 
-def run_cell(cell: Cell) -> tuple[list[dict], dict]:
-    """Run one cell; its rows and the arrays of its first and last trial (for the figures).
+def run_cell(cell: Cell) -> tuple[list[dict], dict, dict]:
+    """Run one cell; its rows, the arrays of its first and last trial (for the figures), and its physics.
+
+    The physics: the last trial's PyBullet commands replayed raw (``physics_step_s``, s per control
+    step, and ``physics_identical``, whether the replay ended in the trial's state bit for bit;
+    :mod:`brhl_benchmarks.physics_replay`), for the run's overhead factor.
 
     Never raises: an error becomes one row with ``status = "failed: <type>: <message>"``.
     """
     import brhl_gym  # noqa: F401
     from brhl_baselines.contract import evaluate
     from brhl_benchmarks.entries import resolve
+    from brhl_benchmarks.physics_replay import LastTrialPhysics
     from brhl_benchmarks.scenarios import make_env
 
     base = {"entry": cell.entry, "scenario": cell.scenario, "seed": cell.seed}
     try:
         env = make_env(cell.scenario, **json.loads(cell.env_kwargs or "{}"))
         try:
-            records = evaluate(resolve(cell.entry)(env), env, cell.iterations, seed=cell.seed)
+            probe = LastTrialPhysics(resolve(cell.entry)(env), env.unwrapped.sim, cell.iterations)
+            try:
+                records = evaluate(probe, env, cell.iterations, seed=cell.seed)
+            finally:
+                probe.close()
+            physics = probe.replay()
         finally:
             env.close()
     except Exception as exc:  # recorded, so that the other cells go on
         row = {**base, "iteration": 0, **{c: math.nan for c in COLUMNS[4:9]},
                "status": f"failed: {type(exc).__name__}: {exc}".replace("\n", " ")}
-        return [row], {}
+        return [row], {}, {}
     rows = [{**base, "iteration": r.iteration, "rms_deg": r.rms_deg, "rms_all_deg": r.rms_all_deg,
              "peak_err_deg": r.peak_err_deg, "effort_rms_nm": r.effort_rms_nm, "wall_s": r.wall_s,
              "status": r.status} for r in records]
@@ -126,7 +136,7 @@ def run_cell(cell: Cell) -> tuple[list[dict], dict]:
         arrays[f"{which}_time"] = (np.arange(r.trial["steps"]) + 1) * env.unwrapped.control_dt
         arrays[f"{which}_knee"] = r.trial["q"][:, 4]
         arrays[f"{which}_reference"] = r.trial["reference"][:, 1]
-    return rows, arrays
+    return rows, arrays, physics
 
 
 def _csv_text(rows: Iterable[dict]) -> str:
@@ -147,11 +157,13 @@ def _atomic_write(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def write_cell(out: Path, cell: Cell, rows: list[dict], arrays: dict, copy_of: dict | None = None) -> None:
-    """Write a finished cell atomically: the arrays first, then the rows (whose file marks it done).
+def write_cell(out: Path, cell: Cell, rows: list[dict], arrays: dict, physics: dict | None = None,
+               copy_of: dict | None = None) -> None:
+    """Write a finished cell atomically: the arrays and physics first, then the rows (whose file marks it done).
 
+    ``physics``: the cell's replayed physics (:func:`run_cell`), written as ``<cell>.physics.json``.
     ``copy_of``: for a proved copy (:func:`copy_proved`), the record written as ``<cell>.copy.json``
-    before the rows; a cell that ran loses any such record left from before.
+    before the rows; a cell that ran loses any such record left from before, a copy any physics record.
     """
     cells = out / "cells"
     cells.mkdir(parents=True, exist_ok=True)
@@ -160,6 +172,11 @@ def write_cell(out: Path, cell: Cell, rows: list[dict], arrays: dict, copy_of: d
         _atomic_write(marker, json.dumps(copy_of).encode())
     else:
         marker.unlink(missing_ok=True)
+    physics_file = cells / f"{cell.name}.physics.json"
+    if physics:
+        _atomic_write(physics_file, json.dumps(physics).encode())
+    else:
+        physics_file.unlink(missing_ok=True)
     if arrays:
         buf = io.BytesIO()
         np.savez(buf, **arrays)
@@ -359,7 +376,7 @@ def copy_proved(out: Path, protocol: Protocol, deferred: list[Cell], resume: boo
             continue
         rows = [{**r, "seed": cell.seed, "wall_s": math.nan} for r in read_cell(out, a)]
         with np.load(out / "cells" / f"{a.name}.npz") as arrays:
-            write_cell(out, cell, rows, dict(arrays), {"copy_of": a.name, "proved_by": [a.name, b.name]})
+            write_cell(out, cell, rows, dict(arrays), copy_of={"copy_of": a.name, "proved_by": [a.name, b.name]})
         copied.append(cell)
     return copied, rest
 
@@ -400,7 +417,7 @@ def _run_pool(cells: list[Cell], finished, workers: int) -> None:
             except BrokenProcessPool:
                 row = {"entry": cell.entry, "scenario": cell.scenario, "seed": cell.seed, "iteration": 0,
                        **{c: math.nan for c in COLUMNS[4:9]}, "status": "failed: the worker process died"}
-                result = ([row], {})
+                result = ([row], {}, {})
         finished(cell, result)
 
 
@@ -535,21 +552,51 @@ def copied_cells(out: Path, cells: list[Cell]) -> int:
     return sum((out / "cells" / f"{c.name}.copy.json").is_file() for c in cells)
 
 
-def physics_overhead(cells_run: list[Cell], costs: dict[str, dict], wall_s: float, args) -> dict:
-    """The run's overhead factor: wall time x workers / (control steps simulated x their raw cost).
+def read_physics(out: Path, cell: Cell) -> dict:
+    """A cell's replayed physics (:func:`run_cell`), or {} where it has none (failed, copied, or older)."""
+    try:
+        return json.loads((out / "cells" / f"{cell.name}.physics.json").read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def physics_overhead(cells_run: list[Cell], costs: dict[str, dict], wall_s: float, args, out: Path) -> dict:
+    """The run's overhead factor: wall time x workers / (control steps simulated x their raw cost), two ways.
 
     The steps are every trial's full length (a trial that blew up counts whole: the factor errs high);
-    the wall time is from the start (the raw-cost measurement included) to the last cell. The raw cost per
-    kind is the lower of the measurements at the run's start and end (``raw_step_us_start``, ``_end``).
+    the wall time is from the start (the raw-cost measurement included) to the last cell.
+
+    - ``overhead_factor``: the raw cost per kind measured on a trial of random actions, the lower of the
+      measurements at the run's start and end (``raw_step_us_start``, ``_end``).
+    - ``overhead_factor_replayed``: each cell's own physics, its last trial's PyBullet commands replayed
+      raw (:mod:`brhl_benchmarks.physics_replay`) and standing for all its trials; a cell without a
+      replay (failed) counts at the random-action cost. ``raw_step_us_replayed``: per kind, the mean of
+      the cells' replays; ``replays_identical``: how many replays ended in their trial's state bit for bit.
     """
-    physics = sum(c.iterations * costs[physics_kind(c)]["steps_per_trial"] * costs[physics_kind(c)]["step_s"]
-                  for c in cells_run)
     workers = 1 if args.executor != "ray" and args.workers <= 1 else args.workers
+    physics = replayed = 0.0
+    per_kind: dict[str, list[float]] = {}
+    identical = replays = 0
+    for c in cells_run:
+        kind = costs[physics_kind(c)]
+        steps = c.iterations * kind["steps_per_trial"]
+        physics += steps * kind["step_s"]
+        measured = read_physics(out, c)
+        if "physics_step_s" in measured:
+            per_kind.setdefault(physics_kind(c), []).append(measured["physics_step_s"])
+            replays += 1
+            identical += bool(measured.get("physics_identical"))
+            replayed += steps * measured["physics_step_s"]
+        else:
+            replayed += steps * kind["step_s"]
     measured = {f"raw_step_us_{when}": {k: round(v[f"step_s_{when}"] * 1e6, 1) for k, v in costs.items()}
                 for when in ("start", "end")}
-    return {"raw_step_us": {k: round(v["step_s"] * 1e6, 1) for k, v in costs.items()}, **measured, "workers": workers,
-            "cells_run": len(cells_run), "physics_s": round(physics, 3), "cells_wall_s": round(wall_s, 3),
-            "overhead_factor": round(wall_s * workers / physics, 2) if physics > 0 else None}
+    return {"raw_step_us": {k: round(v["step_s"] * 1e6, 1) for k, v in costs.items()}, **measured,
+            "raw_step_us_replayed": {k: round(float(np.mean(v)) * 1e6, 1) for k, v in per_kind.items()},
+            "workers": workers, "cells_run": len(cells_run), "replays": replays, "replays_identical": identical,
+            "physics_s": round(physics, 3), "physics_replayed_s": round(replayed, 3), "cells_wall_s": round(wall_s, 3),
+            "overhead_factor": round(wall_s * workers / physics, 2) if physics > 0 else None,
+            "overhead_factor_replayed": round(wall_s * workers / replayed, 2) if replayed > 0 else None}
 
 
 def run(argv: list[str] | None = None) -> dict:
@@ -601,7 +648,7 @@ def run(argv: list[str] | None = None) -> dict:
     rows = merge(args.out, cells)
     command = "brhl-bench " + " ".join(shlex.quote(a) for a in argv)
     report = write_report(rows, protocol, args.out, command.strip(), time.perf_counter() - start,
-                          physics_overhead(counts["cells_run"], costs, cells_wall, args)
+                          physics_overhead(counts["cells_run"], costs, cells_wall, args, args.out)
                           | {"cells_copied": copied_cells(args.out, cells)})
     report["failed_cells"] = sorted({f"{r['entry']}__{r['scenario']}__{r['seed']}: {r['status']}"
                                      for r in rows if r["status"].startswith("failed")})
