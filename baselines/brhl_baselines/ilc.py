@@ -189,7 +189,7 @@ class OpenClosedILC(TrialController):
         e = observation[OBS_INDEX["reference_q"]] - observation[OBS_INDEX["bionic_q"]]
         de = observation[OBS_INDEX["reference_qd"]] - observation[OBS_INDEX["bionic_qd"]]
         u = self.feedforward[step] + self._g @ e + self._gd @ de
-        u = np.clip(u, -self.limits, self.limits)
+        u = u.clip(-self.limits, self.limits)
         self._u[step], self._e[step], self._de[step] = u, e, de
         return u / self.limits
 

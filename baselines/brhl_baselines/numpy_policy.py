@@ -102,7 +102,7 @@ class NumpyPolicy:
         if self.squash == "tanh_unscale":
             x = np.tanh(x)
         if self.squash == "clip":
-            x = np.clip(x, self.low, self.high)
+            x = x.clip(self.low, self.high)
         else:
             x = self.low + 0.5 * (x + 1.0) * (self.high - self.low)
         return x.astype(np.float32), None

@@ -98,7 +98,7 @@ class ResidualPD:
     def __call__(self, observation: np.ndarray, residual: np.ndarray) -> np.ndarray:
         """The combined normalized action."""
         base = self.pd.act(np.asarray(observation, dtype=np.float64), 0)
-        return np.clip(base + RESIDUAL_SCALE * np.asarray(residual, dtype=np.float64), -1.0, 1.0).astype(np.float32)
+        return (base + RESIDUAL_SCALE * np.asarray(residual, dtype=np.float64)).clip(-1.0, 1.0).astype(np.float32)
 
 
 class AgentAction:
@@ -142,15 +142,15 @@ class AgentAction:
             return self.residual(observation, action)
         if self.variant in FEEDFORWARD_VARIANTS:
             n = min(self.step, self.n_steps - 1)
-            r = np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[:3], -1.0, 1.0)
+            r = np.asarray(action, dtype=np.float64).reshape(-1)[:3].clip(-1.0, 1.0)
             if self.variant == "increment":
                 change = INCREMENT_SCALE * r
             else:
                 change = r * self.gain * memory.previous_error(MEMORY_LEADS[1])
-            self._next[n] = np.clip(self.feedforward[n] + change, -1.0, 1.0)
+            self._next[n] = (self.feedforward[n] + change).clip(-1.0, 1.0)
             self.step += 1
             base = self.residual.pd.act(np.asarray(observation, dtype=np.float64), 0)
-            return np.clip(base + self._next[n], -1.0, 1.0).astype(np.float32)
+            return (base + self._next[n]).clip(-1.0, 1.0).astype(np.float32)
         return np.asarray(action, dtype=np.float32)
 
 

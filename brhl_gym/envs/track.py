@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import operator
 import os
 import sys
 import warnings
@@ -59,6 +60,9 @@ OBS_BOUNDS = np.array(_PI3 + _V3 + _PI3 + _V3 + _PI3 * 3 + _PI3 + _V3 + _PI3 + [
 """Symmetric bounds of the observation, see the class docstring."""
 _OBS_BOUND_LIST = OBS_BOUNDS[:-2].astype(float).tolist()  # all but the phase
 _OBS_PI = min(_OBS_BOUND_LIST)  # float32(pi), the smallest of those bounds
+_OBS_SPEED = max(_OBS_BOUND_LIST)  # float32(MAX_JOINT_SPEED), the largest
+_OBS_ANGLES = operator.itemgetter(*(i for i, b in enumerate(_OBS_BOUND_LIST) if b == _OBS_PI))
+"""The observation's entries bounded by pi (the angles), as a tuple."""
 
 
 class BRHLTrackEnv(gym.Env):
@@ -510,7 +514,11 @@ class BRHLTrackEnv(gym.Env):
         # Clipped in Python, before the float32 conversion: a numpy ufunc right after the physics step
         # costs several microseconds of cold caches, Python comparisons do not. The bounds are the float32
         # ones, so this equals clipping the float32 array. The phase (sin, cos) is within its bounds.
-        if max(values) > _OBS_PI or min(values) < -_OBS_PI:
+        # Rates beyond pi are common, beyond the speed bound or angles beyond pi only in a blow-up: the
+        # element-wise clip runs only then.
+        hi, lo = max(values), min(values)
+        if (hi > _OBS_PI or lo < -_OBS_PI) and (hi > _OBS_SPEED or lo < -_OBS_SPEED
+                                                or max(map(abs, _OBS_ANGLES(values))) > _OBS_PI):
             values = [b if x > b else -b if x < -b else x for x, b in zip(values, _OBS_BOUND_LIST, strict=True)]
         values += self._phase_lists[n]
         values += self._rig_obs()
