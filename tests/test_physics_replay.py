@@ -89,3 +89,14 @@ def test_an_evaluation_that_raises_leaves_pybullet_as_it_was():
         assert np.isfinite(joint_states(env.unwrapped.sim)).all()
     finally:
         env.close()
+
+
+def test_without_a_simulator_nothing_is_recorded():
+    env = gym.make("BRHL/Track-v0")
+    probe = LastTrialPhysics(PDController.for_env(env), None, 1)
+    try:
+        evaluate(probe, env, 1, seed=0)
+        assert probe.replay() == {}
+        assert all(getattr(pb, name) is f for name, f in ORIGINALS.items())
+    finally:
+        env.close()

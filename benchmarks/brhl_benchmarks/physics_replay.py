@@ -90,7 +90,7 @@ class LastTrialPhysics:
 
     Args:
         controller: any controller of the evaluation contract.
-        sim: the environment's :class:`brhl_gym.sim.BRHLSim` (``env.unwrapped.sim``).
+        sim: the environment's :class:`brhl_gym.sim.BRHLSim` (``env.unwrapped.sim``); None records nothing.
         iterations: the evaluation's trial count; that trial is the one recorded.
     """
 
@@ -112,7 +112,7 @@ class LastTrialPhysics:
         begin = getattr(self.controller, "begin_trial", None)
         if begin is not None:
             begin()
-        if self._trial == self.iterations:
+        if self._trial == self.iterations and self.sim is not None:
             self._saved = self.sim.save()
             self._recording = recording()
             self._calls = self._recording.__enter__()

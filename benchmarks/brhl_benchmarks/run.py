@@ -116,7 +116,7 @@ def run_cell(cell: Cell) -> tuple[list[dict], dict, dict]:
     try:
         env = make_env(cell.scenario, **json.loads(cell.env_kwargs or "{}"))
         try:
-            probe = LastTrialPhysics(resolve(cell.entry)(env), env.unwrapped.sim, cell.iterations)
+            probe = LastTrialPhysics(resolve(cell.entry)(env), getattr(env.unwrapped, "sim", None), cell.iterations)
             try:
                 records = evaluate(probe, env, cell.iterations, seed=cell.seed)
             finally:
