@@ -578,17 +578,18 @@ def physics_overhead(cells_run: list[Cell], costs: dict[str, dict], wall_s: floa
     per_kind: dict[str, list[float]] = {}
     identical = replays = 0
     for c in cells_run:
-        kind = costs[physics_kind(c)]
-        steps = c.iterations * kind["steps_per_trial"]
-        physics += steps * kind["step_s"]
-        measured = read_physics(out, c)
-        if "physics_step_s" in measured:
-            per_kind.setdefault(physics_kind(c), []).append(measured["physics_step_s"])
+        kind = physics_kind(c)
+        cost = costs[kind]
+        steps = c.iterations * cost["steps_per_trial"]
+        physics += steps * cost["step_s"]
+        replay = read_physics(out, c)
+        if "physics_step_s" in replay:
+            per_kind.setdefault(kind, []).append(replay["physics_step_s"])
             replays += 1
-            identical += bool(measured.get("physics_identical"))
-            replayed += steps * measured["physics_step_s"]
+            identical += bool(replay.get("physics_identical"))
+            replayed += steps * replay["physics_step_s"]
         else:
-            replayed += steps * kind["step_s"]
+            replayed += steps * cost["step_s"]
     measured = {f"raw_step_us_{when}": {k: round(v[f"step_s_{when}"] * 1e6, 1) for k, v in costs.items()}
                 for when in ("start", "end")}
     return {"raw_step_us": {k: round(v["step_s"] * 1e6, 1) for k, v in costs.items()}, **measured,
