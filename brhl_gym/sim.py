@@ -133,7 +133,6 @@ class BRHLSim:
         # on the boom, the support force rides with the joint torques as one more TORQUE_CONTROL command
         self._torque_joints = self.actuated + ([] if self.ground is None else [self.joint["boom_z"]])
         self._support = [] if self.ground is None else [self.ground.support_force]
-        self._read_joints = [self.joint[name] for name in ("a_hip", "a_knee", "a_ankle", "b_hip", "b_ankle")]
         leg = params.bionic
         g = leg.fourbar
         b = PREFIX["bionic"]
@@ -152,8 +151,13 @@ class BRHLSim:
         pb.changeConstraint(self.constraint, maxForce=1e5, physicsClientId=cid)
         self.stop = KneeStop.for_leg(leg)
         self._stop_joints = [self.joint[f"{b}knee_anterior"], self.joint[f"{b}knee_coupler"]]
+        # one read per control step: the measured joints, then the stop's, for the next step's first check
+        self._read_joints = [self.joint[name] for name in ("a_hip", "a_knee", "a_ankle", "b_hip", "b_ankle")]
+        self._read_joints += self._stop_joints
         self._stop_engaged = False
         self._near_stop = True  # until a read says otherwise
+        self._stop_read: tuple[float, float, float, float] | None = None
+        """The stop joints' (angle A, rate A, angle C, rate C) of the last :meth:`read`, until the state changes."""
 
     def reload(self, params: BRHLParams) -> None:
         """Rebuild the simulation for new plant parameters (used by parameter mismatch)."""
@@ -218,7 +222,7 @@ class BRHLSim:
         """
         pb.restoreState(state, physicsClientId=self.client)
         self._release_stop()
-        self._near_stop = True
+        self._near_stop, self._stop_read = True, None
 
     def remove(self, state: int) -> None:
         """Free a state of :meth:`save`."""
@@ -235,6 +239,7 @@ class BRHLSim:
             expect(crotch is not None and len(crotch) == 4, "crotch", crotch, "(x, z, vx, vz) on the walking rig")
             self.ground.place_crotch(*map(float, crotch))
         cid, body = self.client, self.body
+        self._stop_read = None
         g = self.params.bionic.fourbar
         angles = fourbar.joint_angles(g, float(q[4]))
         rates = fourbar.joint_rates(g, float(q[4]), float(qd[4]))
@@ -266,24 +271,27 @@ class BRHLSim:
         if ground is not None:
             forces = forces + self._support
         check, self._near_stop = self._near_stop, True  # the next read says whether the next step checks
+        read, self._stop_read = self._stop_read, None  # the state this step starts from, if read since it changed
         if not check and self._stop_engaged:
             self._release_stop()
         substeps = self.substeps
         if knee is None:
             for i in range(substeps):
                 if check:
-                    _, check = self._stop_substep(substeps - i)
+                    _, check = self._stop_substep(substeps - i, read)
+                    read = None
                 pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
                 pb.stepSimulation(physicsClientId=cid)
                 if ground is not None:
                     ground.substep()
             return
         drive = joints[4]
-        rate = pb.getJointState(body, drive, physicsClientId=cid)[1]
+        rate = pb.getJointState(body, drive, physicsClientId=cid)[1] if read is None else read[1]  # A drives
         motor_on = True  # the brake motor may still hold its last bound: switch it off before a torque step
         for i in range(substeps):
             bound = abs(knee.substep(rate))
-            target, check = self._stop_substep(substeps - i) if check else (None, False)
+            target, check = self._stop_substep(substeps - i, read) if check else (None, False)
+            read = None
             stopped = target is not None
             explicit = not stopped and knee.brakes_explicitly(bound, rate)
             if explicit:
@@ -317,15 +325,20 @@ class BRHLSim:
                 knee.applied(min(max(reported, -bound), bound), new_rate)
             rate = new_rate
 
-    def _stop_substep(self, remaining: int) -> tuple[float | None, bool]:
+    def _stop_substep(self, remaining: int, read: tuple[float, float, float, float] | None = None
+                      ) -> tuple[float | None, bool]:
         """Set the knee stop's motors for the next physics step.
 
         Returns the rate imposed on the drive joint (None if the stop is released) and whether the rest of
         the control step must go on checking: with the stop engaged, or while the knee may still reach a stop
         within the ``remaining`` physics steps (the knee's flexion is A + C in joint coordinates).
+        ``read``: the stop joints' angles and rates if the last :meth:`read` saw this state, else they are read.
         """
         cid, body, stop_joints = self.client, self.body, self._stop_joints
-        (qa, va, *_), (qc, vc, *_) = pb.getJointStates(body, stop_joints, physicsClientId=cid)
+        if read is None:
+            (qa, va, *_), (qc, vc, *_) = pb.getJointStates(body, stop_joints, physicsClientId=cid)
+        else:
+            qa, va, qc, vc = read
         ta, tc = self.stop.targets(qa, va, qc, vc, self.physics_dt)
         if ta is None and tc is None:
             if self._stop_engaged:
@@ -351,8 +364,9 @@ class BRHLSim:
         would cost more than the maths.
         """
         cid, body = self.client, self.body
-        (h, hd, *_), (k, kd, *_), (a, ad, *_), (bh, bhd, *_), (ba, bad, *_) = pb.getJointStates(
-            body, self._read_joints, physicsClientId=cid)
+        (h, hd, *_), (k, kd, *_), (a, ad, *_), (bh, bhd, *_), (ba, bad, *_), (qa, va, *_), (qc, vc, *_) = \
+            pb.getJointStates(body, self._read_joints, physicsClientId=cid)
+        self._stop_read = (qa, va, qc, vc)
         thigh, ant, post, shank = pb.getLinkStates(body, self._links, computeLinkVelocity=1,
                                                    computeForwardKinematics=1, physicsClientId=cid)
         atan2, sin, cos = math.atan2, math.sin, math.cos

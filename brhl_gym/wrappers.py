@@ -44,6 +44,10 @@ class TrialMemory:
     def forget(self) -> None:
         """A new experiment: no previous trial."""
         self._previous: tuple[np.ndarray, np.ndarray] | None = None
+        first = np.zeros(self.size)
+        first[-1] = 1.0
+        self._table = np.broadcast_to(first, (self.n_steps + 1, self.size))
+        """:meth:`features` by step n = 0 .. N, built once per trial by :meth:`finish`."""
         self.begin()
 
     def begin(self) -> None:
@@ -63,14 +67,19 @@ class TrialMemory:
     def record_action(self, action: np.ndarray) -> None:
         """The bionic action applied at the current step (clipped to +-1); the trial moves one step on."""
         if self.step < self.n_steps:
-            self._actions[self.step] = np.clip(np.asarray(action, dtype=float).reshape(-1)[:3], -1.0, 1.0)
+            self._actions[self.step] = np.asarray(action, dtype=float).reshape(-1)[:3].clip(-1.0, 1.0)
         self.step += 1
 
     def finish(self) -> None:
         """The trial ended: it becomes the previous one (errors held past an early end)."""
         if self._last >= 0:
             self._errors[self._last + 1:] = self._errors[self._last]
-            self._previous = (self._errors, self._actions)
+            self._previous = errors, actions = self._errors, self._actions
+            steps = np.arange(self.n_steps + 1)
+            parts = []
+            for j in self.leads:
+                parts += [errors[np.minimum(steps + j, self.n_steps)], actions[np.minimum(steps + j, self.n_steps - 1)]]
+            self._table = np.concatenate([*parts, np.zeros((self.n_steps + 1, 1))], axis=1)
         self.begin()
 
     @property
@@ -92,21 +101,13 @@ class TrialMemory:
 
     def features(self) -> np.ndarray:
         """[e_{k-1}[n + j], u_{k-1}[n + j] for j in leads] + [first-iteration flag] at the current step n."""
-        if self._previous is None:
-            out = np.zeros(self.size)
-            out[-1] = 1.0
-            return out
-        errors, actions = self._previous
-        n = min(self.step, self.n_steps)
-        parts = []
-        for j in self.leads:
-            parts += [errors[min(n + j, self.n_steps)], actions[min(n + j, self.n_steps - 1)]]
-        return np.concatenate([*parts, np.zeros(1)])
+        return self._table[min(self.step, self.n_steps)].copy()
 
     def observe(self, observation: np.ndarray, space: gym.spaces.Box) -> np.ndarray:
         """``observation`` followed by :meth:`features`, float32, clipped to ``space``."""
-        out = np.concatenate([np.asarray(observation, dtype=np.float32), self.features().astype(np.float32)])
-        return np.clip(out, space.low, space.high)
+        features = self._table[min(self.step, self.n_steps)]
+        return np.concatenate([np.asarray(observation, dtype=np.float32), features.astype(np.float32)]).clip(
+            space.low, space.high)
 
 
 def memory_observation_space(base: gym.spaces.Box, leads: Sequence[int]) -> gym.spaces.Box:

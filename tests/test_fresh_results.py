@@ -22,7 +22,9 @@ from brhl_benchmarks.report import cpu_name
 from brhl_benchmarks.run import Cell, run_cell
 
 BOARD = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "leaderboard" / "results.csv"
-SAME_CPU = json.loads(BOARD.with_name("leaderboard.json").read_text())["header"]["cpu"] == cpu_name()
+BOARD_CPU = json.loads(BOARD.with_name("leaderboard.json").read_text())["header"]["cpu"].rsplit(" (", 1)[0]
+"""The CPU model that ran the committed board (its header says "<model> (<n> cores)")."""
+SAME_CPU = BOARD_CPU == cpu_name()
 """Whether this machine's CPU model is the one that ran the committed board: then the rows match exactly."""
 CELLS = [("pd", "nominal", 0), ("open_closed_ilc", "mismatch", 1), ("ppo_memory", "combined", 2),
          ("open_closed_ilc_paper", "white_noise", 3), ("closed_loop_ilc", "walk_nominal", 4),
@@ -55,3 +57,9 @@ def test_a_committed_cell_reproduces_bit_for_bit(entry: str, scenario: str, seed
                 assert repr(fresh[key]) == old[key], where
             else:
                 assert fresh[key] == pytest.approx(float(old[key]), rel=1e-9, nan_ok=True), where
+
+
+def test_the_board_cpu_is_read_as_the_model_name_the_runner_writes() -> None:
+    from brhl_benchmarks.report import header
+
+    assert header("brhl-bench", 0.0)["cpu"].rsplit(" (", 1)[0] == cpu_name()

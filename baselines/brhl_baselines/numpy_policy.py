@@ -88,6 +88,10 @@ class NumpyPolicy:
             self.obs_dim = int(data["obs_dim"])
         if self.squash not in SQUASH or any(k != "linear" and k not in ACTIVATIONS for k in kinds):
             raise ArgumentError(f"{path} is not a policy exported by brhl_baselines.numpy_policy.export")
+        # per layer, what predict applies: (W^T, b) of a linear layer (a view: the same product as W.T), or the
+        # activation's function
+        self._ops = [(layer[1].T, layer[2]) if layer[0] == "linear" else ACTIVATIONS[layer[0]]
+                     for layer in self.layers]
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
@@ -97,8 +101,8 @@ class NumpyPolicy:
         x = np.asarray(observation, dtype=np.float64)
         if x.shape[-1] != self.obs_dim:
             raise ArgumentError(f"observation must have {self.obs_dim} values; got shape {x.shape}")
-        for layer in self.layers:
-            x = x @ layer[1].T + layer[2] if layer[0] == "linear" else ACTIVATIONS[layer[0]](x)
+        for op in self._ops:
+            x = x @ op[0] + op[1] if type(op) is tuple else op(x)
         if self.squash == "tanh_unscale":
             x = np.tanh(x)
         if self.squash == "clip":

@@ -528,7 +528,7 @@ class BRHLTrackEnv(gym.Env):
         """The action as a list of floats, or an ActionError that says what is wrong with it."""
         if type(action) is np.ndarray and action.shape == self._action_shape and action.dtype.kind == "f":
             values = action.tolist()  # the common case; float32 -> float is exact
-            if all(map(math.isfinite, values)):
+            if math.isfinite(sum(values)):  # NaN and infinities propagate; a sum that overflows goes the long way
                 return values
         try:
             a = np.asarray(action, dtype=np.float64)
