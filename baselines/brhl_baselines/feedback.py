@@ -9,11 +9,12 @@ import numpy as np
 
 from brhl_baselines.contract import TrialController
 from brhl_gym.envs.track import OBS_INDEX
+from brhl_gym.knee_actuator import DriveRatio
 from brhl_gym.master import MasterGains
-from brhl_gym.robot import fourbar
-from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics
+from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics_list
 from brhl_gym.robot.params import LegParams
 
+_Q, _QD, _REF, _REF_D = (OBS_INDEX[k] for k in ("bionic_q", "bionic_qd", "reference_q", "reference_qd"))
 PD_KP = (600.0, 300.0, 60.0)
 """Default PD position gains of the bionic hip, knee (on T2) and ankle (N m/rad)."""
 PD_KD = (30.0, 10.0, 3.0)
@@ -32,6 +33,7 @@ class PDController(TrialController):
     def __init__(self, torque_limits, kp=PD_KP, kd=PD_KD) -> None:
         self.limits = np.asarray(torque_limits, dtype=float)
         self.kp, self.kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
+        self._per_joint = tuple(zip(self.kp.tolist(), self.kd.tolist(), self.limits.tolist(), strict=True))
 
     @classmethod
     def for_env(cls, env, kp=PD_KP, kd=PD_KD) -> PDController:
@@ -39,10 +41,16 @@ class PDController(TrialController):
         return cls(env.unwrapped.params.bionic.torque_limits, kp, kd)
 
     def act(self, observation: np.ndarray, step: int) -> np.ndarray:
-        """The PD torques, normalized and clipped."""
-        e = observation[OBS_INDEX["reference_q"]] - observation[OBS_INDEX["bionic_q"]]
-        de = observation[OBS_INDEX["reference_qd"]] - observation[OBS_INDEX["bionic_qd"]]
-        return ((self.kp * e + self.kd * de) / self.limits).clip(-1.0, 1.0)
+        """The PD torques, normalized and clipped.
+
+        Per joint in plain floats (the same float64 operations as on arrays): numpy's per-call overhead on
+        three values would cost more than the arithmetic, every control step.
+        """
+        o = observation.tolist()
+        out = []
+        for (kp, kd, limit), q, qd, ref, ref_d in zip(self._per_joint, o[_Q], o[_QD], o[_REF], o[_REF_D], strict=True):
+            out.append(min(max((kp * (ref - q) + kd * (ref_d - qd)) / limit, -1.0), 1.0))
+        return np.array(out)
 
 
 class ComputedTorqueController(TrialController):
@@ -64,6 +72,7 @@ class ComputedTorqueController(TrialController):
         self.qdd_ref = np.asarray(planned_acceleration, dtype=float)
         self.gains = gains or MasterGains()
         self.limits = np.asarray(leg.torque_limits, dtype=float)
+        self._ratio = DriveRatio(leg.fourbar) if leg.fourbar is not None else None
 
     @classmethod
     def for_env(cls, env, gains: MasterGains | None = None) -> ComputedTorqueController:
@@ -81,12 +90,16 @@ class ComputedTorqueController(TrialController):
         return (self.drive_torques(q, qd, v) / self.limits).clip(-1.0, 1.0)
 
     def drive_torques(self, q, qd, qdd) -> np.ndarray:
-        """The inverse dynamics M(q) qdd + h(q, qd) (N m), the knee's as the four-bar's drive torque T2."""
-        tau = inverse_dynamics(self.chain, q, qd, qdd)
-        if self.leg.fourbar is not None:
-            ratio = -fourbar.joint_rates(self.leg.fourbar, float(q[1]), 1.0).anterior
-            tau[1] = tau[1] / ratio
-        return tau
+        """The inverse dynamics M(q) qdd + h(q, qd) (N m), the knee's as the four-bar's drive torque T2.
+
+        T2 = tau_knee / r(phi), r the drive joint's rate per unit flexion rate from the linkage's table
+        (:class:`brhl_gym.knee_actuator.DriveRatio`, within a few parts per million of solving the loop,
+        which took most of a control step's Python time).
+        """
+        tau = inverse_dynamics_list(self.chain, q, qd, qdd)
+        if self._ratio is not None:
+            tau[1] = tau[1] / self._ratio(float(q[1]))
+        return np.array(tau)
 
 
 def model_feedforward(env) -> np.ndarray:
