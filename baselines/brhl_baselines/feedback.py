@@ -9,9 +9,9 @@ import numpy as np
 
 from brhl_baselines.contract import TrialController
 from brhl_gym.envs.track import OBS_INDEX
-from brhl_gym.knee_actuator import DriveRatio
 from brhl_gym.master import MasterGains
-from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics_list
+from brhl_gym.robot import fourbar
+from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics
 from brhl_gym.robot.params import LegParams
 
 _Q, _QD, _REF, _REF_D = (OBS_INDEX[k] for k in ("bionic_q", "bionic_qd", "reference_q", "reference_qd"))
@@ -72,7 +72,6 @@ class ComputedTorqueController(TrialController):
         self.qdd_ref = np.asarray(planned_acceleration, dtype=float)
         self.gains = gains or MasterGains()
         self.limits = np.asarray(leg.torque_limits, dtype=float)
-        self._ratio = DriveRatio(leg.fourbar) if leg.fourbar is not None else None
 
     @classmethod
     def for_env(cls, env, gains: MasterGains | None = None) -> ComputedTorqueController:
@@ -92,14 +91,16 @@ class ComputedTorqueController(TrialController):
     def drive_torques(self, q, qd, qdd) -> np.ndarray:
         """The inverse dynamics M(q) qdd + h(q, qd) (N m), the knee's as the four-bar's drive torque T2.
 
-        T2 = tau_knee / r(phi), r the drive joint's rate per unit flexion rate from the linkage's table
-        (:class:`brhl_gym.knee_actuator.DriveRatio`, within a few parts per million of solving the loop,
-        which took most of a control step's Python time).
+        T2 = tau_knee / r(phi), r = d alpha_A / d phi from the linkage's loop solved at phi. (The env's
+        tabled ratio, :class:`brhl_gym.knee_actuator.DriveRatio`, would save about 90 us per control step,
+        but its parts-per-million difference moves this trial, which is norm-optimal ILC's linearization
+        input, and with it every committed result of norm-optimal ILC.)
         """
-        tau = inverse_dynamics_list(self.chain, q, qd, qdd)
-        if self._ratio is not None:
-            tau[1] = tau[1] / self._ratio(float(q[1]))
-        return np.array(tau)
+        tau = inverse_dynamics(self.chain, q, qd, qdd)
+        if self.leg.fourbar is not None:
+            ratio = -fourbar.joint_rates(self.leg.fourbar, float(q[1]), 1.0).anterior
+            tau[1] = tau[1] / ratio
+        return tau
 
 
 def model_feedforward(env) -> np.ndarray:
