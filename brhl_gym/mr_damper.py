@@ -39,6 +39,7 @@ from numpy.typing import ArrayLike
 from brhl_gym.errors import expect
 
 _CM = 0.01  # m per cm: Spencer et al. (1997) give their parameters in cm units
+_BELOW_ONE = 1.0 - 2.0**-53  # the largest float below 1: keeps atanh finite for z on its bound
 
 
 def _check_real(name: str, value: object, allowed: str) -> float:
@@ -134,9 +135,12 @@ class BoucWenParams(MRParams):
     A and n have no unit. |z| stays below (A / (gamma + beta))^(1/n) = 6.44 mm.
 
     z and y are stiff (z reaches its bound in well under a millisecond at 0.1 m/s): each step is split into
-    classical Runge-Kutta sub-steps of ``substep_factor / lam``, lam (1/s) a bound on the fastest rate of
-    the (y, z) dynamics at the step's start (:func:`bouc_wen_rate_bound`); 0.5 is well inside RK4's
-    stability limit of 2.8.
+    classical Runge-Kutta sub-steps of ``substep_factor / lam``, lam (1/s) a bound on the fastest rate at
+    the step's start; 0.5 is well inside RK4's stability limit of 2.8. With Spencer's shape (n = 2,
+    beta = gamma), z is a closed-form function of w = x - y along each stretch where w moves one way
+    (:func:`bouc_wen_z_along`): only w is integrated, whose fastest rate, (alpha A + k0) / (c0 + c1), is
+    far below z's at speed, so a step needs a few sub-steps rather than tens. Other shapes integrate
+    (y, z) (:func:`rk4_y_z`, lam from :func:`bouc_wen_rate_bound`).
 
     Attributes:
         c0a: viscous damping at large velocity, 0 V (N s/m).
@@ -285,6 +289,35 @@ def bouc_wen_rate_bound(p: BoucWenParams, x: float, xdot: float, y: float, z: fl
     return p.n * g * zz ** (p.n - 1.0) * r + (p.a + g * zz**p.n + 1.0) * coupling
 
 
+def bouc_wen_z_along(w0: float, z0: float, direction: float, a: float, z_bound: float):
+    """The hysteretic state z as a function of w = x - y while w moves one way from (w0, z0), n = 2, beta = gamma.
+
+    With n = 2 and beta = gamma, eq. 7 of Spencer et al. (1997) divided by dw/dt is rate-independent. Let
+    s = ``direction`` (+1 while w grows, -1 while it falls) and zeta = s z, the hysteretic state measured along
+    the motion. Then dzeta/d(s w) = A against the motion (zeta < 0: the z^2 terms cancel), and
+    A (1 - zeta^2 / z_bound^2) with it, z_bound^2 = A / (beta + gamma). So zeta rises linearly to 0, then
+    as z_bound tanh. Returns the function w -> z (m); it continues both formulas smoothly a little behind w0.
+
+    Args:
+        w0: w at the start (m).
+        z0: z at the start (m), |z0| <= z_bound.
+        direction: s, the sign of dw/dt (+1 or -1).
+        a: Bouc-Wen's A (dimensionless).
+        z_bound: the largest |z| (m), :attr:`BoucWenParams.z_bound`.
+    """
+    zeta0, k = direction * z0, a / z_bound
+    if zeta0 >= 0.0:
+        offset = math.atanh(min(zeta0 / z_bound, _BELOW_ONE))
+        return lambda w: direction * z_bound * math.tanh(offset + k * direction * (w - w0))
+    to_zero = -zeta0 / a  # how far w moves before z crosses 0
+
+    def z_of(w: float) -> float:
+        d = direction * (w - w0)
+        return direction * (zeta0 + a * d if d <= to_zero else z_bound * math.tanh(k * (d - to_zero)))
+
+    return z_of
+
+
 def passive_force(model_force: ArrayLike, xdot: ArrayLike) -> float | np.ndarray:
     """The force (N) a semi-active damper can apply: ``model_force``, or 0 where it would deliver power.
 
@@ -345,6 +378,64 @@ def bingham_current_for(params: BinghamParams, desired_force: ArrayLike, xdot: A
     slope = params.f_c1 if params.f_c1 > 0 else math.inf
     current = np.clip(yield_needed / slope, 0.0, params.i_max)
     return _out(np.where(fd * v > 0.0, current, 0.0))
+
+
+def _coefficients(p: BoucWenParams, u: float, xdot: float) -> tuple[float, float, float]:
+    """Bouc-Wen's alpha (N/m), c0 xdot (N) and 1 / (c0 + c1) (m/(N s)) at voltage ``u`` (V), piston at ``xdot``."""
+    c0 = p.c0a + p.c0b * u
+    return p.alpha_a + p.alpha_b * u, c0 * xdot, 1.0 / (c0 + p.c1a + p.c1b * u)
+
+
+def rk4_y_z(p: BoucWenParams, duration: float, x_start: float, xdot: float, y: float, z: float, current: float,
+            i_cmd: float) -> tuple[float, float]:
+    """(y, z) in m after ``duration`` s of Spencer's eqs. 5-7 by classical RK4 sub-steps, any shape.
+
+    The piston starts at ``x_start`` (m) and moves at ``xdot`` (m/s); the coil current starts at ``current``
+    (A) and follows the held command ``i_cmd`` exactly. The sub-steps are ``substep_factor`` over the
+    Jacobian bound :func:`bouc_wen_rate_bound` at the start.
+    """
+    u_hi = p.voltage(max(current, i_cmd))
+    lam = bouc_wen_rate_bound(p, x_start, xdot, y, z, u_hi)
+    n_sub = max(1, math.ceil(duration * lam / p.substep_factor))
+    h = duration / n_sub
+    half_decay, decay = math.exp(-0.5 * p.eta * h), math.exp(-p.eta * h)
+    e = current - i_cmd  # e: the current's distance to the command (A)
+    # bouc_wen_rates written out, with the voltage-dependent coefficients computed once per voltage and,
+    # for Spencer's n = 2, |z|^(n-1) = |z| and |z|^n = z^2: the same sums, fewer Python operations
+    volts, k0, a, beta, gamma, n = p.v_max / p.i_max, p.k0, p.a, p.beta, p.gamma, p.n
+    square = n == 2.0
+
+    def zdot(r: float, z: float) -> float:
+        az = abs(z)
+        return r * (a - beta * az**n) - gamma * abs(r) * z * az ** (n - 1.0)
+
+    alpha_a, c0x_a, inv_a = _coefficients(p, volts * (i_cmd + e), xdot)
+    half_h, sixth_h = 0.5 * h, h / 6.0
+    for k in range(n_sub):
+        xa = x_start + xdot * (k * h)
+        xm, xb = xa + half_h * xdot, xa + h * xdot
+        alpha_m, c0x_m, inv_m = _coefficients(p, volts * (i_cmd + e * half_decay), xdot)
+        alpha_b, c0x_b, inv_b = _coefficients(p, volts * (i_cmd + e * decay), xdot)
+        y1 = (alpha_a * z + c0x_a + k0 * (xa - y)) * inv_a
+        r = xdot - y1
+        z1 = r * (a - beta * z * z) - gamma * abs(r) * z * abs(z) if square else zdot(r, z)
+        ys, zs = y + half_h * y1, z + half_h * z1
+        y2 = (alpha_m * zs + c0x_m + k0 * (xm - ys)) * inv_m
+        r = xdot - y2
+        z2 = r * (a - beta * zs * zs) - gamma * abs(r) * zs * abs(zs) if square else zdot(r, zs)
+        ys, zs = y + half_h * y2, z + half_h * z2
+        y3 = (alpha_m * zs + c0x_m + k0 * (xm - ys)) * inv_m
+        r = xdot - y3
+        z3 = r * (a - beta * zs * zs) - gamma * abs(r) * zs * abs(zs) if square else zdot(r, zs)
+        ys, zs = y + h * y3, z + h * z3
+        y4 = (alpha_b * zs + c0x_b + k0 * (xb - ys)) * inv_b
+        r = xdot - y4
+        z4 = r * (a - beta * zs * zs) - gamma * abs(r) * zs * abs(zs) if square else zdot(r, zs)
+        y += sixth_h * (y1 + 2.0 * y2 + 2.0 * y3 + y4)
+        z += sixth_h * (z1 + 2.0 * z2 + 2.0 * z3 + z4)
+        e *= decay
+        alpha_a, c0x_a, inv_a = alpha_b, c0x_b, inv_b
+    return y, z
 
 
 class MRDamper:
@@ -426,53 +517,57 @@ class MRDamper:
         return self.force
 
     def _advance_bouc_wen(self, p: BoucWenParams, dt: float, x: float, xdot: float, i_cmd: float) -> None:
-        """Integrate y and z over the step by RK4 sub-steps, with the current's exact exponential path."""
+        """Integrate y and z over the step by RK4 sub-steps, with the current's exact exponential path.
+
+        Spencer's shape (n = 2, beta = gamma) has z in closed form along w = x - y (:func:`bouc_wen_z_along`),
+        which leaves the one slow state w to integrate (:meth:`_advance_along_w`); other shapes integrate
+        (y, z) together.
+        """
+        if p.n == 2.0 and p.beta == p.gamma:
+            self._advance_along_w(p, dt, x, xdot, i_cmd)
+            return
+        self._y, self._z = rk4_y_z(p, dt, x - xdot * dt, xdot, self._y, self._z, self.current, i_cmd)
+
+    def _advance_along_w(self, p: BoucWenParams, dt: float, x: float, xdot: float, i_cmd: float) -> None:
+        """RK4 sub-steps on w = x - y alone, z following w in closed form (n = 2, beta = gamma).
+
+        dw/dt = xdot - ydot = xdot - [alpha z(w) + c0 xdot + k0 w] / (c0 + c1) (Spencer et al. 1997, eq. 6),
+        with z(w) from the sub-step's start along the direction of dw/dt there (:func:`bouc_wen_z_along`).
+        Its fastest rate is (alpha A + k0) / (c0 + c1), since dz/dw <= A; the sub-steps are
+        ``substep_factor`` over that rate at the step's largest voltage.
+        """
         x_start = x - xdot * dt
-        u_hi = p.voltage(max(self.current, i_cmd))
-        lam = bouc_wen_rate_bound(p, x_start, xdot, self._y, self._z, u_hi)
+        volts, k0, a = p.v_max / p.i_max, p.k0, p.a
+        u_hi = volts * max(self.current, i_cmd)
+        lam = ((p.alpha_a + p.alpha_b * u_hi) * a + k0) / (p.c0a + p.c1a)
         n_sub = max(1, math.ceil(dt * lam / p.substep_factor))
         h = dt / n_sub
         half_decay, decay = math.exp(-0.5 * p.eta * h), math.exp(-p.eta * h)
-        y, z, e = self._y, self._z, self.current - i_cmd  # e: the current's distance to the command (A)
-        # bouc_wen_rates written out, with the voltage-dependent coefficients computed once per voltage and,
-        # for Spencer's n = 2, |z|^(n-1) = |z| and |z|^n = z^2: the same sums, fewer Python operations
-        volts, k0, a, beta, gamma, n = p.v_max / p.i_max, p.k0, p.a, p.beta, p.gamma, p.n
-        square = n == 2.0
+        z, e = self._z, self.current - i_cmd  # e: the current's distance to the command (A)
+        w = x_start - self._y
+        z_bound = p.z_bound
 
-        def coefficients(current: float) -> tuple[float, float, float]:
-            """The coefficients alpha (N/m), c0 xdot (N) and 1 / (c0 + c1) (m/(N s)) at a coil current (A)."""
-            u = volts * current
-            c0 = p.c0a + p.c0b * u
-            return p.alpha_a + p.alpha_b * u, c0 * xdot, 1.0 / (c0 + p.c1a + p.c1b * u)
-
-        def zdot(r: float, z: float) -> float:
-            az = abs(z)
-            return r * (a - beta * az**n) - gamma * abs(r) * z * az ** (n - 1.0)
-
-        alpha_a, c0x_a, inv_a = coefficients(i_cmd + e)
+        alpha_a, c0x_a, inv_a = _coefficients(p, volts * (i_cmd + e), xdot)
         half_h, sixth_h = 0.5 * h, h / 6.0
         for k in range(n_sub):
-            xa = x_start + xdot * (k * h)
-            xm, xb = xa + half_h * xdot, xa + h * xdot
-            alpha_m, c0x_m, inv_m = coefficients(i_cmd + e * half_decay)
-            alpha_b, c0x_b, inv_b = coefficients(i_cmd + e * decay)
-            y1 = (alpha_a * z + c0x_a + k0 * (xa - y)) * inv_a
-            r = xdot - y1
-            z1 = r * (a - beta * z * z) - gamma * abs(r) * z * abs(z) if square else zdot(r, z)
-            ys, zs = y + half_h * y1, z + half_h * z1
-            y2 = (alpha_m * zs + c0x_m + k0 * (xm - ys)) * inv_m
-            r = xdot - y2
-            z2 = r * (a - beta * zs * zs) - gamma * abs(r) * zs * abs(zs) if square else zdot(r, zs)
-            ys, zs = y + half_h * y2, z + half_h * z2
-            y3 = (alpha_m * zs + c0x_m + k0 * (xm - ys)) * inv_m
-            r = xdot - y3
-            z3 = r * (a - beta * zs * zs) - gamma * abs(r) * zs * abs(zs) if square else zdot(r, zs)
-            ys, zs = y + h * y3, z + h * z3
-            y4 = (alpha_b * zs + c0x_b + k0 * (xb - ys)) * inv_b
-            r = xdot - y4
-            z4 = r * (a - beta * zs * zs) - gamma * abs(r) * zs * abs(zs) if square else zdot(r, zs)
-            y += sixth_h * (y1 + 2.0 * y2 + 2.0 * y3 + y4)
-            z += sixth_h * (z1 + 2.0 * z2 + 2.0 * z3 + z4)
+            alpha_m, c0x_m, inv_m = _coefficients(p, volts * (i_cmd + e * half_decay), xdot)
+            alpha_b, c0x_b, inv_b = _coefficients(p, volts * (i_cmd + e * decay), xdot)
+            r1 = xdot - (alpha_a * z + c0x_a + k0 * w) * inv_a
+            forward = r1 >= 0.0
+            along = bouc_wen_z_along(w, z, 1.0 if forward else -1.0, a, z_bound)
+            w2 = w + half_h * r1
+            r2 = xdot - (alpha_m * along(w2) + c0x_m + k0 * w2) * inv_m
+            w3 = w + half_h * r2
+            r3 = xdot - (alpha_m * along(w3) + c0x_m + k0 * w3) * inv_m
+            w4 = w + h * r3
+            r4 = xdot - (alpha_b * along(w4) + c0x_b + k0 * w4) * inv_b
+            if (r2 >= 0.0) is forward and (r3 >= 0.0) is forward and (r4 >= 0.0) is forward:
+                w += sixth_h * (r1 + 2.0 * r2 + 2.0 * r3 + r4)
+                z = along(w)
+            else:  # w turns within the sub-step, where z leaves its branch: the (y, z) equations, near-still there
+                xa = x_start + xdot * (k * h)
+                y, z = rk4_y_z(p, h, xa, xdot, xa - w, z, i_cmd + e, i_cmd)
+                w = xa + xdot * h - y
             e *= decay
             alpha_a, c0x_a, inv_a = alpha_b, c0x_b, inv_b
-        self._y, self._z = y, z
+        self._y, self._z = x - w, z

@@ -19,6 +19,7 @@ from brhl_gym.mr_damper import (
     bingham_force,
     bouc_wen_force,
     bouc_wen_rates,
+    bouc_wen_z_along,
     clipped_optimal,
     passive_force,
 )
@@ -222,6 +223,41 @@ def test_bouc_wen_matches_an_independent_stiff_solver_while_the_current_rises() 
     forces = [damper.step(1e-3, xdot * t, xdot, i_cmd) for t in times]
     assert max(expected) > 500.0
     np.testing.assert_allclose(forces, expected, rtol=0.0, atol=1e-2)  # measured: 3e-3 N at most, as z saturates
+
+
+@pytest.mark.parametrize("z0_over_bound, direction", [(-0.9, 1.0), (0.3, 1.0), (0.9, -1.0), (-0.2, -1.0), (1.0, 1.0)])
+def test_bouc_wen_z_along_w_solves_the_hysteresis_law(z0_over_bound: float, direction: float) -> None:
+    # Reference: dz/dw = A - gamma sgn(dw) z |z| - beta z^2 (eq. 7 over dw/dt, n = 2) by Radau, over 80 um of w,
+    # which takes z against the motion through 0 to its bound where it starts against it.
+    p = BOUC_WEN
+    z0, w0 = z0_over_bound * p.z_bound, 1e-3
+    along = bouc_wen_z_along(w0, z0, direction, p.a, p.z_bound)
+    assert along(w0) == pytest.approx(z0, abs=1e-15)
+    ws = w0 + direction * np.linspace(0.0, 8e-5, 41)
+
+    def rhs(w: float, z: np.ndarray) -> list[float]:
+        return [p.a - p.gamma * direction * z[0] * abs(z[0]) - p.beta * z[0] ** 2]
+
+    ref = solve_ivp(rhs, (ws[0], ws[-1]), [z0], method="Radau", t_eval=ws, rtol=1e-12, atol=1e-15).y[0]
+    np.testing.assert_allclose([along(w) for w in ws], ref, rtol=0.0, atol=1e-12 * p.z_bound / 1e-3)
+    assert abs(along(ws[-1])) <= p.z_bound
+
+
+def test_bouc_wen_closed_form_path_agrees_with_the_general_integration() -> None:
+    # beta a hair below gamma takes the general (y, z) RK4; the shapes differ by 1e-12 relative, the forces
+    # must agree to the closed-form path's accuracy along a random piston motion under a switching current.
+    general = replace(BOUC_WEN, beta=BOUC_WEN.gamma * (1.0 - 1e-12), substep_factor=0.1)
+    rng = np.random.default_rng(5)
+    x, forces = 0.0, {True: [], False: []}
+    steps = [(v, i) for v, i in zip(rng.uniform(-0.3, 0.3, 300), rng.choice([0.0, 2.0], 300), strict=True)]
+    for closed in (True, False):
+        damper, x = MRDamper(BOUC_WEN if closed else general), 0.0
+        for v, i in steps:
+            x += v * 1e-3
+            forces[closed].append(damper.step(1e-3, x, float(v), float(i)))
+    assert max(map(abs, forces[False])) > 1000.0
+    # measured: 0.10 N at most (7e-5 of the largest force), the general path within 2e-5 N of a 5x finer one
+    np.testing.assert_allclose(forces[True], forces[False], rtol=0.0, atol=0.25)
 
 
 def test_bouc_wen_z_stays_within_its_bound() -> None:
