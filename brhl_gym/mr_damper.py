@@ -388,53 +388,30 @@ def _coefficients(p: BoucWenParams, u: float, xdot: float) -> tuple[float, float
 
 def rk4_y_z(p: BoucWenParams, duration: float, x_start: float, xdot: float, y: float, z: float, current: float,
             i_cmd: float) -> tuple[float, float]:
-    """(y, z) in m after ``duration`` s of Spencer's eqs. 5-7 by classical RK4 sub-steps, any shape.
+    """(y, z) in m after ``duration`` s of Spencer's eqs. 5-7 (:func:`bouc_wen_rates`) by classical RK4, any shape.
 
     The piston starts at ``x_start`` (m) and moves at ``xdot`` (m/s); the coil current starts at ``current``
     (A) and follows the held command ``i_cmd`` exactly. The sub-steps are ``substep_factor`` over the
     Jacobian bound :func:`bouc_wen_rate_bound` at the start.
     """
-    u_hi = p.voltage(max(current, i_cmd))
-    lam = bouc_wen_rate_bound(p, x_start, xdot, y, z, u_hi)
+    volts = p.v_max / p.i_max
+    lam = bouc_wen_rate_bound(p, x_start, xdot, y, z, volts * max(current, i_cmd))
     n_sub = max(1, math.ceil(duration * lam / p.substep_factor))
     h = duration / n_sub
-    half_decay, decay = math.exp(-0.5 * p.eta * h), math.exp(-p.eta * h)
-    e = current - i_cmd  # e: the current's distance to the command (A)
-    # bouc_wen_rates written out, with the voltage-dependent coefficients computed once per voltage and,
-    # for Spencer's n = 2, |z|^(n-1) = |z| and |z|^n = z^2: the same sums, fewer Python operations
-    volts, k0, a, beta, gamma, n = p.v_max / p.i_max, p.k0, p.a, p.beta, p.gamma, p.n
-    square = n == 2.0
-
-    def zdot(r: float, z: float) -> float:
-        az = abs(z)
-        return r * (a - beta * az**n) - gamma * abs(r) * z * az ** (n - 1.0)
-
-    alpha_a, c0x_a, inv_a = _coefficients(p, volts * (i_cmd + e), xdot)
-    half_h, sixth_h = 0.5 * h, h / 6.0
+    half_h, half_decay, decay = 0.5 * h, math.exp(-0.5 * p.eta * h), math.exp(-p.eta * h)
+    e = current - i_cmd  # the current's distance to the command (A)
+    u_a = volts * current
     for k in range(n_sub):
         xa = x_start + xdot * (k * h)
-        xm, xb = xa + half_h * xdot, xa + h * xdot
-        alpha_m, c0x_m, inv_m = _coefficients(p, volts * (i_cmd + e * half_decay), xdot)
-        alpha_b, c0x_b, inv_b = _coefficients(p, volts * (i_cmd + e * decay), xdot)
-        y1 = (alpha_a * z + c0x_a + k0 * (xa - y)) * inv_a
-        r = xdot - y1
-        z1 = r * (a - beta * z * z) - gamma * abs(r) * z * abs(z) if square else zdot(r, z)
-        ys, zs = y + half_h * y1, z + half_h * z1
-        y2 = (alpha_m * zs + c0x_m + k0 * (xm - ys)) * inv_m
-        r = xdot - y2
-        z2 = r * (a - beta * zs * zs) - gamma * abs(r) * zs * abs(zs) if square else zdot(r, zs)
-        ys, zs = y + half_h * y2, z + half_h * z2
-        y3 = (alpha_m * zs + c0x_m + k0 * (xm - ys)) * inv_m
-        r = xdot - y3
-        z3 = r * (a - beta * zs * zs) - gamma * abs(r) * zs * abs(zs) if square else zdot(r, zs)
-        ys, zs = y + h * y3, z + h * z3
-        y4 = (alpha_b * zs + c0x_b + k0 * (xb - ys)) * inv_b
-        r = xdot - y4
-        z4 = r * (a - beta * zs * zs) - gamma * abs(r) * zs * abs(zs) if square else zdot(r, zs)
-        y += sixth_h * (y1 + 2.0 * y2 + 2.0 * y3 + y4)
-        z += sixth_h * (z1 + 2.0 * z2 + 2.0 * z3 + z4)
+        u_m, u_b = volts * (i_cmd + e * half_decay), volts * (i_cmd + e * decay)
+        y1, z1 = bouc_wen_rates(p, xa, xdot, y, z, u_a)
+        y2, z2 = bouc_wen_rates(p, xa + half_h * xdot, xdot, y + half_h * y1, z + half_h * z1, u_m)
+        y3, z3 = bouc_wen_rates(p, xa + half_h * xdot, xdot, y + half_h * y2, z + half_h * z2, u_m)
+        y4, z4 = bouc_wen_rates(p, xa + h * xdot, xdot, y + h * y3, z + h * z3, u_b)
+        y += h / 6.0 * (y1 + 2.0 * y2 + 2.0 * y3 + y4)
+        z += h / 6.0 * (z1 + 2.0 * z2 + 2.0 * z3 + z4)
         e *= decay
-        alpha_a, c0x_a, inv_a = alpha_b, c0x_b, inv_b
+        u_a = u_b
     return y, z
 
 
