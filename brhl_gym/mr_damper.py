@@ -380,12 +380,6 @@ def bingham_current_for(params: BinghamParams, desired_force: ArrayLike, xdot: A
     return _out(np.where(fd * v > 0.0, current, 0.0))
 
 
-def _coefficients(p: BoucWenParams, u: float, xdot: float) -> tuple[float, float, float]:
-    """Bouc-Wen's alpha (N/m), c0 xdot (N) and 1 / (c0 + c1) (m/(N s)) at voltage ``u`` (V), piston at ``xdot``."""
-    c0 = p.c0a + p.c0b * u
-    return p.alpha_a + p.alpha_b * u, c0 * xdot, 1.0 / (c0 + p.c1a + p.c1b * u)
-
-
 def rk4_y_z(p: BoucWenParams, duration: float, x_start: float, xdot: float, y: float, z: float, current: float,
             i_cmd: float) -> tuple[float, float]:
     """(y, z) in m after ``duration`` s of Spencer's eqs. 5-7 (:func:`bouc_wen_rates`) by classical RK4, any shape.
@@ -509,42 +503,64 @@ class MRDamper:
         """RK4 sub-steps on w = x - y alone, z following w in closed form (n = 2, beta = gamma).
 
         dw/dt = xdot - ydot = xdot - [alpha z(w) + c0 xdot + k0 w] / (c0 + c1) (Spencer et al. 1997, eq. 6),
-        with z(w) from the sub-step's start along the direction of dw/dt there (:func:`bouc_wen_z_along`).
-        Its fastest rate is (alpha A + k0) / (c0 + c1), since dz/dw <= A; the sub-steps are
-        ``substep_factor`` over that rate at the step's largest voltage.
+        with z(w) from the sub-step's start along the direction of dw/dt there (:func:`bouc_wen_z_along`,
+        written out here: this runs at every physics step). Its fastest rate is (alpha A + k0) / (c0 + c1),
+        since dz/dw <= A; the sub-steps are ``substep_factor`` over that rate at the step's largest voltage.
         """
         x_start = x - xdot * dt
-        volts, k0, a = p.v_max / p.i_max, p.k0, p.a
-        u_hi = volts * max(self.current, i_cmd)
-        lam = ((p.alpha_a + p.alpha_b * u_hi) * a + k0) / (p.c0a + p.c1a)
+        volts, k0, a, z_bound = p.v_max / p.i_max, p.k0, p.a, p.z_bound
+        alpha_a, alpha_b, c0a, c0b, c1a, c1b = p.alpha_a, p.alpha_b, p.c0a, p.c0b, p.c1a, p.c1b
+        lam = ((alpha_a + alpha_b * volts * max(self.current, i_cmd)) * a + k0) / (c0a + c1a)
         n_sub = max(1, math.ceil(dt * lam / p.substep_factor))
         h = dt / n_sub
+        half_h, sixth_h = 0.5 * h, h / 6.0
         half_decay, decay = math.exp(-0.5 * p.eta * h), math.exp(-p.eta * h)
         z, e = self._z, self.current - i_cmd  # e: the current's distance to the command (A)
         w = x_start - self._y
-        z_bound = p.z_bound
+        slope = a / z_bound
+        # the branch of z(w) from the sub-step's start (w0, s, zeta0 = s z0): tanh from ``offset`` with the
+        # motion (zeta0 >= 0), else linear for ``to_zero`` of w, then tanh
+        w0 = s = zeta0 = offset = to_zero = 0.0
+        with_motion = True
 
-        alpha_a, c0x_a, inv_a = _coefficients(p, volts * (i_cmd + e), xdot)
-        half_h, sixth_h = 0.5 * h, h / 6.0
+        def z_at(wv: float) -> float:
+            d = s * (wv - w0)
+            if with_motion:
+                return s * z_bound * math.tanh(offset + slope * d)
+            return s * (zeta0 + a * d if d <= to_zero else z_bound * math.tanh(slope * (d - to_zero)))
+
+        u = volts * (i_cmd + e)
+        c0 = c0a + c0b * u
+        alpha_s, c0x_s, inv_s = alpha_a + alpha_b * u, c0 * xdot, 1.0 / (c0 + c1a + c1b * u)
         for k in range(n_sub):
-            alpha_m, c0x_m, inv_m = _coefficients(p, volts * (i_cmd + e * half_decay), xdot)
-            alpha_b, c0x_b, inv_b = _coefficients(p, volts * (i_cmd + e * decay), xdot)
-            r1 = xdot - (alpha_a * z + c0x_a + k0 * w) * inv_a
+            u = volts * (i_cmd + e * half_decay)  # the sub-step's middle
+            c0 = c0a + c0b * u
+            alpha_m, c0x_m, inv_m = alpha_a + alpha_b * u, c0 * xdot, 1.0 / (c0 + c1a + c1b * u)
+            u = volts * (i_cmd + e * decay)  # its end
+            c0 = c0a + c0b * u
+            alpha_e, c0x_e, inv_e = alpha_a + alpha_b * u, c0 * xdot, 1.0 / (c0 + c1a + c1b * u)
+            r1 = xdot - (alpha_s * z + c0x_s + k0 * w) * inv_s
             forward = r1 >= 0.0
-            along = bouc_wen_z_along(w, z, 1.0 if forward else -1.0, a, z_bound)
+            w0, s = w, 1.0 if forward else -1.0
+            zeta0 = s * z
+            with_motion = zeta0 >= 0.0
+            if with_motion:
+                offset = math.atanh(min(zeta0 / z_bound, _BELOW_ONE))
+            else:
+                to_zero = -zeta0 / a  # how far w moves before z crosses 0
             w2 = w + half_h * r1
-            r2 = xdot - (alpha_m * along(w2) + c0x_m + k0 * w2) * inv_m
+            r2 = xdot - (alpha_m * z_at(w2) + c0x_m + k0 * w2) * inv_m
             w3 = w + half_h * r2
-            r3 = xdot - (alpha_m * along(w3) + c0x_m + k0 * w3) * inv_m
+            r3 = xdot - (alpha_m * z_at(w3) + c0x_m + k0 * w3) * inv_m
             w4 = w + h * r3
-            r4 = xdot - (alpha_b * along(w4) + c0x_b + k0 * w4) * inv_b
+            r4 = xdot - (alpha_e * z_at(w4) + c0x_e + k0 * w4) * inv_e
             if (r2 >= 0.0) is forward and (r3 >= 0.0) is forward and (r4 >= 0.0) is forward:
                 w += sixth_h * (r1 + 2.0 * r2 + 2.0 * r3 + r4)
-                z = along(w)
+                z = z_at(w)
             else:  # w turns within the sub-step, where z leaves its branch: the (y, z) equations, near-still there
                 xa = x_start + xdot * (k * h)
                 y, z = rk4_y_z(p, h, xa, xdot, xa - w, z, i_cmd + e, i_cmd)
                 w = xa + xdot * h - y
             e *= decay
-            alpha_a, c0x_a, inv_a = alpha_b, c0x_b, inv_b
+            alpha_s, c0x_s, inv_s = alpha_e, c0x_e, inv_e
         self._y, self._z = x - w, z

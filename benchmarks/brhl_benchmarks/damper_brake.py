@@ -9,8 +9,9 @@ joint, ``"hybrid"``), two workloads:
 * ``tracking``: the leaderboard's tuned open-closed ILC learning the gait for 5 iterations, as in its
   ``mr_damper`` scenario.
 
-Per variant: ``env.step`` (us, the controller not timed) and its ratio to the ideal knee on the same
-workload, blocks alternating between the variants so that machine noise hits them alike; the share of
+Per variant: ``env.step`` (us, the controller not timed; the median over blocks) and its ratio to the ideal
+knee on the same workload (the median of the blocks' ratios), blocks alternating between the variants so
+that machine noise hits them alike; the share of
 physics steps braked explicitly; and the passivity figures from the work read back from PyBullet
 (``info["knee_power"]``): the largest positive work of a control step and the sum of the positive work,
 each as a fraction of the trial's dissipated energy (the worst trial).
@@ -138,9 +139,11 @@ def cost_and_passivity(workload: str, blocks: int) -> dict:
             if block == 0:
                 infos[name] = [info for info, _ in steps]
     us = {name: float(np.median(t) * 1e6) for name, t in seconds.items()}
+    ideal = np.array(seconds["ideal"])
     result = {}
     for name, env in envs.items():
-        row = {"us_per_step": us[name], "ratio_to_ideal": us[name] / us["ideal"]}
+        # the ratio within each block, then the median: a slow spell of the machine hits both sides of a ratio
+        row = {"us_per_step": us[name], "ratio_to_ideal": float(np.median(np.array(seconds[name]) / ideal))}
         if name in counts:
             row["explicit_share"] = counts[name][0] / counts[name][1]
             row |= passivity(infos[name], env.unwrapped.control_dt)
