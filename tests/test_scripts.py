@@ -93,3 +93,29 @@ def test_damper_brake_times_both_brakes_and_finds_them_passive(tmp_path: Path) -
         assert f"{workload}: ideal knee" in proc.stdout
     bound = data["inverse_inertia"]
     assert len(bound["measured"]) == 4 and bound["margin"] > 1.2
+
+
+@pytest.mark.slow
+def test_step_split_parts_nest_inside_the_step_and_the_cell(tmp_path: Path) -> None:
+    out = tmp_path / "split.json"
+    proc = run_module("brhl_benchmarks.step_split", "--entries", "pd", "--iterations", "2", "--rounds", "1",
+                      "--out", str(out))
+    data = json.loads(out.read_text())
+    pd = data["cells"]["pd"]
+    assert pd["steps"] == 2 * 160
+    # the simulator's step and read happen inside env.step, which happens inside the evaluation
+    assert 0.0 < pd["sim.step"] + pd["sim.read"] < pd["env.step (wrapped)"] < pd["evaluate_us"]
+    assert 0.0 < pd["predict"] < pd["evaluate_us"] - pd["env.step (wrapped)"]
+    for name in ("ideal", "bingham", "bouc_wen"):
+        parts = data["damper"][name]
+        assert 0.0 < parts["step_simulation_us"] < parts["env_step_us"]
+        assert parts["rest_us"] == pytest.approx(parts["env_step_us"] - parts["step_simulation_us"])
+    assert data["obs_after_physics_us"] > 0.0 and data["obs_again_us"] > 0.0
+    assert "damper bouc_wen: env.step" in proc.stdout and "pd: evaluate_us" in proc.stdout
+
+
+def test_step_split_rejects_a_bad_count() -> None:
+    proc = subprocess.run([sys.executable, "-m", "brhl_benchmarks.step_split", "--iterations", "0"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "--iterations" in proc.stderr and "positive" in proc.stderr

@@ -1,0 +1,169 @@
+"""Where a control step's time goes: the parts of a leaderboard cell, and of a damper-knee step.
+
+Two measurements, each timed per call with ``time.perf_counter`` around the methods (a wrapper adds
+well under a microsecond per call):
+
+* ``cells``: one nominal cell of each of a few entries, as the leaderboard runs it (30 iterations by
+  default): the wrapped ``env.step``, and inside it the simulator's ``step`` (torque and motor commands,
+  ``stepSimulation``) and ``read``; the controller's ``predict``, ``env.reset``, and ``end_trial``;
+  each in us per control step.
+* ``damper``: ``damper_brake``'s tracking workload (the tuned open-closed ILC, 5 iterations) with the
+  ideal knee and the MR damper of each model, hybrid brake: ``env.step`` and the ``stepSimulation``
+  calls inside it, in us per control step, the median over rounds.
+
+Also how much slower the observation is right after the physics of a step than when called again at once
+(``obs_after_physics_us`` / ``obs_again_us``): the caches that ``stepSimulation`` evicted.
+
+    python -m brhl_benchmarks.step_split [--entries pd,open_closed_ilc,ppo,ppo_learned_gain]
+        [--rounds 5] [--out benchmarks/results/step_split.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+
+from brhl_benchmarks.report import cpu_name, save_json
+
+DEFAULT_ENTRIES = ("pd", "open_closed_ilc", "ppo", "ppo_learned_gain")
+
+
+def _timed(obj, name: str, totals: dict[str, float], key: str) -> None:
+    """Replace ``obj.name`` by a wrapper that adds each call's seconds to ``totals[key]``."""
+    inner = getattr(obj, name)
+
+    def wrapper(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return inner(*args, **kwargs)
+        finally:
+            totals[key] += time.perf_counter() - start
+
+    setattr(obj, name, wrapper)
+
+
+def cell_split(entry: str, iterations: int = 30, scenario: str = "nominal", seed: int = 0) -> dict:
+    """The time of each part of one cell, in us per control step (see the module docstring)."""
+    from brhl_baselines.contract import evaluate
+    from brhl_benchmarks.entries import resolve
+    from brhl_benchmarks.scenarios import make_env
+
+    env = make_env(scenario)
+    controller = resolve(entry)(env)
+    totals: dict[str, float] = defaultdict(float)
+    raw = env.unwrapped
+    _timed(env, "step", totals, "env.step (wrapped)")
+    _timed(env, "reset", totals, "env.reset")
+    _timed(raw.sim, "step", totals, "sim.step")
+    _timed(raw.sim, "read", totals, "sim.read")
+    _timed(controller, "predict", totals, "predict")
+    if hasattr(controller, "end_trial"):
+        _timed(controller, "end_trial", totals, "end_trial")
+    start = time.perf_counter()
+    records = evaluate(controller, env, iterations, seed=seed)
+    wall = time.perf_counter() - start
+    env.close()
+    steps = sum(r.trial["steps"] for r in records)
+    return {"steps": steps, "evaluate_us": wall / steps * 1e6} | {k: v / steps * 1e6 for k, v in totals.items()}
+
+
+def damper_split(rounds: int = 5) -> dict:
+    """``env.step`` and its ``stepSimulation`` calls (us per control step) along the damper's tracking workload."""
+    from brhl_benchmarks.damper_brake import make, tracking_trials
+
+    physics = [0.0]
+    step_simulation = pb.stepSimulation
+
+    def timed_step_simulation(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return step_simulation(*args, **kwargs)
+        finally:
+            physics[0] += time.perf_counter() - start
+
+    variants = {"ideal": None, "bingham": "bingham", "bouc_wen": "bouc_wen"}
+    samples: dict[str, list[tuple[float, float]]] = {name: [] for name in variants}
+    pb.stepSimulation = timed_step_simulation  # brhl_gym.sim calls it through the module
+    try:
+        for _ in range(rounds):
+            for name, model in variants.items():
+                env = make(model)
+                physics[0], total, steps = 0.0, 0.0, 0
+                for _, seconds in tracking_trials(env):
+                    total, steps = total + seconds, steps + 1
+                samples[name].append((total / steps * 1e6, physics[0] / steps * 1e6))
+                env.close()
+    finally:
+        pb.stepSimulation = step_simulation
+    out = {}
+    for name, values in samples.items():
+        v = np.array(values)
+        out[name] = {"env_step_us": float(np.median(v[:, 0])), "step_simulation_us": float(np.median(v[:, 1])),
+                     "rest_us": float(np.median(v[:, 0] - v[:, 1]))}
+    return out
+
+
+def observation_after_physics(trials: int = 10) -> tuple[float, float]:
+    """The observation's cost (us) right after the physics of a step and when called again at once (medians).
+
+    Timed inside ``env.step``, between the simulator's step and its state read (the observation there is the
+    previous step's: the cost, not the value, is what counts).
+    """
+    import gymnasium as gym
+
+    import brhl_gym  # noqa: F401
+
+    env = gym.make("BRHL/Track-v0").unwrapped
+    actions = np.random.default_rng(0).uniform(-0.3, 0.3, (env.n_steps, 3)).astype(np.float32)
+    after, again = [], []
+    sim_step = env.sim.step
+
+    def step_then_observe(*args, **kwargs):
+        sim_step(*args, **kwargs)
+        start = time.perf_counter()
+        env._get_obs()
+        middle = time.perf_counter()
+        env._get_obs()
+        after.append(middle - start)
+        again.append(time.perf_counter() - middle)
+
+    env.sim.step = step_then_observe
+    for _ in range(trials):
+        env.reset()
+        for action in actions:
+            env.step(action)
+    env.close()
+    return float(np.median(after) * 1e6), float(np.median(again) * 1e6)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description="where a control step's time goes")
+    parser.add_argument("--entries", default=",".join(DEFAULT_ENTRIES), help="comma-separated leaderboard entries")
+    parser.add_argument("--iterations", type=int, default=30, help="iterations of each cell (default 30)")
+    parser.add_argument("--rounds", type=int, default=5, help="rounds of the damper workload (default 5)")
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/step_split.json"))
+    args = parser.parse_args(argv)
+    entries = [e for e in args.entries.split(",") if e]
+    if not entries or args.iterations < 1 or args.rounds < 1:
+        parser.error("--entries must name at least one entry; --iterations and --rounds must be positive")
+    after, again = observation_after_physics()
+    result = {"machine": {"cpu": cpu_name()}, "iterations": args.iterations,
+              "cells": {e: cell_split(e, args.iterations) for e in entries}, "damper": damper_split(args.rounds),
+              "obs_after_physics_us": after, "obs_again_us": again}
+    for entry, parts in result["cells"].items():
+        print(f"{entry}: " + ", ".join(f"{k} {v:.1f}" for k, v in parts.items() if k != "steps") + " us/step")
+    for name, parts in result["damper"].items():
+        print(f"damper {name}: env.step {parts['env_step_us']:.1f} us, stepSimulation "
+              f"{parts['step_simulation_us']:.1f} us, rest {parts['rest_us']:.1f} us per control step")
+    print(f"observation: {after:.1f} us right after a physics step, {again:.1f} us again")
+    save_json(args.out, result)
+    return result
+
+
+if __name__ == "__main__":
+    main()
