@@ -381,8 +381,8 @@ def bingham_current_for(params: BinghamParams, desired_force: ArrayLike, xdot: A
 
 
 def rk4_y_z(p: BoucWenParams, duration: float, x_start: float, xdot: float, y: float, z: float, current: float,
-            i_cmd: float) -> tuple[float, float]:
-    """(y, z) in m after ``duration`` s of Spencer's eqs. 5-7 (:func:`bouc_wen_rates`) by classical RK4, any shape.
+            i_cmd: float) -> tuple[float, float, int]:
+    """(y, z) in m after ``duration`` s of Spencer's eqs. 5-7 by classical RK4 (any shape), and the sub-steps taken.
 
     The piston starts at ``x_start`` (m) and moves at ``xdot`` (m/s); the coil current starts at ``current``
     (A) and follows the held command ``i_cmd`` exactly. The sub-steps are ``substep_factor`` over the
@@ -406,7 +406,7 @@ def rk4_y_z(p: BoucWenParams, duration: float, x_start: float, xdot: float, y: f
         z += h / 6.0 * (z1 + 2.0 * z2 + 2.0 * z3 + z4)
         e *= decay
         u_a = u_b
-    return y, z
+    return y, z, n_sub
 
 
 class MRDamper:
@@ -425,6 +425,7 @@ class MRDamper:
         model_force: the force model's output (N) against extension, before the passivity limit.
         force: the applied force (N) against extension: ``model_force``, or 0 where that would deliver
             power (``model_force * xdot < 0``).
+        substeps: the RK4 sub-steps taken since the reset (Bouc-Wen; 0 for Bingham).
         dissipated_energy: sum of ``force * xdot * dt`` over the steps since the reset (J), the force at each
             step's end times the step's velocity; non-negative and non-decreasing.
     """
@@ -444,6 +445,7 @@ class MRDamper:
         self.model_force = 0.0
         self.force = 0.0
         self.dissipated_energy = 0.0
+        self.substeps = 0
         self._y = _check_real("x", x, "a finite piston displacement in m")
         self._z = 0.0
 
@@ -497,7 +499,8 @@ class MRDamper:
         if p.n == 2.0 and p.beta == p.gamma:
             self._advance_along_w(p, dt, x, xdot, i_cmd)
             return
-        self._y, self._z = rk4_y_z(p, dt, x - xdot * dt, xdot, self._y, self._z, self.current, i_cmd)
+        self._y, self._z, n_sub = rk4_y_z(p, dt, x - xdot * dt, xdot, self._y, self._z, self.current, i_cmd)
+        self.substeps += n_sub
 
     def _advance_along_w(self, p: BoucWenParams, dt: float, x: float, xdot: float, i_cmd: float) -> None:
         """RK4 sub-steps on w = x - y alone, z following w in closed form (n = 2, beta = gamma).
@@ -512,6 +515,7 @@ class MRDamper:
         alpha_a, alpha_b, c0a, c0b, c1a, c1b = p.alpha_a, p.alpha_b, p.c0a, p.c0b, p.c1a, p.c1b
         lam = ((alpha_a + alpha_b * volts * max(self.current, i_cmd)) * a + k0) / (c0a + c1a)
         n_sub = max(1, math.ceil(dt * lam / p.substep_factor))
+        self.substeps += n_sub
         h = dt / n_sub
         half_h, sixth_h = 0.5 * h, h / 6.0
         half_decay, decay = math.exp(-0.5 * p.eta * h), math.exp(-p.eta * h)
@@ -559,7 +563,8 @@ class MRDamper:
                 z = z_at(w)
             else:  # w turns within the sub-step, where z leaves its branch: the (y, z) equations, near-still there
                 xa = x_start + xdot * (k * h)
-                y, z = rk4_y_z(p, h, xa, xdot, xa - w, z, i_cmd + e, i_cmd)
+                y, z, n_turn = rk4_y_z(p, h, xa, xdot, xa - w, z, i_cmd + e, i_cmd)
+                self.substeps += n_turn - 1
                 w = xa + xdot * h - y
             e *= decay
             alpha_s, c0x_s, inv_s = alpha_e, c0x_e, inv_e

@@ -119,3 +119,22 @@ def test_step_split_rejects_a_bad_count() -> None:
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert "--iterations" in proc.stderr and "positive" in proc.stderr
+
+
+@pytest.mark.slow
+def test_bouc_wen_accuracy_compares_both_integrations_on_the_knee_inputs(tmp_path: Path) -> None:
+    out = tmp_path / "bw.json"
+    proc = run_module("brhl_benchmarks.bouc_wen_accuracy", "--repeats", "1", "--out", str(out))
+    data = json.loads(out.read_text())
+    for workload in ("tracking", "random"):
+        row = data[workload]
+        closed, general = row["closed_form"], row["y_z"]
+        assert row["physics_steps"] > 100 and row["largest_force_n"] > 500.0
+        # both within a newton of the finer reference; the closed form with far fewer sub-steps
+        assert general["max_force_error_n"] < 0.05 and closed["max_force_error_n"] < 1.0
+        assert 1.0 <= closed["substeps_per_physics_step"] < general["substeps_per_physics_step"] / 3
+        assert 0.0 <= row["closed_form_turning_share"] < 0.05 and 0.0 < row["velocity_reversal_share"] < 1.0
+        assert f"{workload}: closed_form" in proc.stdout
+    bad = subprocess.run([sys.executable, "-m", "brhl_benchmarks.bouc_wen_accuracy", "--repeats", "0"],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "--repeats" in bad.stderr
