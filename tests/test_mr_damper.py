@@ -248,16 +248,41 @@ def test_bouc_wen_closed_form_path_agrees_with_the_general_integration() -> None
     # must agree to the closed-form path's accuracy along a random piston motion under a switching current.
     general = replace(BOUC_WEN, beta=BOUC_WEN.gamma * (1.0 - 1e-12), substep_factor=0.1)
     rng = np.random.default_rng(5)
-    x, forces = 0.0, {True: [], False: []}
+    x, forces, substeps = 0.0, {True: [], False: []}, {}
     steps = [(v, i) for v, i in zip(rng.uniform(-0.3, 0.3, 300), rng.choice([0.0, 2.0], 300), strict=True)]
     for closed in (True, False):
         damper, x = MRDamper(BOUC_WEN if closed else general), 0.0
         for v, i in steps:
             x += v * 1e-3
             forces[closed].append(damper.step(1e-3, x, float(v), float(i)))
+        substeps[closed] = damper.substeps
     assert max(map(abs, forces[False])) > 1000.0
+    assert 300 <= substeps[True] < substeps[False] / 10  # the closed form ran, with far fewer sub-steps
     # measured: 0.10 N at most (7e-5 of the largest force), the general path within 2e-5 N of a 5x finer one
     np.testing.assert_allclose(forces[True], forces[False], rtol=0.0, atol=0.25)
+
+
+def test_bouc_wen_closed_form_falls_back_where_w_turns(monkeypatch: pytest.MonkeyPatch) -> None:
+    # A slow piston under a current switched every 5 ms: the pre-yield balance moves, and w turns inside
+    # sub-steps, where the closed form hands over to the (y, z) equations; against a fine (y, z) run.
+    import brhl_gym.mr_damper as mr_damper
+
+    fallbacks = []
+    rk4 = mr_damper.rk4_y_z
+    monkeypatch.setattr(mr_damper, "rk4_y_z", lambda *args: fallbacks.append(args) or rk4(*args))
+    general = replace(BOUC_WEN, beta=BOUC_WEN.gamma * (1.0 - 1e-12), substep_factor=0.02)
+    forces = {}
+    for name, params in (("closed", BOUC_WEN), ("reference", general)):
+        damper, x, forces[name] = MRDamper(params), 0.0, []
+        for k in range(300):
+            x += 0.002 * 1e-3
+            damper.step(1e-3, x, 0.002, 2.0 if (k // 5) % 2 == 0 else 0.0)
+            forces[name].append(damper.model_force)
+        if name == "closed":
+            turns = len(fallbacks)
+    assert turns >= 10  # measured: 60
+    assert np.ptp(forces["reference"]) > 30.0
+    np.testing.assert_allclose(forces["closed"], forces["reference"], rtol=0.0, atol=5e-3)  # measured: 7.6e-4 N
 
 
 def test_bouc_wen_z_stays_within_its_bound() -> None:

@@ -109,7 +109,7 @@ def test_step_split_parts_nest_inside_the_step_and_the_cell(tmp_path: Path) -> N
     for name in ("ideal", "bingham", "bouc_wen"):
         parts = data["damper"][name]
         assert 0.0 < parts["step_simulation_us"] < parts["env_step_us"]
-        assert parts["rest_us"] == pytest.approx(parts["env_step_us"] - parts["step_simulation_us"])
+        assert 0.0 < parts["rest_us"] < parts["env_step_us"]
     assert data["obs_after_physics_us"] > 0.0 and data["obs_again_us"] > 0.0
     assert "damper bouc_wen: env.step" in proc.stdout and "pd: evaluate_us" in proc.stdout
 

@@ -72,12 +72,16 @@ def turning_share(params: BoucWenParams, inputs) -> float:
         calls[0] += 1
         return rk4(*args)
 
+    damper, turned = MRDamper(params), 0
     mr_damper.rk4_y_z = counted
     try:
-        replay(params, inputs)
+        for c in inputs:
+            before = calls[0]
+            damper.step(*c)
+            turned += calls[0] > before
     finally:
         mr_damper.rk4_y_z = rk4
-    return calls[0] / len(inputs)
+    return turned / len(inputs)
 
 
 def compare(inputs, repeats: int) -> dict:
