@@ -121,6 +121,32 @@ def test_step_split_rejects_a_bad_count() -> None:
     assert "--iterations" in proc.stderr and "positive" in proc.stderr
 
 
+def test_solver_cost_times_the_solver_per_workload_and_iteration_count(tmp_path: Path) -> None:
+    out = tmp_path / "solver.json"
+    proc = run_module("brhl_benchmarks.solver_cost", "--blocks", "1", "--iterations", "200,20", "--out", str(out))
+    data = json.loads(out.read_text())
+    for workload in ("random", "tracking"):
+        full, few = data[workload]["200"], data[workload]["20"]
+        assert full["step_simulation_ratio"] == 1.0
+        assert 0.0 < full["step_simulation_us"] < full["env_step_us"]
+        # a tenth of the iterations: a cheaper solve that leaves the loop open wider
+        assert few["step_simulation_us"] < full["step_simulation_us"]
+        assert few["loop_error_max_mm"] > full["loop_error_max_mm"] > 0.0
+    first, last = data["tracking"]["200"]["rms_deg_first_last"]
+    assert last < first  # the tracking workload learns
+    assert set(data["tracking_over_random"]) == {"200", "20"}
+    assert data["raw_step_us"] > 0.0 and data["tracking"]["200"]["terminated_trials"] == 0
+    assert "tracking's stepSimulation is" in proc.stdout
+
+
+def test_solver_cost_rejects_bad_iteration_counts() -> None:
+    for bad in ("0", "200,x", ""):
+        proc = subprocess.run([sys.executable, "-m", "brhl_benchmarks.solver_cost", "--iterations", bad],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2, bad
+        assert "--iterations" in proc.stderr and "positive integers" in proc.stderr
+
+
 @pytest.mark.slow
 def test_bouc_wen_accuracy_compares_both_integrations_on_the_knee_inputs(tmp_path: Path) -> None:
     out = tmp_path / "bw.json"

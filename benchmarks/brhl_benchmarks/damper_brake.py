@@ -55,9 +55,10 @@ def make(model: str | None, brake: str = "hybrid", env_id: str = "BRHL/Track-v0"
     return env
 
 
-def random_trials(env, seed: int = 0):
-    """One trial of the random actions; yields each step's ``info`` with the seconds ``env.step`` took."""
-    actions = np.random.default_rng(seed).uniform(-0.5, 0.5, (env.unwrapped.n_steps, 3)).astype(np.float32)
+def random_trials(env, seed: int = 0, amplitude: float = 0.5):
+    """One trial of random actions in [-amplitude, amplitude]; yields each step's ``info`` and its seconds."""
+    shape = (env.unwrapped.n_steps, 3)
+    actions = np.random.default_rng(seed).uniform(-amplitude, amplitude, shape).astype(np.float32)
     env.reset(seed=seed)
     for a in actions:
         start = time.perf_counter()

@@ -23,6 +23,8 @@ from __future__ import annotations
 import argparse
 import time
 from collections import defaultdict
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -72,10 +74,13 @@ def cell_split(entry: str, iterations: int = 30, scenario: str = "nominal", seed
     return {"steps": steps, "evaluate_us": wall / steps * 1e6} | {k: v / steps * 1e6 for k, v in totals.items()}
 
 
-def damper_split(rounds: int = 5) -> dict:
-    """``env.step`` and its ``stepSimulation`` calls (us per control step) along the damper's tracking workload."""
-    from brhl_benchmarks.damper_brake import make, tracking_trials
+@contextmanager
+def step_simulation_timer() -> Iterator[list[float]]:
+    """Time every ``pybullet.stepSimulation`` call while the block runs.
 
+    Yields a one-element list that the calls' seconds add up in (set it to 0.0 to start a new sum);
+    ``brhl_gym.sim`` calls the function through the module, so replacing it there catches every call.
+    """
     physics = [0.0]
     step_simulation = pb.stepSimulation
 
@@ -86,10 +91,20 @@ def damper_split(rounds: int = 5) -> dict:
         finally:
             physics[0] += time.perf_counter() - start
 
+    pb.stepSimulation = timed_step_simulation
+    try:
+        yield physics
+    finally:
+        pb.stepSimulation = step_simulation
+
+
+def damper_split(rounds: int = 5) -> dict:
+    """``env.step`` and its ``stepSimulation`` calls (us per control step) along the damper's tracking workload."""
+    from brhl_benchmarks.damper_brake import make, tracking_trials
+
     variants = {"ideal": None, "bingham": "bingham", "bouc_wen": "bouc_wen"}
     samples: dict[str, list[tuple[float, float]]] = {name: [] for name in variants}
-    pb.stepSimulation = timed_step_simulation  # brhl_gym.sim calls it through the module
-    try:
+    with step_simulation_timer() as physics:
         for _ in range(rounds):
             for name, model in variants.items():
                 env = make(model)
@@ -98,8 +113,6 @@ def damper_split(rounds: int = 5) -> dict:
                     total, steps = total + seconds, steps + 1
                 samples[name].append((total / steps * 1e6, physics[0] / steps * 1e6))
                 env.close()
-    finally:
-        pb.stepSimulation = step_simulation
     out = {}
     for name, values in samples.items():
         v = np.array(values)
