@@ -17,7 +17,7 @@ import numpy as np
 from scipy.signal import butter, filtfilt
 
 from brhl_gym.errors import expect
-from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics_list, rnea
+from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics_list
 from brhl_gym.robot.params import LegParams
 
 
@@ -64,7 +64,6 @@ class MasterController:
         self.chain = PlanarChain.from_leg(leg)
         self.limits = tuple(float(t) for t in leg.torque_limits)
         self._kp, self._kd = self.gains.kp, self.gains.kd
-        self._links = self.chain.link_array
 
     def torque(self, q: Sequence[float], qd: Sequence[float], q_ref: Sequence[float], qd_ref: Sequence[float],
                qdd_ref: Sequence[float]) -> list[float]:
@@ -73,10 +72,10 @@ class MasterController:
         Sequences of floats in, a list out: this runs every control step, where lists beat small arrays.
         """
         kp, kd = self._kp, self._kd
-        t0, t1, t2 = rnea(self._links, q[0], q[1], q[2], qd[0], qd[1], qd[2],
-                          qdd_ref[0] + kd * (qd_ref[0] - qd[0]) + kp * (q_ref[0] - q[0]),
-                          qdd_ref[1] + kd * (qd_ref[1] - qd[1]) + kp * (q_ref[1] - q[1]),
-                          qdd_ref[2] + kd * (qd_ref[2] - qd[2]) + kp * (q_ref[2] - q[2]))
+        v = [qdd_ref[0] + kd * (qd_ref[0] - qd[0]) + kp * (q_ref[0] - q[0]),
+             qdd_ref[1] + kd * (qd_ref[1] - qd[1]) + kp * (q_ref[1] - q[1]),
+             qdd_ref[2] + kd * (qd_ref[2] - qd[2]) + kp * (q_ref[2] - q[2])]
+        t0, t1, t2 = inverse_dynamics_list(self.chain, q, qd, v)
         l0, l1, l2 = self.limits
         return [min(max(t0, -l0), l0), min(max(t1, -l1), l1), min(max(t2, -l2), l2)]
 

@@ -31,10 +31,8 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
-from functools import cached_property
 from typing import ClassVar
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -198,12 +196,6 @@ class BoucWenParams(MRParams):
         """The largest |z| (m): (A / (gamma + beta))^(1/n)."""
         return (self.a / (self.gamma + self.beta)) ** (1.0 / self.n)
 
-    @cached_property
-    def along_w_coefficients(self) -> np.ndarray:
-        """The coefficients :func:`_along_w` reads (v_max / i_max, k0, A, z_bound, alpha, c0, c1, eta, factor)."""
-        return np.array([self.v_max / self.i_max, self.k0, self.a, self.z_bound, self.alpha_a, self.alpha_b,
-                         self.c0a, self.c0b, self.c1a, self.c1b, self.eta, self.substep_factor])
-
     def voltage(self, current: float) -> float:
         """Spencer's voltage u (V) for a coil current (A): the driver maps [0, i_max] onto [0, v_max]."""
         return self.v_max / self.i_max * current
@@ -313,26 +305,17 @@ def bouc_wen_z_along(w0: float, z0: float, direction: float, a: float, z_bound: 
         a: Bouc-Wen's A (dimensionless).
         z_bound: the largest |z| (m), :attr:`BoucWenParams.z_bound`.
     """
-    zeta0, with_motion = direction * z0, direction * z0 >= 0.0
-    offset = math.atanh(min(zeta0 / z_bound, _BELOW_ONE)) if with_motion else 0.0
-    to_zero = 0.0 if with_motion else -zeta0 / a  # how far w moves before z crosses 0
-    return lambda w: _z_on_branch(float(w), w0, direction, zeta0, offset, to_zero, with_motion, a, a / z_bound,
-                                  z_bound)
+    zeta0, k = direction * z0, a / z_bound
+    if zeta0 >= 0.0:
+        offset = math.atanh(min(zeta0 / z_bound, _BELOW_ONE))
+        return lambda w: direction * z_bound * math.tanh(offset + k * direction * (w - w0))
+    to_zero = -zeta0 / a  # how far w moves before z crosses 0
 
+    def z_of(w: float) -> float:
+        d = direction * (w - w0)
+        return direction * (zeta0 + a * d if d <= to_zero else z_bound * math.tanh(k * (d - to_zero)))
 
-@numba.njit("float64(float64, float64, float64, float64, float64, float64, boolean, float64, float64, float64)",
-            cache=True)
-def _z_on_branch(w, w0, s, zeta0, offset, to_zero, with_motion, a, slope, z_bound):
-    """The hysteretic state z at ``w``, on the branch from (w0, s zeta0), w moving in direction s.
-
-    The closed form of :func:`bouc_wen_z_along`, compiled (numba). With the motion (zeta0 >= 0)
-    z = s z_bound tanh(offset + slope s (w - w0)), offset = atanh(zeta0 / z_bound); against it, linear with
-    slope A for ``to_zero`` of w, then the tanh from 0. slope = A / z_bound.
-    """
-    d = s * (w - w0)
-    if with_motion:
-        return s * z_bound * math.tanh(offset + slope * d)
-    return s * (zeta0 + a * d if d <= to_zero else z_bound * math.tanh(slope * (d - to_zero)))
+    return z_of
 
 
 def passive_force(model_force: ArrayLike, xdot: ArrayLike) -> float | np.ndarray:
@@ -520,79 +503,69 @@ class MRDamper:
         self.substeps += n_sub
 
     def _advance_along_w(self, p: BoucWenParams, dt: float, x: float, xdot: float, i_cmd: float) -> None:
-        """RK4 sub-steps on w = x - y alone, z following w in closed form (n = 2, beta = gamma): :func:`_along_w`.
+        """RK4 sub-steps on w = x - y alone, z following w in closed form (n = 2, beta = gamma).
 
-        A sub-step in which w turns, where z leaves its branch, takes the (y, z) equations (:func:`rk4_y_z`);
-        the piston is near-still there.
+        dw/dt = xdot - ydot = xdot - [alpha z(w) + c0 xdot + k0 w] / (c0 + c1) (Spencer et al. 1997, eq. 6),
+        with z(w) from the sub-step's start along the direction of dw/dt there (:func:`bouc_wen_z_along`,
+        written out here: this runs at every physics step). Its fastest rate is (alpha A + k0) / (c0 + c1),
+        since dz/dw <= A; the sub-steps are ``substep_factor`` over that rate at the step's largest voltage.
         """
-        x_start, coefficients = x - xdot * dt, p.along_w_coefficients
-        w, z, e, k, n_sub = _along_w(coefficients, dt, xdot, i_cmd, self.current, x_start - self._y, self._z,
-                                     self.current - i_cmd, 0, 0)
+        x_start = x - xdot * dt
+        volts, k0, a, z_bound = p.v_max / p.i_max, p.k0, p.a, p.z_bound
+        alpha_a, alpha_b, c0a, c0b, c1a, c1b = p.alpha_a, p.alpha_b, p.c0a, p.c0b, p.c1a, p.c1b
+        lam = ((alpha_a + alpha_b * volts * max(self.current, i_cmd)) * a + k0) / (c0a + c1a)
+        n_sub = max(1, math.ceil(dt * lam / p.substep_factor))
         self.substeps += n_sub
-        while k < n_sub:  # w turns within sub-step k
-            h = dt / n_sub
-            xa = x_start + xdot * (k * h)
-            y, z, n_turn = rk4_y_z(p, h, xa, xdot, xa - w, z, i_cmd + e, i_cmd)
-            self.substeps += n_turn - 1
-            w = xa + xdot * h - y
-            e *= math.exp(-p.eta * h)
-            w, z, e, k, n_sub = _along_w(coefficients, dt, xdot, i_cmd, self.current, w, z, e, k + 1, n_sub)
+        h = dt / n_sub
+        half_h, sixth_h = 0.5 * h, h / 6.0
+        half_decay, decay = math.exp(-0.5 * p.eta * h), math.exp(-p.eta * h)
+        z, e = self._z, self.current - i_cmd  # e: the current's distance to the command (A)
+        w = x_start - self._y
+        slope = a / z_bound
+        # the branch of z(w) from the sub-step's start (w0, s, zeta0 = s z0): tanh from ``offset`` with the
+        # motion (zeta0 >= 0), else linear for ``to_zero`` of w, then tanh
+        w0 = s = zeta0 = offset = to_zero = 0.0
+        with_motion = True
+
+        def z_at(wv: float) -> float:
+            d = s * (wv - w0)
+            if with_motion:
+                return s * z_bound * math.tanh(offset + slope * d)
+            return s * (zeta0 + a * d if d <= to_zero else z_bound * math.tanh(slope * (d - to_zero)))
+
+        u = volts * (i_cmd + e)
+        c0 = c0a + c0b * u
+        alpha_s, c0x_s, inv_s = alpha_a + alpha_b * u, c0 * xdot, 1.0 / (c0 + c1a + c1b * u)
+        for k in range(n_sub):
+            u = volts * (i_cmd + e * half_decay)  # the sub-step's middle
+            c0 = c0a + c0b * u
+            alpha_m, c0x_m, inv_m = alpha_a + alpha_b * u, c0 * xdot, 1.0 / (c0 + c1a + c1b * u)
+            u = volts * (i_cmd + e * decay)  # its end
+            c0 = c0a + c0b * u
+            alpha_e, c0x_e, inv_e = alpha_a + alpha_b * u, c0 * xdot, 1.0 / (c0 + c1a + c1b * u)
+            r1 = xdot - (alpha_s * z + c0x_s + k0 * w) * inv_s
+            forward = r1 >= 0.0
+            w0, s = w, 1.0 if forward else -1.0
+            zeta0 = s * z
+            with_motion = zeta0 >= 0.0
+            if with_motion:
+                offset = math.atanh(min(zeta0 / z_bound, _BELOW_ONE))
+            else:
+                to_zero = -zeta0 / a  # how far w moves before z crosses 0
+            w2 = w + half_h * r1
+            r2 = xdot - (alpha_m * z_at(w2) + c0x_m + k0 * w2) * inv_m
+            w3 = w + half_h * r2
+            r3 = xdot - (alpha_m * z_at(w3) + c0x_m + k0 * w3) * inv_m
+            w4 = w + h * r3
+            r4 = xdot - (alpha_e * z_at(w4) + c0x_e + k0 * w4) * inv_e
+            if (r2 >= 0.0) is forward and (r3 >= 0.0) is forward and (r4 >= 0.0) is forward:
+                w += sixth_h * (r1 + 2.0 * r2 + 2.0 * r3 + r4)
+                z = z_at(w)
+            else:  # w turns within the sub-step, where z leaves its branch: the (y, z) equations, near-still there
+                xa = x_start + xdot * (k * h)
+                y, z, n_turn = rk4_y_z(p, h, xa, xdot, xa - w, z, i_cmd + e, i_cmd)
+                self.substeps += n_turn - 1
+                w = xa + xdot * h - y
+            e *= decay
+            alpha_s, c0x_s, inv_s = alpha_e, c0x_e, inv_e
         self._y, self._z = x - w, z
-
-
-@numba.njit("Tuple((float64, float64, float64, int64, int64))(float64[::1], float64, float64, float64, float64, "
-            "float64, float64, float64, int64, int64)", cache=True)
-def _along_w(coefficients, dt, xdot, i_cmd, current, w, z, e, k, n_sub):
-    """Sub-steps ``k``, ``k`` + 1, ... of one Bouc-Wen step on w = x - y alone, z in closed form along w.
-
-    dw/dt = xdot - ydot = xdot - [alpha z(w) + c0 xdot + k0 w] / (c0 + c1) (Spencer et al. 1997, eq. 6), with
-    z(w) on the branch from the sub-step's start along the direction of dw/dt there (:func:`_z_on_branch`);
-    the coil current I_cmd + e decays exactly towards the command. Its fastest rate is
-    (alpha A + k0) / (c0 + c1), since dz/dw <= A: ``n_sub`` = 0 asks for the step's sub-steps, ``substep_factor``
-    over that rate at the step's largest voltage (``current`` is the step's initial current). Runs until the
-    step's end or until a sub-step in which w would turn, whose start it returns: (w, z, e, k, n_sub), k =
-    n_sub at the end. Compiled (numba, cached on disk): it runs at every physics step of the damper knee.
-    """
-    volts, k0, a, z_bound, alpha_a, alpha_b, c0a, c0b, c1a, c1b, eta, factor = coefficients
-    if n_sub == 0:
-        lam = ((alpha_a + alpha_b * volts * max(current, i_cmd)) * a + k0) / (c0a + c1a)
-        n_sub = max(1, math.ceil(dt * lam / factor))
-    h = dt / n_sub
-    half_h, sixth_h = 0.5 * h, h / 6.0
-    half_decay, decay = math.exp(-0.5 * eta * h), math.exp(-eta * h)
-    slope = a / z_bound
-    u = volts * (i_cmd + e)
-    c0 = c0a + c0b * u
-    alpha_s, c0x_s, inv_s = alpha_a + alpha_b * u, c0 * xdot, 1.0 / (c0 + c1a + c1b * u)
-    while k < n_sub:
-        u = volts * (i_cmd + e * half_decay)  # the sub-step's middle
-        c0 = c0a + c0b * u
-        alpha_m, c0x_m, inv_m = alpha_a + alpha_b * u, c0 * xdot, 1.0 / (c0 + c1a + c1b * u)
-        u = volts * (i_cmd + e * decay)  # its end
-        c0 = c0a + c0b * u
-        alpha_e, c0x_e, inv_e = alpha_a + alpha_b * u, c0 * xdot, 1.0 / (c0 + c1a + c1b * u)
-        r1 = xdot - (alpha_s * z + c0x_s + k0 * w) * inv_s
-        forward = r1 >= 0.0
-        s = 1.0 if forward else -1.0
-        zeta0 = s * z
-        with_motion = zeta0 >= 0.0
-        offset = math.atanh(min(zeta0 / z_bound, _BELOW_ONE)) if with_motion else 0.0
-        to_zero = 0.0 if with_motion else -zeta0 / a
-        w2 = w + half_h * r1
-        r2 = xdot - (alpha_m * _z_on_branch(w2, w, s, zeta0, offset, to_zero, with_motion, a, slope, z_bound)
-                     + c0x_m + k0 * w2) * inv_m
-        w3 = w + half_h * r2
-        r3 = xdot - (alpha_m * _z_on_branch(w3, w, s, zeta0, offset, to_zero, with_motion, a, slope, z_bound)
-                     + c0x_m + k0 * w3) * inv_m
-        w4 = w + h * r3
-        r4 = xdot - (alpha_e * _z_on_branch(w4, w, s, zeta0, offset, to_zero, with_motion, a, slope, z_bound)
-                     + c0x_e + k0 * w4) * inv_e
-        if (r2 >= 0.0) != forward or (r3 >= 0.0) != forward or (r4 >= 0.0) != forward:
-            return w, z, e, k, n_sub
-        w_next = w + sixth_h * (r1 + 2.0 * r2 + 2.0 * r3 + r4)
-        z = _z_on_branch(w_next, w, s, zeta0, offset, to_zero, with_motion, a, slope, z_bound)
-        w = w_next
-        e *= decay
-        alpha_s, c0x_s, inv_s = alpha_e, c0x_e, inv_e
-        k += 1
-    return w, z, e, k, n_sub

@@ -30,7 +30,6 @@ import tempfile
 from collections.abc import Sequence
 from typing import NamedTuple
 
-import numba
 import numpy as np
 import pybullet as pb
 
@@ -361,8 +360,8 @@ class BRHLSim:
     def read(self) -> SimState:
         """Joint angles and velocities, the knee's ICR and the loop-closure error, from PyBullet.
 
-        Lists of floats, no arrays: this runs every control step, where numpy's per-call overhead would
-        cost more than the maths; the link poses' geometry is compiled (:func:`_linkage_geometry`).
+        Plain float arithmetic on purpose: this runs every control step and numpy's per-call overhead
+        would cost more than the maths.
         """
         cid, body = self.client, self.body
         (h, hd, *_), (k, kd, *_), (a, ad, *_), (bh, bhd, *_), (ba, bad, *_), (qa, va, *_), (qc, vc, *_) = \
@@ -370,47 +369,33 @@ class BRHLSim:
         self._stop_read = (qa, va, qc, vc)
         thigh, ant, post, shank = pb.getLinkStates(body, self._links, computeLinkVelocity=1,
                                                    computeForwardKinematics=1, physicsClientId=cid)
+        atan2, sin, cos = math.atan2, math.sin, math.cos
+        # pitch about world +y of an orientation that turns about y only (quaternion x, y, z, w)
         tq, sq = thigh[5], shank[5]
-        ant_origin, shank_origin, post_origin = ant[4], shank[4], post[4]
-        post_com, shank_com, thigh_origin = post[0], shank[0], thigh[4]
-        pitch_thigh, pitch_shank, ex, ez, icr_x, icr_z = _linkage_geometry(
-            tq[1], tq[3], sq[1], sq[3], ant_origin[0], ant_origin[2], shank_origin[0], shank_origin[2],
-            post_origin[0], post_origin[2], post_com[0], post_com[2], shank_com[0], shank_com[2],
-            *self._shank_d_xz, thigh_origin[0], thigh_origin[2], self._thigh_length)
+        pitch_thigh, pitch_shank = 2.0 * atan2(tq[1], tq[3]), 2.0 * atan2(sq[1], sq[3])
         q = [h, k, a, bh, pitch_shank - pitch_thigh, ba]
         qd = [hd, kd, ad, bhd, shank[7][1] - thigh[7][1], bad]
-        icr = [icr_x, icr_z]
+        # pivots in the world's x-z plane: A, B are bar frame origins; C is the shank frame origin;
+        # each bar's centre of mass is its midpoint, so its distal pivot D is 2 COM - B
+        (ax, _, az), (cx, _, cz), (bx, _, bz) = ant[4], shank[4], post[4]
+        post_com, shank_com = post[0], shank[0]
+        dx, dz = 2.0 * post_com[0] - bx, 2.0 * post_com[2] - bz
+        sn, co = sin(pitch_shank), cos(pitch_shank)
+        sdx, sdz = self._shank_d_xz
+        ex = shank_com[0] + co * sdx + sn * sdz - dx
+        ez = shank_com[2] - sn * sdx + co * sdz - dz
+        # ICR: lines A-C and B-D; then world -> thigh frame (turned by pitch_thigh about +y, origin at knee)
+        ux, uz, vx, vz = cx - ax, cz - az, dx - bx, dz - bz
+        den = ux * vz - uz * vx
+        st, ct = sin(pitch_thigh), cos(pitch_thigh)
+        length = self._thigh_length
+        thigh_origin = thigh[4]
+        kx, kz = thigh_origin[0] - length * st, thigh_origin[2] - length * ct
+        if abs(den) < 1e-12:
+            icr = [math.nan, math.nan]
+        else:
+            t = ((bx - ax) * vz - (bz - az) * vx) / den
+            rx, rz = ax + t * ux - kx, az + t * uz - kz
+            icr = [ct * rx - st * rz, st * rx + ct * rz]
         self._near_stop = self.stop.near(q[4], qd[4], self.substeps * self.physics_dt)
         return SimState(q, qd, icr, math.hypot(ex, ez))
-
-
-@numba.njit("UniTuple(float64, 6)(float64, float64, float64, float64, float64, float64, float64, float64, float64, "
-            "float64, float64, float64, float64, float64, float64, float64, float64, float64, float64)", cache=True)
-def _linkage_geometry(tq_y, tq_w, sq_y, sq_w, ax, az, cx, cz, bx, bz, post_com_x, post_com_z, shank_com_x,
-                      shank_com_z, sdx, sdz, thigh_x, thigh_z, thigh_length):
-    """The thigh's and shank's pitch (rad), the loop's gap at D (x, z, m) and the ICR (thigh frame, m).
-
-    From the link states of one read (:meth:`BRHLSim.read`): the y and w parts of the thigh's and the shank's
-    orientation quaternions, which turn about y only; the world x-z positions of the anterior bar's frame
-    origin A, the shank's C and the posterior bar's B, and of the posterior bar's and the shank's centres
-    of mass; the shank-frame offset of D; the thigh frame's origin and length. Compiled (numba, cached on
-    disk): it runs every control step, right after PyBullet's physics has evicted the caches. The ICR is
-    NaN where the lines A-C and B-D are parallel.
-    """
-    # pitch about world +y of an orientation that turns about y only (quaternion x, y, z, w)
-    pitch_thigh, pitch_shank = 2.0 * math.atan2(tq_y, tq_w), 2.0 * math.atan2(sq_y, sq_w)
-    # each bar's centre of mass is its midpoint, so the posterior bar's distal pivot D is 2 COM - B
-    dx, dz = 2.0 * post_com_x - bx, 2.0 * post_com_z - bz
-    sn, co = math.sin(pitch_shank), math.cos(pitch_shank)
-    ex = shank_com_x + co * sdx + sn * sdz - dx
-    ez = shank_com_z - sn * sdx + co * sdz - dz
-    # ICR: lines A-C and B-D; then world -> thigh frame (turned by pitch_thigh about +y, origin at knee)
-    ux, uz, vx, vz = cx - ax, cz - az, dx - bx, dz - bz
-    den = ux * vz - uz * vx
-    st, ct = math.sin(pitch_thigh), math.cos(pitch_thigh)
-    kx, kz = thigh_x - thigh_length * st, thigh_z - thigh_length * ct
-    if abs(den) < 1e-12:
-        return pitch_thigh, pitch_shank, ex, ez, math.nan, math.nan
-    t = ((bx - ax) * vz - (bz - az) * vx) / den
-    rx, rz = ax + t * ux - kx, az + t * uz - kz
-    return pitch_thigh, pitch_shank, ex, ez, ct * rx - st * rz, st * rx + ct * rz

@@ -38,7 +38,7 @@ def test_the_wheel_holds_the_files_read_at_run_time_and_no_results(wheel) -> Non
     shipped = [n for n in names if n.startswith("brhl_baselines/models/") and n.endswith(".zip")]
     assert shipped and all(n[:-4] + ".npz" in names for n in shipped), "every shipped model with its numpy export"
     assert not [n for n in names if "results" in n.split("/")[:-1]]
-    assert not [n for n in names if "__pycache__" in n], "no byte code or compiled-kernel cache in the wheel"
+    assert not [n for n in names if "__pycache__" in n], "no byte code in the wheel"
 
 
 def test_the_console_scripts_point_at_installed_modules(wheel) -> None:

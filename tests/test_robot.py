@@ -15,7 +15,7 @@ import pytest
 
 from brhl_gym.errors import ArgumentError
 from brhl_gym.robot import fourbar
-from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics, inverse_dynamics_list, rnea
+from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics
 from brhl_gym.robot.params import BRHLParams, LegParams
 from brhl_gym.sim import BRHLSim
 
@@ -155,15 +155,6 @@ def test_inverse_dynamics_names_a_wrongly_shaped_argument(params: BRHLParams) ->
     chain = PlanarChain.from_leg(params.artificial)
     with pytest.raises(ArgumentError, match=r"qd must be an array of shape \(3,\).*got \(4,\)"):
         inverse_dynamics(chain, np.zeros(3), np.zeros(4), np.zeros(3))
-
-
-def test_the_per_step_inverse_dynamics_equals_the_array_form(params: BRHLParams) -> None:
-    # the per-step forms on floats (the master calls rnea) and the array form give the same torques
-    chain = PlanarChain.from_leg(params.artificial)
-    for q, qd, qdd in _random_states(25, seed=8):
-        expected = inverse_dynamics(chain, q, qd, qdd)
-        assert inverse_dynamics_list(chain, q.tolist(), qd.tolist(), qdd.tolist()) == expected.tolist()
-        assert list(rnea(chain.link_array, *q, *qd, *qdd)) == expected.tolist()
 
 
 def test_inverse_dynamics_of_nominal_chain_is_close_to_pybullet(sim: BRHLSim, params: BRHLParams) -> None:
