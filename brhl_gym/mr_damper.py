@@ -506,9 +506,9 @@ class MRDamper:
         """RK4 sub-steps on w = x - y alone, z following w in closed form (n = 2, beta = gamma).
 
         dw/dt = xdot - ydot = xdot - [alpha z(w) + c0 xdot + k0 w] / (c0 + c1) (Spencer et al. 1997, eq. 6),
-        with z(w) from the sub-step's start along the direction of dw/dt there (:func:`bouc_wen_z_along`,
-        written out here: this runs at every physics step). Its fastest rate is (alpha A + k0) / (c0 + c1),
-        since dz/dw <= A; the sub-steps are ``substep_factor`` over that rate at the step's largest voltage.
+        with z(w) from the sub-step's start along the direction of dw/dt there (:func:`bouc_wen_z_along`). Its
+        fastest rate is (alpha A + k0) / (c0 + c1), since dz/dw <= A; the sub-steps are ``substep_factor`` over
+        that rate at the step's largest voltage.
         """
         x_start = x - xdot * dt
         volts, k0, a, z_bound = p.v_max / p.i_max, p.k0, p.a, p.z_bound
@@ -521,18 +521,6 @@ class MRDamper:
         half_decay, decay = math.exp(-0.5 * p.eta * h), math.exp(-p.eta * h)
         z, e = self._z, self.current - i_cmd  # e: the current's distance to the command (A)
         w = x_start - self._y
-        slope = a / z_bound
-        # the branch of z(w) from the sub-step's start (w0, s, zeta0 = s z0): tanh from ``offset`` with the
-        # motion (zeta0 >= 0), else linear for ``to_zero`` of w, then tanh
-        w0 = s = zeta0 = offset = to_zero = 0.0
-        with_motion = True
-
-        def z_at(wv: float) -> float:
-            d = s * (wv - w0)
-            if with_motion:
-                return s * z_bound * math.tanh(offset + slope * d)
-            return s * (zeta0 + a * d if d <= to_zero else z_bound * math.tanh(slope * (d - to_zero)))
-
         u = volts * (i_cmd + e)
         c0 = c0a + c0b * u
         alpha_s, c0x_s, inv_s = alpha_a + alpha_b * u, c0 * xdot, 1.0 / (c0 + c1a + c1b * u)
@@ -545,13 +533,7 @@ class MRDamper:
             alpha_e, c0x_e, inv_e = alpha_a + alpha_b * u, c0 * xdot, 1.0 / (c0 + c1a + c1b * u)
             r1 = xdot - (alpha_s * z + c0x_s + k0 * w) * inv_s
             forward = r1 >= 0.0
-            w0, s = w, 1.0 if forward else -1.0
-            zeta0 = s * z
-            with_motion = zeta0 >= 0.0
-            if with_motion:
-                offset = math.atanh(min(zeta0 / z_bound, _BELOW_ONE))
-            else:
-                to_zero = -zeta0 / a  # how far w moves before z crosses 0
+            z_at = bouc_wen_z_along(w, z, 1.0 if forward else -1.0, a, z_bound)  # z's branch from here on
             w2 = w + half_h * r1
             r2 = xdot - (alpha_m * z_at(w2) + c0x_m + k0 * w2) * inv_m
             w3 = w + half_h * r2
