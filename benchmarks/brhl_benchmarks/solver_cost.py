@@ -37,19 +37,19 @@ DEFAULT_ITERATIONS = (200, 100, 50)
 WORKLOADS = {"random": partial(random_trials, amplitude=0.3), "tracking": tracking_trials}
 
 
-def run_workload(env, workload: str, physics: list[float]) -> dict:
+def run_workload(env, workload: str, physics: dict[str, float]) -> dict:
     """One pass of ``workload`` on ``env``: us per control step of ``env.step`` and of ``stepSimulation``.
 
-    ``physics``: the running sum of :func:`brhl_benchmarks.step_split.step_simulation_timer`.
+    ``physics``: the running sums of :func:`brhl_benchmarks.step_split.step_simulation_timer`.
     """
-    physics[0], total, steps, loop_error, rms, ended = 0.0, 0.0, 0, 0.0, [], 0
+    physics["stepSimulation"], total, steps, loop_error, rms, ended = 0.0, 0.0, 0, 0.0, [], 0
     for info, seconds in WORKLOADS[workload](env):
         total, steps = total + seconds, steps + 1
         loop_error = max(loop_error, info["loop_error"])
         if "trial" in info:
             rms.append(info["trial"]["rms_deg"])
             ended += "termination_reason" in info
-    return {"env_step_us": total / steps * 1e6, "step_simulation_us": physics[0] / steps * 1e6,
+    return {"env_step_us": total / steps * 1e6, "step_simulation_us": physics["stepSimulation"] / steps * 1e6,
             "loop_error_max_mm": loop_error * 1e3, "rms_deg": rms, "terminated_trials": ended}
 
 

@@ -35,8 +35,8 @@ from brhl_benchmarks.report import cpu_name, save_json
 DEFAULT_ENTRIES = ("pd", "open_closed_ilc", "ppo", "ppo_learned_gain")
 
 
-def _timed(obj, name: str, totals: dict[str, float], key: str) -> None:
-    """Replace ``obj.name`` by a wrapper that adds each call's seconds to ``totals[key]``."""
+def _timed(obj, name: str, totals: dict[str, float], key: str):
+    """Replace ``obj.name`` by a wrapper that adds each call's seconds to ``totals[key]``; returns the original."""
     inner = getattr(obj, name)
 
     def wrapper(*args, **kwargs):
@@ -47,6 +47,7 @@ def _timed(obj, name: str, totals: dict[str, float], key: str) -> None:
             totals[key] += time.perf_counter() - start
 
     setattr(obj, name, wrapper)
+    return inner
 
 
 def cell_split(entry: str, iterations: int = 30, scenario: str = "nominal", seed: int = 0) -> dict:
@@ -75,25 +76,16 @@ def cell_split(entry: str, iterations: int = 30, scenario: str = "nominal", seed
 
 
 @contextmanager
-def step_simulation_timer() -> Iterator[list[float]]:
+def step_simulation_timer() -> Iterator[dict[str, float]]:
     """Time every ``pybullet.stepSimulation`` call while the block runs.
 
-    Yields a one-element list that the calls' seconds add up in (set it to 0.0 to start a new sum);
-    ``brhl_gym.sim`` calls the function through the module, so replacing it there catches every call.
+    Yields a dict whose ``"stepSimulation"`` entry the calls' seconds add up in (set it to 0.0 to start a new
+    sum); ``brhl_gym.sim`` calls the function through the module, so replacing it there catches every call.
     """
-    physics = [0.0]
-    step_simulation = pb.stepSimulation
-
-    def timed_step_simulation(*args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return step_simulation(*args, **kwargs)
-        finally:
-            physics[0] += time.perf_counter() - start
-
-    pb.stepSimulation = timed_step_simulation
+    totals: dict[str, float] = defaultdict(float)
+    step_simulation = _timed(pb, "stepSimulation", totals, "stepSimulation")
     try:
-        yield physics
+        yield totals
     finally:
         pb.stepSimulation = step_simulation
 
@@ -108,10 +100,10 @@ def damper_split(rounds: int = 5) -> dict:
         for _ in range(rounds):
             for name, model in variants.items():
                 env = make(model)
-                physics[0], total, steps = 0.0, 0.0, 0
+                physics["stepSimulation"], total, steps = 0.0, 0.0, 0
                 for _, seconds in tracking_trials(env):
                     total, steps = total + seconds, steps + 1
-                samples[name].append((total / steps * 1e6, physics[0] / steps * 1e6))
+                samples[name].append((total / steps * 1e6, physics["stepSimulation"] / steps * 1e6))
                 env.close()
     out = {}
     for name, values in samples.items():
