@@ -48,6 +48,9 @@ MAX_JOINT_RATE = 1000.0
 """PyBullet's bound on the joints' rates (rad/s), raised from its default of 100 for the four-bar's bars."""
 STOP_FORCE = 1e4
 """Bound (N m) of the knee stop's velocity motors: far above what the drive and the legs can exert."""
+SOLVER_RESIDUAL = 1e-7
+"""PyBullet's own default of ``solverResidualThreshold`` (m/s, rad/s): the solver stops iterating when every
+constraint row's velocity error is below it, else at ``solver_iterations``."""
 
 
 class SimState(NamedTuple):
@@ -78,12 +81,15 @@ class BRHLSim:
         params: the plant's parameters (what is simulated).
         physics_dt: physics time step (s).
         substeps: physics steps per control step.
-        solver_iterations: constraint solver iterations per physics step.
+        solver_iterations: constraint solver iterations per physics step, at most.
+        solver_residual: velocity error (m/s, rad/s) of every constraint row at which the solver stops before
+            ``solver_iterations`` (PyBullet's ``solverResidualThreshold``).
         gui: open PyBullet's GUI instead of a headless client.
     """
 
     def __init__(self, params: BRHLParams, physics_dt: float = 0.001, substeps: int = 5,
-                 solver_iterations: int = 200, gui: bool = False, rig: BoomRig | None = None) -> None:
+                 solver_iterations: int = 200, gui: bool = False, rig: BoomRig | None = None,
+                 solver_residual: float = SOLVER_RESIDUAL) -> None:
         expect(physics_dt > 0 and math.isfinite(physics_dt), "physics_dt", physics_dt, "a positive time step in s")
         expect(isinstance(substeps, int) and substeps >= 1, "substeps", substeps, "a positive integer")
         self.params = params
@@ -93,7 +99,7 @@ class BRHLSim:
         self.rig = rig
         """The walking rig (:class:`~brhl_gym.rig.BoomRig`), or None for the fixed crotch."""
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
-        self._solver_iterations = solver_iterations
+        self._solver_iterations, self._solver_residual = solver_iterations, float(solver_residual)
         self._load(params)
 
     # -- set-up ---------------------------------------------------------------------------------------
@@ -103,7 +109,7 @@ class BRHLSim:
         pb.setGravity(0.0, 0.0, -9.81, physicsClientId=cid)
         pb.setTimeStep(self.physics_dt, physicsClientId=cid)
         pb.setPhysicsEngineParameter(numSolverIterations=self._solver_iterations, deterministicOverlappingPairs=1,
-                                     physicsClientId=cid)
+                                     solverResidualThreshold=self._solver_residual, physicsClientId=cid)
         fd, path = tempfile.mkstemp(suffix=".urdf", prefix="brhl_")
         try:
             rig = self.rig
@@ -184,7 +190,8 @@ class BRHLSim:
                             "its window belongs to this process; copy a headless one (render_mode=None or "
                             "'rgb_array')")
         state = {"params": self.params, "rig": self.rig, "physics_dt": self.physics_dt, "substeps": self.substeps,
-                 "solver_iterations": self._solver_iterations, "joints": None}
+                 "solver_iterations": self._solver_iterations, "solver_residual": self._solver_residual,
+                 "joints": None}
         if self.client >= 0:
             cid, body = self.client, self.body
             state["joints"] = [pb.getJointState(body, j, physicsClientId=cid)[:2]
@@ -200,6 +207,7 @@ class BRHLSim:
         """
         self.physics_dt, self.substeps = state["physics_dt"], state["substeps"]
         self._solver_iterations, self.gui, self.rig = state["solver_iterations"], False, state["rig"]
+        self._solver_residual = state["solver_residual"]
         if state["joints"] is None:
             self.params, self.client = state["params"], -1
             return

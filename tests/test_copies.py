@@ -39,7 +39,8 @@ def test_gymnasiums_pickle_procedure(copier) -> None:
     {"disturbances": NOISY},
     {"disturbances": (ParameterMismatch(0.1, 0.03),), "knee_actuator": "mr_damper", "damper_model": "bouc_wen"},
     {"actuated": "all", "disturbances": (InitialStateError(0.02),)},
-], ids=["noisy", "damper_mismatch", "all"])
+    {"solver_residual": 1e-3, "solver_iterations": 150},
+], ids=["noisy", "damper_mismatch", "all", "solver"])
 def test_a_copy_taken_mid_trial_continues_the_experiment_bit_for_bit(kwargs) -> None:
     env = gym.make("BRHL/Track-v0", **kwargs)
     shape = env.action_space.shape

@@ -16,8 +16,9 @@ import gymnasium as gym
 import numpy as np
 import pybullet as pb
 import pytest
-from gymnasium.utils.env_checker import check_env
+from gymnasium.utils.env_checker import check_env, data_equivalence
 from gymnasium.utils.passive_env_checker import env_render_passive_checker
+from rollout import run
 
 from brhl_gym.envs.track import BRHLTrackEnv
 from brhl_gym.errors import ActionError, ArgumentError, TrialOverError
@@ -664,6 +665,10 @@ def test_out_of_range_actions_are_clipped_and_counted(make_env, params: BRHLPara
     ({"actuated": "x"}, ArgumentError, ("actuated", "bionic", "all")),
     ({"tracking_weight": -1.0}, ArgumentError, ("tracking_weight",)),
     ({"solver_iterations": 0}, ArgumentError, ("solver_iterations",)),
+    ({"solver_residual": 0.0}, ArgumentError, ("solver_residual", "positive")),
+    ({"solver_residual": float("inf")}, ArgumentError, ("solver_residual", "finite")),
+    ({"solver_residual": "1e-4"}, ArgumentError, ("solver_residual", "m/s")),
+    ({"solver_residual": True}, ArgumentError, ("solver_residual",)),
     ({"disturbances": ("noise",)}, ArgumentError, ("disturbances",)),
     ({"params": "nominal"}, ArgumentError, ("params",)),
     ({"gait": "/no/such.csv"}, FileNotFoundError, ("gait", "/no/such.csv")),
@@ -831,3 +836,30 @@ def test_a_thousand_make_close_cycles_leak_neither_clients_nor_memory() -> None:
     assert not any(pb.isConnected(physicsClientId=c) for c in clients)
     assert max(clients) < 2  # ids are reused: none of the 1000 clients was left connected
     assert rss_mb() - before < 50.0
+
+
+def test_the_default_solver_residual_is_pybullets_own(monkeypatch) -> None:
+    """Setting ``solver_residual`` to its default changes nothing: the run equals one where the env never
+    sets PyBullet's threshold (so results from before the argument existed still hold)."""
+    default = gym.make("BRHL/Track-v0")
+    original = pb.setPhysicsEngineParameter
+
+    def without_threshold(**kwargs):
+        kwargs.pop("solverResidualThreshold", None)
+        return original(**kwargs)
+
+    monkeypatch.setattr(pb, "setPhysicsEngineParameter", without_threshold)
+    untouched = gym.make("BRHL/Track-v0")
+    monkeypatch.undo()
+    coarse = gym.make("BRHL/Track-v0", solver_residual=1e-3)
+    try:
+        runs = []
+        for env in (default, untouched, coarse):
+            env.reset(seed=0)
+            runs.append(run(env, random_actions(100, scale=0.6)))
+        assert data_equivalence(runs[0], runs[1], exact=True)
+        # the argument reaches PyBullet: a coarser threshold stops the solver earlier and moves the joints
+        assert not data_equivalence(runs[0], runs[2], exact=True)
+    finally:
+        for env in (default, untouched, coarse):
+            env.close()

@@ -29,7 +29,7 @@ from brhl_gym.noise import (
     TorqueNoise,
 )
 from brhl_gym.robot.params import JOINTS, BRHLParams
-from brhl_gym.sim import BRHLSim
+from brhl_gym.sim import SOLVER_RESIDUAL, BRHLSim
 from brhl_gym.trial import TrialRecorder
 
 ACTUATION_MODES = ("bionic", "all")
@@ -193,7 +193,8 @@ class BRHLTrackEnv(gym.Env):
     | ``effort_weight`` | 0.01 | weight of the squared normalized action |
     | ``params`` | ``BRHLParams()`` | the nominal robot |
     | ``master_gains`` | ``MasterGains()`` | the master controller's error dynamics |
-    | ``solver_iterations`` | 200 | PyBullet constraint-solver iterations per physics step |
+    | ``solver_iterations`` | 200 | PyBullet constraint-solver iterations per physics step, at most |
+    | ``solver_residual`` | 1e-7 | constraint velocity error (m/s, rad/s) at which the solver stops earlier |
     | ``knee_actuator`` | ``"ideal"`` | ``"ideal"`` (the knee action is the drive torque) or ``"mr_damper"`` |
     | ``damper_model`` | ``"bingham"`` | with ``"mr_damper"``: ``"bingham"`` or ``"bouc_wen"`` |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` (headless) or ``"human"`` (PyBullet GUI) |
@@ -232,6 +233,7 @@ class BRHLTrackEnv(gym.Env):
         params: BRHLParams | None = None,
         master_gains: MasterGains | None = None,
         solver_iterations: int = 200,
+        solver_residual: float = SOLVER_RESIDUAL,
         knee_actuator: str = "ideal",
         damper_model: str = "bingham",
         render_mode: str | None = None,
@@ -256,6 +258,9 @@ class BRHLTrackEnv(gym.Env):
             expect(isinstance(w, int | float) and math.isfinite(w) and w >= 0, name, w, "a finite weight >= 0")
         expect(isinstance(solver_iterations, int) and solver_iterations >= 1, "solver_iterations",
                solver_iterations, "a positive integer")
+        expect(isinstance(solver_residual, int | float) and not isinstance(solver_residual, bool)
+               and math.isfinite(solver_residual) and solver_residual > 0, "solver_residual", solver_residual,
+               "a positive, finite velocity error in m/s (PyBullet's default 1e-7)")
         expect(knee_actuator in KNEE_ACTUATORS, "knee_actuator", knee_actuator, f"one of {KNEE_ACTUATORS}")
         expect(damper_model in DAMPER_MODELS, "damper_model", damper_model, f"one of {tuple(DAMPER_MODELS)}")
         if render_mode == "human" and not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
@@ -303,7 +308,8 @@ class BRHLTrackEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-bounds, bounds, dtype=np.float32)
 
         self.sim = BRHLSim(self.params, physics_dt=physics_dt, substeps=substeps,
-                           solver_iterations=solver_iterations, gui=render_mode == "human", rig=self._rig())
+                           solver_iterations=solver_iterations, solver_residual=solver_residual,
+                           gui=render_mode == "human", rig=self._rig())
         self.knee_actuator = knee_actuator
         self.knee = (DamperKnee(self.params.bionic.fourbar, damper_model, physics_dt)
                      if knee_actuator == "mr_damper" else None)
