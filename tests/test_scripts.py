@@ -121,30 +121,41 @@ def test_step_split_rejects_a_bad_count() -> None:
     assert "--iterations" in proc.stderr and "positive" in proc.stderr
 
 
-def test_solver_cost_times_the_solver_per_workload_and_iteration_count(tmp_path: Path) -> None:
+def test_solver_cost_times_the_solver_per_workload_and_setting(tmp_path: Path) -> None:
     out = tmp_path / "solver.json"
-    proc = run_module("brhl_benchmarks.solver_cost", "--blocks", "1", "--iterations", "200,20", "--out", str(out))
+    proc = run_module("brhl_benchmarks.solver_cost", "--blocks", "1", "--iterations", "200,20",
+                      "--residuals", "1e-3", "--out", str(out))
     data = json.loads(out.read_text())
     for workload in ("random", "tracking"):
         full, few = data[workload]["200"], data[workload]["20"]
+        assert set(data[workload]) == {"200", "20", "200@0.001"}
         assert full["step_simulation_ratio"] == 1.0
         assert 0.0 < full["step_simulation_us"] < full["env_step_us"]
         # a tenth of the iterations: a cheaper solve that leaves the loop open wider
         assert few["step_simulation_us"] < full["step_simulation_us"]
         assert few["loop_error_max_mm"] > full["loop_error_max_mm"] > 0.0
-    first, last = data["tracking"]["200"]["rms_deg_first_last"]
+    tracking = data["tracking"]
+    # a residual of 1 mm/s stops the solver early while the leg tracks: cheaper, the loop wider open, the
+    # joints further from the converged solve (which itself closes the loop tighter than the default)
+    coarse, full = tracking["200@0.001"], tracking["200"]
+    assert coarse["step_simulation_us"] < full["step_simulation_us"]
+    assert coarse["loop_error_max_mm"] > full["loop_error_max_mm"] > data["converged"]["loop_error_max_mm"]["tracking"]
+    assert coarse["max_joint_deviation_deg"] > full["max_joint_deviation_deg"] > 0.0
+    first, last = full["rms_deg_first_last"]
     assert last < first  # the tracking workload learns
-    assert set(data["tracking_over_random"]) == {"200", "20"}
-    assert data["raw_step_us"] > 0.0 and data["tracking"]["200"]["terminated_trials"] == 0
-    assert "tracking's stepSimulation is" in proc.stdout
+    assert set(data["tracking_over_random"]) == {"200", "20", "200@0.001"}
+    assert data["raw_step_us"] > 0.0 and full["terminated_trials"] == 0
+    assert "tracking's stepSimulation is" in proc.stdout and "from the converged solve" in proc.stdout
 
 
-def test_solver_cost_rejects_bad_iteration_counts() -> None:
-    for bad in ("0", "200,x", ""):
-        proc = subprocess.run([sys.executable, "-m", "brhl_benchmarks.solver_cost", "--iterations", bad],
+def test_solver_cost_rejects_bad_settings() -> None:
+    for flag, bad, words in (("--iterations", "0", "positive integers"), ("--iterations", "200,x", "positive integers"),
+                             ("--iterations", "", "positive integers"), ("--residuals", "0", "m/s"),
+                             ("--residuals", "1e-4,x", "m/s"), ("--residuals", "nan", "m/s")):
+        proc = subprocess.run([sys.executable, "-m", "brhl_benchmarks.solver_cost", flag, bad],
                               capture_output=True, text=True, timeout=120)
         assert proc.returncode == 2, bad
-        assert "--iterations" in proc.stderr and "positive integers" in proc.stderr
+        assert flag in proc.stderr and words in proc.stderr, proc.stderr
 
 
 @pytest.mark.slow
