@@ -16,6 +16,7 @@ reference notes, shared/data/README.md, sec. 3).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -184,8 +185,12 @@ class JointAngles(NamedTuple):
     posterior: float
 
 
+@functools.lru_cache(maxsize=64)
 def flexion_limits(geom: FourBarGeometry) -> tuple[float, float]:
-    """Knee flexion interval (rad) of the extension branch: toggles (bars parallel) at finite ends."""
+    """Knee flexion interval (rad) of the extension branch: toggles (bars parallel) at finite ends.
+
+    Solved once per geometry (a frozen, hashable dataclass): every solve of the loop checks it.
+    """
     a, b, c, d = geom.points()
     r_a, r_p = geom.anterior_length, geom.posterior_length
     t_lo, t_hi = _closing_arc(b - a, c - d, abs(r_a - r_p), r_a + r_p)  # t = -phi
