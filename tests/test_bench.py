@@ -351,3 +351,33 @@ def test_a_scenario_without_randomness_runs_once_only_after_two_seeds_agree(tmp_
                  "--iterations", "2", "--workers", "1", "--no-progress", "--out", str(out), "--resume"])
     assert again["data"]["header"]["physics"]["cells_run"] == 0
     assert again["data"]["header"]["physics"]["cells_copied"] == 2
+
+
+def test_compare_boards_measures_what_a_solver_setting_moves(tiny_run, tmp_path) -> None:
+    """The comparison script, as a user runs it: a board against itself moves nothing; against the same
+    protocol with a coarse solver residual, the learning entry's errors move and the header says why."""
+    import subprocess
+    import sys
+
+    base, _ = tiny_run
+    coarse = tmp_path / "coarse"
+    run([*TINY, "--workers", "1", "--out", str(coarse), "--env-kwargs", '{"solver_residual": 0.001}'])
+    script = [sys.executable, "-m", "brhl_benchmarks.compare_boards"]
+    same = subprocess.run([*script, str(base), str(base), "--out", str(tmp_path / "same.json")],
+                          capture_output=True, text=True, timeout=120)
+    assert same.returncode == 0, same.stderr
+    data = json.loads((tmp_path / "same.json").read_text())
+    assert data["rms_change"]["max"] == 0.0 and data["moved"]["pairs"] == [] and data["ranking"]["same_top"]
+    proc = subprocess.run([*script, str(base), str(coarse), "--moved", "1e-9", "--out", str(tmp_path / "c.json")],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((tmp_path / "c.json").read_text())
+    assert data["other"]["env_kwargs"] == {"solver_residual": 0.001} and data["base"]["env_kwargs"] == {}
+    assert data["pairs"] == 4 and data["rms_change"]["max"] > 0.0
+    assert {p["entry"] for p in data["moved"]["pairs"]} >= {"open_closed_ilc"}
+    assert "relative change" in proc.stdout and "moved: open_closed_ilc" in proc.stdout
+    missing = subprocess.run([*script, str(base), str(tmp_path / "nowhere")], capture_output=True, text=True,
+                             timeout=120)
+    assert missing.returncode != 0 and "nowhere/leaderboard.json does not exist" in missing.stderr
+    bad = subprocess.run([*script, str(base), str(base), "--under", "0"], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "--under must be a positive number" in bad.stderr
