@@ -17,6 +17,14 @@ def run_module(module: str, *args: str, timeout: float = 600) -> subprocess.Comp
     return proc
 
 
+def refused(module: str, *args: str) -> subprocess.CompletedProcess:
+    """Run ``python -m module args`` expecting argparse's refusal: exit status 2, no traceback."""
+    proc = subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, (args, proc.stderr[-3000:])
+    assert "Traceback" not in proc.stderr
+    return proc
+
+
 @pytest.mark.slow
 def test_gain_map_predicts_a_grid_and_simulates_its_check_points(tmp_path: Path) -> None:
     proc = run_module("brhl_benchmarks.gain_map", "--points", "2", "--iterations", "3", "--workers", "1",
@@ -115,9 +123,7 @@ def test_step_split_parts_nest_inside_the_step_and_the_cell(tmp_path: Path) -> N
 
 
 def test_step_split_rejects_a_bad_count() -> None:
-    proc = subprocess.run([sys.executable, "-m", "brhl_benchmarks.step_split", "--iterations", "0"],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2
+    proc = refused("brhl_benchmarks.step_split", "--iterations", "0")
     assert "--iterations" in proc.stderr and "positive" in proc.stderr
 
 
@@ -152,9 +158,7 @@ def test_solver_cost_rejects_bad_settings() -> None:
     for flag, bad, words in (("--iterations", "0", "positive integers"), ("--iterations", "200,x", "positive integers"),
                              ("--iterations", "", "positive integers"), ("--residuals", "0", "m/s"),
                              ("--residuals", "1e-4,x", "m/s"), ("--residuals", "nan", "m/s")):
-        proc = subprocess.run([sys.executable, "-m", "brhl_benchmarks.solver_cost", flag, bad],
-                              capture_output=True, text=True, timeout=120)
-        assert proc.returncode == 2, bad
+        proc = refused("brhl_benchmarks.solver_cost", flag, bad)
         assert flag in proc.stderr and words in proc.stderr, proc.stderr
 
 
@@ -172,6 +176,4 @@ def test_bouc_wen_accuracy_compares_both_integrations_on_the_knee_inputs(tmp_pat
         assert 1.0 <= closed["substeps_per_physics_step"] < general["substeps_per_physics_step"] / 3
         assert 0.0 <= row["closed_form_turning_share"] < 0.05 and 0.0 < row["velocity_reversal_share"] < 1.0
         assert f"{workload}: closed_form" in proc.stdout
-    bad = subprocess.run([sys.executable, "-m", "brhl_benchmarks.bouc_wen_accuracy", "--repeats", "0"],
-                         capture_output=True, text=True, timeout=120)
-    assert bad.returncode == 2 and "--repeats" in bad.stderr
+    assert "--repeats" in refused("brhl_benchmarks.bouc_wen_accuracy", "--repeats", "0").stderr

@@ -11,7 +11,7 @@ from brhl_baselines.contract import TrialController
 from brhl_gym.envs.track import OBS_INDEX
 from brhl_gym.master import MasterGains
 from brhl_gym.robot import fourbar
-from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics
+from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics_list
 from brhl_gym.robot.params import LegParams
 
 _Q, _QD, _REF, _REF_D = (OBS_INDEX[k] for k in ("bionic_q", "bionic_qd", "reference_q", "reference_qd"))
@@ -96,7 +96,7 @@ class ComputedTorqueController(TrialController):
         but its parts-per-million difference moves this trial, which is norm-optimal ILC's linearization
         input, and with it every committed result of norm-optimal ILC.)
         """
-        tau = inverse_dynamics(self.chain, q, qd, qdd)
+        tau = np.array(inverse_dynamics_list(self.chain, q, qd, qdd))  # the per-step form: no shape checks
         if self.leg.fourbar is not None:
             ratio = -fourbar.joint_rates(self.leg.fourbar, float(q[1]), 1.0).anterior
             tau[1] = tau[1] / ratio

@@ -22,6 +22,7 @@ import argparse
 import time
 from dataclasses import replace
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 
@@ -45,13 +46,10 @@ def recorded_inputs(workload: str) -> list[tuple[float, float, float, float]]:
         return step(self, dt, x, xdot, i_cmd)
 
     env = make("bouc_wen")
-    MRDamper.step = recording_step
-    try:
+    with mock.patch.object(MRDamper, "step", recording_step):
         for _ in WORKLOADS[workload](env):
             pass
-    finally:
-        MRDamper.step = step
-        env.close()
+    env.close()
     return calls
 
 
@@ -73,14 +71,11 @@ def turning_share(params: BoucWenParams, inputs) -> float:
         return rk4(*args)
 
     damper, turned = MRDamper(params), 0
-    mr_damper.rk4_y_z = counted
-    try:
+    with mock.patch.object(mr_damper, "rk4_y_z", counted):
         for c in inputs:
             before = calls[0]
             damper.step(*c)
             turned += calls[0] > before
-    finally:
-        mr_damper.rk4_y_z = rk4
     return turned / len(inputs)
 
 

@@ -37,7 +37,7 @@ import brhl_gym
 from brhl_benchmarks.damper_brake import make, random_trials, tracking_trials
 from brhl_benchmarks.report import cpu_name, save_json
 from brhl_benchmarks.step_cost import raw_step_seconds
-from brhl_benchmarks.step_split import step_simulation_timer
+from brhl_benchmarks.step_split import step_simulation_timer, workload_cost
 from brhl_gym.sim import SOLVER_RESIDUAL
 
 DEFAULT_ITERATIONS = (200, 100, 50)
@@ -51,19 +51,15 @@ def run_workload(env, workload: str, physics: dict[str, float]) -> dict:
     """One pass of ``workload`` on ``env``: us per control step of ``env.step`` and of ``stepSimulation``.
 
     ``physics``: the running sums of :func:`brhl_benchmarks.step_split.step_simulation_timer`. Also the
-    joint angles of every trial (rad, stacked), for the comparison with the converged solve.
+    largest loop error, every trial's E_RMS and joint angles (rad, stacked, for the comparison with the
+    converged solve) and how many trials ended early.
     """
-    physics["stepSimulation"], total, steps, loop_error, rms, ended, q = 0.0, 0.0, 0, 0.0, [], 0, []
-    for info, seconds in WORKLOADS[workload](env):
-        total, steps = total + seconds, steps + 1
-        loop_error = max(loop_error, info["loop_error"])
-        if "trial" in info:
-            rms.append(info["trial"]["rms_deg"])
-            q.append(info["trial"]["q"])
-            ended += "termination_reason" in info
-    return {"env_step_us": total / steps * 1e6, "step_simulation_us": physics["stepSimulation"] / steps * 1e6,
-            "loop_error_max_mm": loop_error * 1e3, "rms_deg": rms, "terminated_trials": ended,
-            "q": np.concatenate(q)}
+    cost, infos = workload_cost(WORKLOADS[workload](env), physics)
+    trials = [info for info in infos if "trial" in info]
+    return {**cost, "loop_error_max_mm": max(info["loop_error"] for info in infos) * 1e3,
+            "rms_deg": [info["trial"]["rms_deg"] for info in trials],
+            "terminated_trials": sum("termination_reason" in info for info in trials),
+            "q": np.concatenate([info["trial"]["q"] for info in trials])}
 
 
 def setting_key(iterations: int, residual: float) -> str:

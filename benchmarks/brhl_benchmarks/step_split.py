@@ -90,6 +90,20 @@ def step_simulation_timer() -> Iterator[dict[str, float]]:
         pb.stepSimulation = step_simulation
 
 
+def workload_cost(steps, physics: dict[str, float]) -> tuple[dict[str, float], list[dict]]:
+    """``env.step`` and ``stepSimulation`` (us per control step) over one pass of a workload, and its ``info``s.
+
+    ``steps``: a workload's ``(info, seconds)`` pairs (:func:`brhl_benchmarks.damper_brake.tracking_trials`);
+    ``physics``: the running sums of :func:`step_simulation_timer`, whose sum starts again here.
+    """
+    physics["stepSimulation"], total, infos = 0.0, 0.0, []
+    for info, seconds in steps:
+        total += seconds
+        infos.append(info)
+    n = len(infos)
+    return {"env_step_us": total / n * 1e6, "step_simulation_us": physics["stepSimulation"] / n * 1e6}, infos
+
+
 def damper_split(rounds: int = 5) -> dict:
     """``env.step`` and its ``stepSimulation`` calls (us per control step) along the damper's tracking workload."""
     from brhl_benchmarks.damper_brake import make, tracking_trials
@@ -100,10 +114,8 @@ def damper_split(rounds: int = 5) -> dict:
         for _ in range(rounds):
             for name, model in variants.items():
                 env = make(model)
-                physics["stepSimulation"], total, steps = 0.0, 0.0, 0
-                for _, seconds in tracking_trials(env):
-                    total, steps = total + seconds, steps + 1
-                samples[name].append((total / steps * 1e6, physics["stepSimulation"] / steps * 1e6))
+                cost, _ = workload_cost(tracking_trials(env), physics)
+                samples[name].append((cost["env_step_us"], cost["step_simulation_us"]))
                 env.close()
     out = {}
     for name, values in samples.items():
