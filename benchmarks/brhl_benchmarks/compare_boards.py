@@ -35,7 +35,8 @@ def read_board(folder: Path) -> dict:
 
 def header_summary(board: dict) -> dict:
     """What a run's header says of its cost: wall time, raw Track-v0 step, overhead factors, arguments."""
-    h, physics = board["header"], board["header"].get("physics", {})
+    h = board["header"]
+    physics = h.get("physics", {})
     return {"commit": h["commit"], "cpu": h["cpu"], "wall_s": h["wall_s"], "env_kwargs": h.get("env_kwargs", {}),
             "raw_step_us": physics.get("raw_step_us", {}), "overhead_factor": physics.get("overhead_factor"),
             "overhead_factor_replayed": physics.get("overhead_factor_replayed")}

@@ -132,13 +132,14 @@ def _counts(text: str) -> tuple[int, ...]:
 
 
 def _residuals(text: str) -> tuple[float, ...]:
+    refusal = argparse.ArgumentTypeError(f"expected comma-separated positive velocity errors in m/s such as "
+                                         f"1e-5,1e-4 (or nothing); got {text!r}")
     try:
         values = tuple(float(v) for v in text.split(",")) if text else ()
     except ValueError:
-        values = (math.nan,)
+        raise refusal from None
     if any(not (math.isfinite(v) and v > 0) for v in values):
-        raise argparse.ArgumentTypeError(f"expected comma-separated positive velocity errors in m/s such as "
-                                         f"1e-5,1e-4 (or nothing); got {text!r}")
+        raise refusal
     return values
 
 
