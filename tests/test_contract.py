@@ -8,7 +8,8 @@ from toy import N_STEPS, ToyLiftedEnv, per_degree
 
 from brhl_baselines.contract import Controller, IterationRecord, TrialController, evaluate, record_of
 from brhl_baselines.feedback import ComputedTorqueController, PDController
-from brhl_baselines.ilc import PAPER, ILCConfig, OpenClosedILC
+from brhl_baselines.ilc import OpenClosedILC
+from brhl_baselines.ilc_config import PAPER, ILCConfig
 from brhl_baselines.presets import TUNED_PATH, make_ilc
 from brhl_gym.errors import ArgumentError
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from brhl_baselines.analysis import LiftedILC, LiftedModel
+from brhl_baselines.lifted import LiftedILC, LiftedModel
 from brhl_baselines.gain_design import config_of, design_one, joint_shape, start_point
 
 N, TS = 30, 0.005

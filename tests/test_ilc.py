@@ -29,7 +29,8 @@ from toy import (
 )
 
 from brhl_baselines.contract import evaluate
-from brhl_baselines.ilc import PAPER, ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC, gain_matrix
+from brhl_baselines.ilc import ClosedLoopILC, OpenClosedILC, OpenLoopILC
+from brhl_baselines.ilc_config import PAPER, ILCConfig, gain_matrix
 from brhl_baselines.presets import make_ilc, paper_config
 from brhl_gym.errors import ArgumentError
 
@@ -254,8 +255,8 @@ def test_open_loop_with_saturation_applies_only_the_bounded_input() -> None:
 
 
 def test_q_filter_is_applied_to_the_whole_learned_input() -> None:
-    """f_2 = Q (u_1 + G' e_1), Q the matrix of brhl_baselines.analysis (the filter is linear, per joint)."""
-    from brhl_baselines.analysis import q_filter_matrix
+    """f_2 = Q (u_1 + G' e_1), Q the matrix of brhl_baselines.lifted (the filter is linear, per joint)."""
+    from brhl_baselines.lifted import q_filter_matrix
 
     env = ToyLiftedEnv(obs_dtype=np.float64)
     cfg = ILCConfig(gamma=0.2, gamma_prime=1.0, lead=1, q_filter_hz=20.0, q_filter_order=3)

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 from toy import GAIN, ToyLiftedEnv, per_degree, run_exact, toy_model
 
-import brhl_baselines.analysis as analysis
-from brhl_baselines.analysis import LiftedILC, lifted_model
+import brhl_baselines.lifted_cache as lifted_cache
 from brhl_baselines.contract import evaluate
+from brhl_baselines.lifted import LiftedILC
+from brhl_baselines.lifted_cache import lifted_model
 from brhl_baselines.norm_optimal import NormOptimalConfig, NormOptimalILC, norm_optimal_gain
 from brhl_gym.errors import ArgumentError
 from brhl_gym.noise import TorqueNoise
@@ -141,7 +142,7 @@ def test_config_from_dict_round_trip() -> None:
 # -- the cached identification on the real environment (a 0.1 s trial keeps it fast) ----------------------
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
-    monkeypatch.setenv(analysis.CACHE_ENV, str(tmp_path))
+    monkeypatch.setenv(lifted_cache.CACHE_ENV, str(tmp_path))
     return tmp_path
 
 
@@ -156,7 +157,7 @@ def test_lifted_model_is_identified_once_and_then_loaded(cache, make_env, monkey
     def no_identification(*args, **kwargs):
         raise AssertionError("identify() called although the model is cached")
 
-    monkeypatch.setattr(analysis, "identify", no_identification)
+    monkeypatch.setattr(lifted_cache, "identify", no_identification)
     again = lifted_model(make_env(period=0.1, max_episode_steps=20, disturbances=(TorqueNoise(3.0),)))
     for name in ("p", "pv", "u0", "y0", "r", "grid"):
         np.testing.assert_array_equal(getattr(again, name), getattr(first, name))
@@ -169,7 +170,7 @@ def test_lifted_model_is_identified_once_and_then_loaded(cache, make_env, monkey
 def test_lifted_model_is_stale_when_the_simulator_code_changes(cache, make_env, monkeypatch) -> None:
     env = make_env(period=0.1, max_episode_steps=20)
     lifted_model(env)
-    monkeypatch.setattr(analysis, "_code_digest", lambda: "another version of the simulator")
+    monkeypatch.setattr(lifted_cache, "code_digest", lambda modules: "another version of the simulator")
     lifted_model(env)
     assert len(list(cache.glob("lifted_*.npz"))) == 2
 
@@ -204,8 +205,8 @@ def test_leaderboard_entries_build_from_the_cached_model(default_model, model_di
     from brhl_baselines.presets import auto_config
     from brhl_benchmarks.entries import ENTRIES
 
-    monkeypatch.setenv(analysis.CACHE_ENV, str(model_dir))
-    monkeypatch.setattr(analysis, "identify", lambda *a, **k: pytest.fail("identify() despite the cache"))
+    monkeypatch.setenv(lifted_cache.CACHE_ENV, str(model_dir))
+    monkeypatch.setattr(lifted_cache, "identify", lambda *a, **k: pytest.fail("identify() despite the cache"))
     env = make_env(disturbances=(TorqueNoise(5.0),))  # disturbances do not change the nominal model
     no = ENTRIES["norm_optimal_ilc"](env)
     assert isinstance(no, NormOptimalILC) and no.learning.shape == (480, 480)

@@ -11,7 +11,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from toy import GAIN, ToyLiftedEnv, per_degree, run_exact
 
-from brhl_baselines.ilc import ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC
+from brhl_baselines.ilc import ClosedLoopILC, OpenClosedILC, OpenLoopILC
+from brhl_baselines.ilc_config import ILCConfig
 from brhl_benchmarks.report import iqm, iterations_to, max_rise, summary
 from brhl_gym.errors import ActionError, GaitFileError, TrialOverError
 from brhl_gym.gait import GaitReference, load_gait_csv

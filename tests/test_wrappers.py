@@ -10,7 +10,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import brhl_gym  # noqa: F401
-from brhl_baselines.ilc import ILCConfig, OpenClosedILC
+from brhl_baselines.ilc import OpenClosedILC
+from brhl_baselines.ilc_config import ILCConfig
 from brhl_gym.envs.track import OBS_INDEX
 from brhl_gym.errors import ArgumentError
 from brhl_gym.noise import TorqueNoise

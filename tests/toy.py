@@ -146,13 +146,13 @@ def shift_matrix(n: int) -> np.ndarray:
 
 
 def q_matrix(q_filter_hz: float | None, order: int = 2, n: int = N_STEPS, dt: float = DT) -> np.ndarray:
-    """The zero-phase Q-filter as an (N, N) matrix, from :func:`brhl_baselines.analysis.q_filter_matrix`.
+    """The zero-phase Q-filter as an (N, N) matrix, from :func:`brhl_baselines.lifted.q_filter_matrix`.
 
     The closed form below thus does not fix how the filter treats the trial's edges; the tests check that
     the controller filters with this matrix and, separately, the filter's response.
     """
-    from brhl_baselines.analysis import q_filter_matrix
-    from brhl_baselines.ilc import ILCConfig
+    from brhl_baselines.ilc_config import ILCConfig
+    from brhl_baselines.lifted import q_filter_matrix
 
     return q_filter_matrix(ILCConfig(q_filter_hz=q_filter_hz, q_filter_order=order), n, dt)
 
@@ -189,7 +189,7 @@ def closed_form_errors(x_feedback, x_learning, iterations: int, q_filter_hz: flo
 
 def toy_model(env: ToyLiftedEnv):
     """The toy's exact lifted model: y(t_{n+1}) = diag(b) u(t_n), P block diagonal (index 3 n + joint)."""
-    from brhl_baselines.analysis import LiftedModel
+    from brhl_baselines.lifted import LiftedModel
 
     n = env.n_steps
     zeros = np.zeros((n, 3))

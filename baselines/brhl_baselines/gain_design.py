@@ -1,14 +1,14 @@
 """Automatic gain design for the paper's open-closed-loop law (Eq. 2) on the identified lifted model.
 
 The paper leaves open how to choose Gamma and Gamma'. Here they come from the model: a Nelder-Mead
-search in log space over what the lifted model predicts (:class:`brhl_baselines.analysis.LiftedILC`).
+search in log space over what the lifted model predicts (:class:`brhl_baselines.lifted.LiftedILC`).
 
 The objective is the mean of log E_k over the first K = 10 predicted trials, the log of the curve's
 geometric mean. For a fixed first trial this is the predicted mean contraction per trial, weighted
 towards the early trials; unlike E_K alone, it does not reward a curve that wanders before it ends low.
 Two constraints apply:
 
-- the inner feedback loop is stable on the model (:meth:`~brhl_baselines.analysis.LiftedILC.inner_loop_stable`).
+- the inner feedback loop is stable on the model (:meth:`~brhl_baselines.lifted.LiftedILC.inner_loop_stable`).
   An unstable candidate is penalized by how much it amplifies, log(||P H^-1|| / ||P||), so that the
   search can find its way back;
 - the trial-to-trial map converges (spectral radius < 1).
@@ -33,8 +33,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.optimize import minimize
 
-from brhl_baselines.analysis import LiftedILC, LiftedModel
-from brhl_baselines.ilc import ILCConfig
+from brhl_baselines.ilc_config import ILCConfig
+from brhl_baselines.lifted import LiftedILC, LiftedModel
 
 STARTS_KP_HIP = (3.0, 10.0)
 """Hip gains (N m/deg) of the search's starting points."""

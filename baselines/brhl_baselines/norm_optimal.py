@@ -2,7 +2,7 @@
 
 The learning gain is computed from the model instead of being tuned. With the current-cycle feedback
 of :class:`brhl_baselines.ilc.OpenClosedILC` closed around the plant, the lifted model maps the feed-forward
-f (N m) to the bionic angles through T = P H^-1 (:meth:`brhl_baselines.analysis.LiftedILC.feedforward_map`).
+f (N m) to the bionic angles through T = P H^-1 (:meth:`brhl_baselines.lifted.LiftedILC.feedforward_map`).
 Each trial's update minimizes the model's prediction of the next error plus the input change::
 
     f_{k+1} = argmin ||e_{k+1}||_Qw^2 + ||f_{k+1} - f_k||_Rw^2,   e_{k+1} = e_k - T (f_{k+1} - f_k)
@@ -29,8 +29,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve
 
-from brhl_baselines.analysis import LiftedILC, LiftedModel, lifted_model
-from brhl_baselines.ilc import ILCConfig, OpenClosedILC
+from brhl_baselines.ilc import OpenClosedILC
+from brhl_baselines.ilc_config import ILCConfig
+from brhl_baselines.lifted import LiftedILC, LiftedModel
+from brhl_baselines.lifted_cache import lifted_model
 from brhl_gym.errors import expect
 
 
@@ -60,7 +62,7 @@ class NormOptimalConfig:
     """The weights and the feedback of :class:`NormOptimalILC`.
 
     Attributes:
-        gamma: G, current-cycle P gain (N m/deg), as in :class:`brhl_baselines.ilc.ILCConfig`.
+        gamma: G, current-cycle P gain (N m/deg), as in :class:`brhl_baselines.ilc_config.ILCConfig`.
         gamma_d: Gd, current-cycle D gain (N m s/deg).
         q_weight: weight of each joint's squared angle error (hip, knee, ankle), 1/rad^2.
         r_weight: weight of the squared input change, 1/(N m)^2; larger is slower and more cautious.
@@ -94,7 +96,7 @@ class NormOptimalConfig:
         self.feedback()
 
     def feedback(self) -> ILCConfig:
-        """The current-cycle part as an :class:`~brhl_baselines.ilc.ILCConfig` (no P-type learning, parallel)."""
+        """The current-cycle part as an :class:`~brhl_baselines.ilc_config.ILCConfig` (no P-type learning, parallel)."""
         return ILCConfig(gamma=self.gamma, gamma_d=self.gamma_d, q_filter_hz=self.q_filter_hz,
                          q_filter_order=self.q_filter_order, accumulate_feedback=False, saturation=self.saturation)
 
@@ -104,7 +106,7 @@ class NormOptimalILC(OpenClosedILC):
 
     Args:
         config: weights and feedback.
-        model: the identified lifted model (:func:`brhl_baselines.analysis.lifted_model`).
+        model: the identified lifted model (:func:`brhl_baselines.lifted_cache.lifted_model`).
         torque_limits: the bionic leg's torque limits (N m).
         control_dt: control period (s).
     """

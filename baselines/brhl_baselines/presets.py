@@ -13,7 +13,8 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
-from brhl_baselines.ilc import PAPER, ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC
+from brhl_baselines.ilc import ClosedLoopILC, OpenClosedILC, OpenLoopILC
+from brhl_baselines.ilc_config import PAPER, ILCConfig
 from brhl_baselines.norm_optimal import NormOptimalConfig, NormOptimalILC
 from brhl_gym.errors import ArgumentError
 

@@ -1,4 +1,4 @@
-"""``brhl_baselines.analysis``: the paper's convergence condition and the lifted error map, checked on the toy plant."""
+"""``brhl_baselines.lifted``: the paper's convergence condition and the lifted error map, checked on the toy plant."""
 
 from __future__ import annotations
 
@@ -10,9 +10,10 @@ import pytest
 from scipy.signal import butter, freqz
 from toy import DT, GAIN, LIMITS, ToyLiftedEnv, per_degree, run_exact, toy_model
 
-from brhl_baselines.analysis import LiftedILC, paper_condition, q_filter_matrix
 from brhl_baselines.contract import evaluate
-from brhl_baselines.ilc import ClosedLoopILC, ILCConfig, OpenClosedILC, OpenLoopILC
+from brhl_baselines.ilc import ClosedLoopILC, OpenClosedILC, OpenLoopILC
+from brhl_baselines.ilc_config import ILCConfig
+from brhl_baselines.lifted import LiftedILC, paper_condition, q_filter_matrix
 
 K = 6
 
@@ -185,7 +186,7 @@ class Replay:
 
 def test_identify_on_a_short_trial(make_env) -> None:
     """identify() on a 0.2 s trial about a soft PD's input (no torque at its limit: identify does not clip)."""
-    from brhl_baselines.analysis import identify, nominal_input
+    from brhl_baselines.lifted import identify, nominal_input
     from brhl_baselines.feedback import PDController
 
     env = make_env(period=0.2, max_episode_steps=40)

@@ -1,23 +1,22 @@
-"""Convergence analysis of ILC: the paper's condition and the lifted-system error map.
+"""The lifted (supervector) model of the bionic leg: its identification, the paper's condition, predictions.
 
 The paper (Section 3.2) proves convergence under rho[(I + G D)^-1 (I - G' D)] < 1, D the direct
-feedthrough of the plant. For a torque-driven joint D = 0 and the condition degenerates to rho(I) = 1;
-what it stands in for is the lifted (supervector) error map of one trial to the next.
+feedthrough of the plant (:func:`paper_condition`). For a torque-driven joint D = 0 and the condition
+degenerates to rho(I) = 1; what it stands in for is the lifted error map of one trial to the next, which
+:class:`LiftedILC` computes on a :class:`LiftedModel` identified from PyBullet trials (:func:`identify`).
+The identified model of an environment, cached on disk, is :func:`brhl_baselines.lifted_cache.lifted_model`.
 """
 
 from __future__ import annotations
 
-import hashlib
-import os
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 from scipy.signal import butter, filtfilt
 
-from brhl_gym.errors import ArgumentError
+from brhl_baselines.contract import evaluate
+from brhl_baselines.feedback import ComputedTorqueController
+from brhl_baselines.ilc_config import ILCConfig, gain_matrix
 
 
 def paper_condition(gamma: np.ndarray, gamma_prime: np.ndarray, feedthrough: np.ndarray) -> float:
@@ -73,9 +72,6 @@ class LiftedModel:
 
 def nominal_input(env, controller=None) -> np.ndarray:
     """The bionic torques (N, 3) N m of one trial under ``controller`` (default: computed torque)."""
-    from brhl_baselines.contract import evaluate
-    from brhl_baselines.feedback import ComputedTorqueController
-
     controller = controller or ComputedTorqueController.for_env(env)
     return evaluate(controller, env, 1, seed=0)[0].trial["torque"][:, 3:].copy()
 
@@ -153,7 +149,7 @@ def _shift(n: int, by: int) -> np.ndarray:
     return s
 
 
-def q_filter_matrix(config, n: int, control_dt: float) -> np.ndarray:
+def q_filter_matrix(config: ILCConfig, n: int, control_dt: float) -> np.ndarray:
     """The zero-phase Q-filter of ``config`` as an (N, N) matrix (identity without a filter)."""
     if config.q_filter_hz is None:
         return np.eye(n)
@@ -198,9 +194,7 @@ class LiftedILC:
     error e_k = e_free - P H^-1 f_k inherits the map's spectrum.
     """
 
-    def __init__(self, model: LiftedModel, config) -> None:
-        from brhl_baselines.ilc import gain_matrix
-
+    def __init__(self, model: LiftedModel, config: ILCConfig) -> None:
         n = model.n_steps
         deg = 180.0 / np.pi
         g, gd, gp, gpd = (_blocks(gain_matrix(k, getattr(config, k)) * deg, n)
@@ -271,93 +265,3 @@ class LiftedILC:
     def feedforward_map(self) -> np.ndarray:
         """T = P H^-1 (rad per N m): the angles' response to the feed-forward with the feedback closed."""
         return self.model.p @ self.h_inv
-
-
-# -- the identified model of an environment, cached on disk ---------------------------------------------
-CACHE_ENV = "BRHL_GYM_CACHE"
-"""Environment variable naming the cache directory (default ``~/.cache/brhl_gym``)."""
-_IGNORED_KWARGS = ("disturbances", "render_mode", "knee_actuator", "damper_model", "tracking_weight",
-                   "effort_weight")
-"""What the nominal model leaves out: disturbances, rendering, the reward's weights (which do not change
-the plant) and the MR damper, whose internal state a saved PyBullet state cannot hold; a controller
-knows the rigid-body plant with an ideal knee drive."""
-
-
-def cache_dir() -> Path:
-    """Where identified models are kept: ``$BRHL_GYM_CACHE`` or ``~/.cache/brhl_gym``."""
-    return Path(os.environ.get(CACHE_ENV) or Path.home() / ".cache" / "brhl_gym")
-
-
-def _code_digest() -> str:
-    """A digest of what an identification runs; a cached model is stale when any of it changes.
-
-    The simulator's code and assets, the code of this module, of the computed-torque controller and of
-    the evaluator, and PyBullet's version.
-    """
-    from importlib.metadata import PackageNotFoundError, version
-
-    import brhl_baselines
-    import brhl_gym
-
-    try:
-        h = hashlib.sha256(version("pybullet").encode())
-    except PackageNotFoundError:
-        h = hashlib.sha256(str(pb.getAPIVersion()).encode())
-    root = Path(brhl_gym.__file__).parent
-    here = Path(brhl_baselines.__file__).parent
-    files = [p for p in sorted(root.rglob("*")) if p.suffix in (".py", ".urdf", ".csv") and p.is_file()]
-    files += [here / name for name in ("analysis.py", "feedback.py", "contract.py")]
-    for path in files:
-        h.update(path.name.encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()
-
-
-def nominal_kwargs(env) -> tuple[str, dict]:
-    """The registered id and the ``gym.make`` keyword arguments of ``env``'s nominal plant (see below)."""
-    spec = env.unwrapped.spec if env.spec is None else env.spec
-    if spec is None:
-        raise ArgumentError("env must be made with gym.make (its spec names the nominal environment to identify)")
-    return spec.id, {k: v for k, v in spec.kwargs.items() if k not in _IGNORED_KWARGS}
-
-
-def lifted_model(env, directory: Path | None = None) -> LiftedModel:
-    """The lifted model of ``env``'s nominal plant, identified about the computed-torque input, cached.
-
-    The nominal plant is ``env``'s registered environment with the same arguments but no disturbances
-    and an ideal knee drive: what a controller may know. The first call identifies it (:func:`identify`,
-    about 10 s) and saves it in ``directory`` (default :func:`cache_dir`) under a key of those arguments
-    and of the code it runs (:func:`_code_digest`), and of a gait file's contents; later calls, in any
-    process, load it.
-    """
-    env_id, kwargs = nominal_kwargs(env)
-    gait = kwargs.get("gait")
-    gait_bytes = Path(gait).read_bytes() if isinstance(gait, str | Path) and Path(gait).is_file() else b""
-    key = hashlib.sha256(repr((env_id, sorted(kwargs.items()), _code_digest(), gait_bytes)).encode()).hexdigest()
-    key = key[:20]
-    directory = Path(directory) if directory is not None else cache_dir()
-    path = directory / f"lifted_{key}.npz"
-    if path.is_file():
-        with np.load(path) as data:
-            return LiftedModel(**{k: data[k] for k in _MODEL_ARRAYS}, control_dt=float(data["control_dt"]))
-    import gymnasium as gym
-
-    spec = env.unwrapped.spec if env.spec is None else env.spec
-    nominal = gym.make(env_id, max_episode_steps=spec.max_episode_steps, **kwargs)  # the same trial length
-    try:
-        model = identify(nominal, nominal_input(nominal))
-    finally:
-        nominal.close()
-    directory.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=directory)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, control_dt=model.control_dt, **{k: getattr(model, k) for k in _MODEL_ARRAYS})
-        os.replace(tmp, path)  # atomic: concurrent workers never read a partial file
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return model
-
-
-_MODEL_ARRAYS = ("p", "pv", "u0", "y0", "v0", "r", "rv", "grid")
