@@ -1,22 +1,24 @@
-"""Named controller presets: the paper's gains and the tuned ones found by ``benchmarks/brhl_benchmarks/tune_ilc.py``.
+"""Named controller presets: the paper's gains and the tuned ones found by the tuning scripts.
 
 ``paper``: Gamma = 1 N m/deg and Gamma' = 25 N m/deg (the paper's Section 4), every robust option off;
 open-loop and closed-loop ILC take the paper's Gamma' and Gamma alone. ``tuned``: read from
-``ilc_tuned.json`` beside this file, written by the tuning script (the procedure and grid are in that
-script's docstring and in the file).
+``ilc_tuned.json`` beside this file, written by the tuning script ``python -m brhl_benchmarks.tune_ilc``
+(the procedure and grid are in that script's docstring and in the file). Every preset file is written
+through :func:`write_preset`, which checks that the readers of this module accept it.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import replace
 from pathlib import Path
 
 from brhl_baselines.ilc import ClosedLoopILC, OpenClosedILC, OpenLoopILC
 from brhl_baselines.ilc_config import PAPER, ILCConfig
 from brhl_baselines.norm_optimal import NormOptimalConfig, NormOptimalILC
-from brhl_gym.errors import ArgumentError
+from brhl_gym.errors import ArgumentError, expect
 
 TUNED_PATH = Path(__file__).with_name("ilc_tuned.json")
 """Where the tuning script writes the tuned presets (from u_0 = 0)."""
@@ -34,6 +36,9 @@ PRESETS = ("tuned", "paper", "auto")
 
 SCHEMES = {"open_closed": OpenClosedILC, "open_loop": OpenLoopILC, "closed_loop": ClosedLoopILC}
 """Scheme name -> controller class."""
+PRESET_FILES = {"tuned": TUNED_PATH, "tuned_model_input": TUNED_MODEL_INPUT_PATH, "auto": AUTO_PATH,
+                "norm_optimal": NORM_OPTIMAL_TUNED_PATH}
+"""Kind of preset file -> where :func:`write_preset` writes it by default and this module reads it."""
 
 
 def tuned_path(initial_input: str = "zero") -> Path:
@@ -121,3 +126,59 @@ def norm_optimal_config() -> NormOptimalConfig:
 def make_norm_optimal(env) -> NormOptimalILC:
     """Norm-optimal ILC with :func:`norm_optimal_config` on ``env``'s cached nominal model."""
     return NormOptimalILC.for_env(env, norm_optimal_config())
+
+
+def _check_preset(kind: str, payload: dict) -> None:
+    """Raise ArgumentError unless this module's readers accept ``payload`` as the ``kind`` file."""
+    if kind in ("tuned", "tuned_model_input"):
+        initial_input = "zero" if kind == "tuned" else "model"
+        for scheme in SCHEMES:
+            config = ILCConfig.from_dict(payload["schemes"][scheme]["best"])
+            expect(config.initial_input == initial_input, f"{kind} preset's {scheme} initial_input",
+                   config.initial_input, f"{initial_input!r}, the first input of the {kind} presets")
+    elif kind == "auto":
+        ILCConfig.from_dict(payload["best"]["config"])
+    else:
+        best = payload["best"]
+        NormOptimalConfig(q_filter_hz=best["q_filter_hz"], r_weight=best["r_weight"])
+
+
+def write_preset(kind: str, payload: dict, path: str | Path | None = None) -> Path:
+    """Write a tuning script's preset file, after checking that this module can read it back.
+
+    The file is JSON indented by two spaces with a final newline, written atomically (a temporary file
+    beside it, then renamed), so that a reader never sees it half written.
+
+    Args:
+        kind: which preset file: ``"tuned"`` (:func:`tuned_config` from u_0 = 0), ``"tuned_model_input"``
+            (the same from the model's first input), ``"auto"`` (:func:`auto_config`) or
+            ``"norm_optimal"`` (:func:`norm_optimal_config`); see :data:`PRESET_FILES`.
+        payload: the file's contents. ``tuned*``: ``payload["schemes"][scheme]["best"]`` an
+            :class:`~brhl_baselines.ilc_config.ILCConfig` dict for every scheme of :data:`SCHEMES`;
+            ``auto``: ``payload["best"]["config"]`` one; ``norm_optimal``: ``payload["best"]`` with the
+            ``q_filter_hz`` (Hz or None) and ``r_weight`` (1/(N m)^2) of the leaderboard's norm-optimal ILC.
+        path: where to write instead of the preset's own file (e.g. a tuning script's ``--out``).
+
+    Returns:
+        The path written.
+
+    Raises:
+        ArgumentError: an unknown ``kind``, or a ``payload`` that the readers would refuse (nothing is
+            written then).
+    """
+    if kind not in PRESET_FILES:
+        raise ArgumentError(f"kind must be one of {sorted(PRESET_FILES)}; got {kind!r}")
+    try:
+        _check_preset(kind, payload)
+        text = json.dumps(payload, indent=2) + "\n"
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ArgumentError(f"the {kind} preset cannot be read back: {type(exc).__name__}: {exc}") from exc
+    path = Path(path) if path is not None else PRESET_FILES[kind]
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
