@@ -74,6 +74,87 @@ class SimState(NamedTuple):
     loop_error: float
 
 
+class DriveBrake:
+    """The knee damper's brake on the four-bar's drive joint over one control step of :meth:`BRHLSim.step`.
+
+    Before each physics step (:meth:`before_substep`) it asks the knee actuator for the damper's torque at the
+    drive joint's last rate and chooses how PyBullet applies it: an explicit torque against the motion where
+    one physics step of it cannot stop the joint (``knee.brakes_explicitly``), else a velocity motor with
+    target 0 and the damper's torque as its bound, solved implicitly with the constraints so that it cannot
+    reverse the motion. After the physics step (:meth:`after_substep`) it reads the drive joint's new rate and
+    reports the torque applied to the actuator (``knee.applied``).
+
+    Args:
+        client: the PyBullet client.
+        body: the robot's body id.
+        joint: the drive joint's index (PyBullet's ``b_knee_anterior``).
+        index: the drive joint's place in the forces of the step's ``TORQUE_CONTROL`` command.
+        knee: the actuator, such as :class:`brhl_gym.knee_actuator.DamperKnee`.
+        rate: the drive joint's rate (rad/s) at the start of the control step.
+    """
+
+    __slots__ = ("client", "body", "joint", "index", "knee", "rate", "motor_on", "_bound", "_torque", "_stopped")
+
+    def __init__(self, client: int, body: int, joint: int, index: int, knee, rate: float) -> None:
+        self.client, self.body, self.joint, self.index, self.knee = client, body, joint, index, knee
+        self.rate = rate
+        """The drive joint's rate (rad/s) after the last physics step, or at the start of the control step."""
+        self.motor_on = True
+        """Whether the brake's velocity motor may hold a bound: the last step's motor may, so it is switched
+        off before the first explicit torque."""
+        self._bound = 0.0  # the damper's torque magnitude (N m) in the current physics step
+        self._torque: float | None = None  # the explicit torque of the current physics step, None through a motor
+        self._stopped = False  # whether the knee stop's motor holds the drive joint in the current physics step
+
+    def before_substep(self, forces: list[float], stopped: bool) -> list[float]:
+        """Set the brake for the next physics step; returns the forces of its ``TORQUE_CONTROL`` command.
+
+        Args:
+            forces: the control step's torque command (not changed).
+            stopped: whether the knee stop's velocity motor holds the drive joint in this physics step; then
+                that motor has replaced the brake's on the joint, and the damper's torque is only reported
+                beside it.
+
+        Returns:
+            ``forces`` itself when the brake is a velocity motor (or the stop holds the joint), else a copy
+            with the explicit torque added at the drive joint's place.
+        """
+        knee, rate = self.knee, self.rate
+        bound = abs(knee.substep(rate))
+        self._bound, self._stopped, self._torque = bound, stopped, None
+        if stopped:
+            return forces
+        if knee.brakes_explicitly(bound, rate):
+            # too weak to stop the joint within the step: an explicit torque against the motion does the same
+            # work as the motor and costs the solver nothing
+            if self.motor_on:
+                pb.setJointMotorControl2(self.body, self.joint, pb.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0,
+                                         physicsClientId=self.client)
+                self.motor_on = False
+            torque = -bound if rate > 0.0 else bound
+            self._torque = torque
+            step_forces = forces.copy()
+            step_forces[self.index] += torque
+            return step_forces
+        # strong enough to stop the joint: a velocity motor with target 0 and the damper's torque as its bound
+        pb.setJointMotorControl2(self.body, self.joint, pb.VELOCITY_CONTROL, targetVelocity=0.0, force=bound,
+                                 physicsClientId=self.client)
+        self.motor_on = True
+        return forces
+
+    def after_substep(self) -> None:
+        """Read the drive joint's rate after the physics step and report the applied torque to the actuator."""
+        _, rate, _, reported = pb.getJointState(self.body, self.joint, physicsClientId=self.client)
+        torque, bound = self._torque, self._bound
+        if torque is not None:
+            self.knee.applied(torque, rate)
+        elif self._stopped:  # the stop's motor held the drive joint; the damper resisted at its bound beside it
+            self.knee.applied(-math.copysign(bound, rate) if rate else 0.0, rate)
+        else:  # PyBullet reports the motor's last torque even when its bound is now 0
+            self.knee.applied(min(max(reported, -bound), bound), rate)
+        self.rate = rate
+
+
 class BRHLSim:
     """The robot on its rig in one PyBullet client.
 
@@ -164,6 +245,34 @@ class BRHLSim:
         self._near_stop = True  # until a read says otherwise
         self._stop_read: tuple[float, float, float, float] | None = None
         """The stop joints' (angle A, rate A, angle C, rate C) of the last :meth:`read`, until the state changes."""
+
+    @property
+    def read_joints(self) -> tuple[int, ...]:
+        """The joint indices whose states one :meth:`read` queries (``pybullet.getJointStates``), in its order.
+
+        The artificial hip, knee and ankle, the bionic hip and ankle, then the four-bar's drive joint
+        ``b_knee_anterior`` and coupler joint ``b_knee_coupler`` (the knee stop's joints). A study that times or
+        replays raw PyBullet calls reads the same state with ``getJointStates(body, read_joints)``.
+        """
+        return tuple(self._read_joints)
+
+    @property
+    def read_links(self) -> tuple[int, ...]:
+        """The link indices whose states one :meth:`read` queries (``pybullet.getLinkStates``), in its order.
+
+        The bionic leg's thigh, anterior bar, posterior bar and shank, queried with ``computeLinkVelocity=1``
+        and ``computeForwardKinematics=1``.
+        """
+        return tuple(self._links)
+
+    @property
+    def torque_joints(self) -> tuple[int, ...]:
+        """The joint indices of the ``TORQUE_CONTROL`` command that :meth:`step` sends before every physics step.
+
+        The actuated joints in action order (:attr:`actuated`), then on the walking rig the boom's vertical
+        joint ``boom_z``, which carries the rig's support force.
+        """
+        return tuple(self._torque_joints)
 
     def reload(self, params: BRHLParams) -> None:
         """Rebuild the simulation for new plant parameters (used by parameter mismatch)."""
@@ -267,8 +376,7 @@ class BRHLSim:
 
         ``knee``: an actuator that sets the four-bar drive's brake (index 4) at every physics step from the
         drive joint's rate, such as :class:`brhl_gym.knee_actuator.DamperKnee`; ``torques[4]`` then acts
-        beside it (a disturbance). The brake is an explicit torque against the motion where one physics step
-        of it cannot stop the joint (``knee.brakes_explicitly``), else a velocity motor with target 0.
+        beside it (a disturbance), applied through a :class:`DriveBrake` for the step.
 
         The knee's stops (:attr:`stop`) are checked before every substep when the last :meth:`read` found
         the knee near one, or when no read came since the last step, until a check finds the stop released and
@@ -282,56 +390,25 @@ class BRHLSim:
         read, self._stop_read = self._stop_read, None  # the state this step starts from, if read since it changed
         if not check and self._stop_engaged:
             self._release_stop()
+        brake = None
+        if knee is not None:
+            drive = joints[4]
+            rate = pb.getJointState(body, drive, physicsClientId=cid)[1] if read is None else read[1]  # A drives
+            brake = DriveBrake(cid, body, drive, 4, knee, rate)
         substeps = self.substeps
-        if knee is None:
-            for i in range(substeps):
-                if check:
-                    _, check = self._stop_substep(substeps - i, read)
-                    read = None
-                pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
-                pb.stepSimulation(physicsClientId=cid)
-                if ground is not None:
-                    ground.substep()
-            return
-        drive = joints[4]
-        rate = pb.getJointState(body, drive, physicsClientId=cid)[1] if read is None else read[1]  # A drives
-        motor_on = True  # the brake motor may still hold its last bound: switch it off before a torque step
         for i in range(substeps):
-            bound = abs(knee.substep(rate))
-            target, check = self._stop_substep(substeps - i, read) if check else (None, False)
-            read = None
-            stopped = target is not None
-            explicit = not stopped and knee.brakes_explicitly(bound, rate)
-            if explicit:
-                # too weak to stop the joint within the step: an explicit torque against the motion does the same
-                # work as the motor and costs the solver nothing
-                if motor_on:
-                    pb.setJointMotorControl2(body, drive, pb.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0,
-                                             physicsClientId=cid)
-                    motor_on = False
-                torque = -bound if rate > 0.0 else bound
-                step_forces = forces.copy()
-                step_forces[4] += torque
-            else:
-                step_forces = forces
-                if not stopped:
-                    # strong enough to stop the joint: a velocity motor with target 0 and the damper's torque as
-                    # its bound, solved implicitly with the constraints, so that it cannot reverse the motion
-                    pb.setJointMotorControl2(body, drive, pb.VELOCITY_CONTROL, targetVelocity=0.0, force=bound,
-                                             physicsClientId=cid)
-                    motor_on = True
+            stopped = False  # whether the stop's motor holds the drive joint in this substep
+            if check:
+                target, check = self._stop_substep(substeps - i, read)
+                read = None
+                stopped = target is not None
+            step_forces = forces if brake is None else brake.before_substep(forces, stopped)
             pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=step_forces, physicsClientId=cid)
             pb.stepSimulation(physicsClientId=cid)
             if ground is not None:
                 ground.substep()
-            _, new_rate, _, reported = pb.getJointState(body, drive, physicsClientId=cid)
-            if explicit:
-                knee.applied(torque, new_rate)
-            elif stopped:  # the stop's motor held the drive joint; the damper resisted at its bound beside it
-                knee.applied(-math.copysign(bound, new_rate) if new_rate else 0.0, new_rate)
-            else:  # PyBullet reports the motor's last torque even when its bound is now 0
-                knee.applied(min(max(reported, -bound), bound), new_rate)
-            rate = new_rate
+            if brake is not None:
+                brake.after_substep()
 
     def _stop_substep(self, remaining: int, read: tuple[float, float, float, float] | None = None
                       ) -> tuple[float | None, bool]:
