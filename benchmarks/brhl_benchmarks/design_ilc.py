@@ -1,7 +1,7 @@
 """Learning gains computed from the model: the paper's law designed automatically, and norm-optimal ILC.
 
 1. Loads the lifted model of the nominal environment, or identifies it (about 10 s, then cached):
-   :func:`brhl_baselines.analysis.lifted_model`.
+   :func:`brhl_baselines.lifted_cache.lifted_model`.
 2. Designs the open-closed law (:func:`brhl_baselines.gain_design.design_open_closed`) and writes the best
    design to ``baselines/brhl_baselines/ilc_auto.json``, which ``make_ilc(env, "open_closed", "auto")`` reads.
 3. Runs ``open_closed_ilc_auto``, ``norm_optimal_ilc`` and, for comparison, the tuned
@@ -18,7 +18,6 @@ Everything is saved to ``benchmarks/results/design_ilc.json``.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
@@ -28,11 +27,12 @@ import gymnasium as gym
 import numpy as np
 
 import brhl_gym  # noqa: F401
-from brhl_baselines.analysis import LiftedILC, lifted_model
 from brhl_baselines.contract import evaluate
 from brhl_baselines.gain_design import design_open_closed
+from brhl_baselines.lifted import LiftedILC
+from brhl_baselines.lifted_cache import lifted_model
 from brhl_baselines.norm_optimal import NormOptimalILC
-from brhl_baselines.presets import AUTO_PATH, auto_config, norm_optimal_config, tuned_config
+from brhl_baselines.presets import auto_config, norm_optimal_config, tuned_config, write_preset
 from brhl_benchmarks.entries import ENTRIES
 from brhl_benchmarks.report import iterations_to, save_json
 from brhl_benchmarks.run import DEFAULT_SEEDS
@@ -88,13 +88,13 @@ def main(argv: list[str] | None = None) -> dict:
         if not designs:
             raise SystemExit("no design converges on the model")
         best = designs[0]
-        AUTO_PATH.write_text(json.dumps({
+        write_preset("auto", {
             "procedure": "brhl_baselines.gain_design.design_open_closed on the cached lifted model of the nominal "
                          "BRHL/Track-v0; written by python -m brhl_benchmarks.design_ilc",
             "design_seconds": time.perf_counter() - start,
             "best": best.to_dict(),
             "designs": [d.to_dict() for d in designs],
-        }, indent=2) + "\n")
+        })
         print(f"designed {len(designs)} configurations in {time.perf_counter() - start:.0f} s; best: {best.config}")
         print(f"  predicted contraction {best.contraction:.3f} per trial, rho {best.spectral_radius:.3f}")
 

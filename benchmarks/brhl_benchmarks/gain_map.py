@@ -35,9 +35,11 @@ from pathlib import Path
 
 import numpy as np
 
-from brhl_baselines.analysis import LiftedILC, lifted_model
 from brhl_baselines.contract import evaluate
-from brhl_baselines.ilc import ILCConfig, OpenClosedILC
+from brhl_baselines.ilc import OpenClosedILC
+from brhl_baselines.ilc_config import ILCConfig
+from brhl_baselines.lifted import LiftedILC
+from brhl_baselines.lifted_cache import lifted_model
 from brhl_baselines.presets import auto_config, paper_config, tuned_config
 from brhl_benchmarks.report import save_json, settled_at
 from brhl_benchmarks.scenarios import make_env

@@ -282,7 +282,7 @@ def cache_kinds(cells: list[Cell]) -> list[tuple[str, str]]:
 
 def warm_cache(scenario: str, env_kwargs: str) -> None:
     """Identify norm-optimal ILC's lifted model of one physics kind into the cache (a pool job)."""
-    from brhl_baselines.analysis import lifted_model
+    from brhl_baselines.lifted_cache import lifted_model
     from brhl_benchmarks.scenarios import make_env
 
     try:

@@ -30,10 +30,10 @@ import gymnasium as gym
 import numpy as np
 
 import brhl_gym  # noqa: F401
-from brhl_baselines.analysis import LiftedILC, identify, nominal_input, paper_condition
 from brhl_baselines.contract import evaluate
 from brhl_baselines.feedback import ComputedTorqueController, PDController, model_feedforward
-from brhl_baselines.ilc import ILCConfig, gain_matrix
+from brhl_baselines.ilc_config import ILCConfig, gain_matrix
+from brhl_baselines.lifted import LiftedILC, identify, nominal_input, paper_condition
 from brhl_baselines.presets import SCHEMES as SCHEMES_BY_NAME
 from brhl_baselines.presets import paper_config, tuned_config
 from brhl_benchmarks.report import PAPER_TABLE1 as REPORT_TABLE1

@@ -4,7 +4,7 @@ For each scheme the same procedure: every configuration of a fixed grid runs K =
 nominal environment (seed 1000) and under the white-noise scenario (seeds 1001 and 1002, never used by
 the leaderboard). Selection, the same for every scheme: among the configurations whose inner feedback
 loop is stable on the identified lifted model of the nominal environment (a preset must not rely on
-torque saturation to stay bounded; see :meth:`brhl_baselines.analysis.LiftedILC.inner_loop_stable`), the
+torque saturation to stay bounded; see :meth:`brhl_baselines.lifted.LiftedILC.inner_loop_stable`), the
 paper's own measure decides: the fewest mean iterations to E_RMS < 2 deg (K + 1 when not reached), ties
 broken by the lower mean E_RMS at iteration K. The best configuration of each scheme is written to
 ``baselines/brhl_baselines/ilc_tuned.json``, which :mod:`brhl_baselines.presets` reads; every score and curve to
@@ -42,10 +42,11 @@ import gymnasium as gym
 import numpy as np
 
 import brhl_gym  # noqa: F401
-from brhl_baselines.analysis import LiftedILC, identify, nominal_input
 from brhl_baselines.contract import evaluate
-from brhl_baselines.ilc import INITIAL_INPUTS, ILCConfig, OpenClosedILC
-from brhl_baselines.presets import tuned_path
+from brhl_baselines.ilc import OpenClosedILC
+from brhl_baselines.ilc_config import INITIAL_INPUTS, ILCConfig
+from brhl_baselines.lifted import LiftedILC, identify, nominal_input
+from brhl_baselines.presets import tuned_path, write_preset
 from brhl_benchmarks.report import iterations_to
 from brhl_benchmarks.scenarios import make_env
 
@@ -148,7 +149,7 @@ def main(argv: list[str] | None = None) -> dict:
             print(f"{scheme:12s} best: {best['iterations_to_2deg']:.2f} iterations to < 2 deg, "
                   f"final {best['final_rms_deg']:.3f} deg ({len(configs)} configurations, "
                   f"{time.perf_counter() - start:.0f} s)")
-    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    write_preset("tuned" if args.initial_input == "zero" else "tuned_model_input", result, args.out)
     args.all_out.parent.mkdir(parents=True, exist_ok=True)
     args.all_out.write_text(json.dumps(everything) + "\n")
     print(f"saved {args.out} and {args.all_out}")

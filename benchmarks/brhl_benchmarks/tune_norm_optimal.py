@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from brhl_baselines.norm_optimal import NormOptimalConfig, NormOptimalILC
-from brhl_baselines.presets import NORM_OPTIMAL_TUNED_PATH, tuned_config
+from brhl_baselines.presets import NORM_OPTIMAL_TUNED_PATH, tuned_config, write_preset
 from brhl_benchmarks.report import settled_at
 from brhl_benchmarks.tune_ilc import tuning_curves
 
@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> dict:
     result = {"procedure": __doc__.split("\n\n")[1].replace("\n", " "), "runs": TUNING_RUNS,
               "iterations": args.iterations, "best": best["config"], "searched": len(configs),
               "ranking": [{k: s[k] for k in keys} for s in scores], "wall_s": time.perf_counter() - start}
-    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    write_preset("norm_optimal", result, args.out)
     args.all_out.parent.mkdir(parents=True, exist_ok=True)
     args.all_out.write_text(json.dumps(scores) + "\n")
     for s in scores:
