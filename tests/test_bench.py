@@ -5,14 +5,18 @@ from __future__ import annotations
 import csv
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from brhl_benchmarks import entries as entries_module
-from brhl_benchmarks.report import aggregate, iqm, iterations_to, max_rise, summary
-from brhl_benchmarks.run import COLUMNS, Cell, Protocol, read_cell, run, run_cells
+from brhl_benchmarks.cli import run
+from brhl_benchmarks.execute import run_cells
+from brhl_benchmarks.metrics import aggregate, iqm, iterations_to, max_rise, summary
+from brhl_benchmarks.protocol import Cell, Protocol
+from brhl_benchmarks.results import COLUMNS, read_cell
 from brhl_gym.errors import ArgumentError
 
 TINY = ["--entries", "pd,open_closed_ilc", "--scenarios", "nominal,white_noise", "--seeds", "0,1",
@@ -67,10 +71,10 @@ def test_tiny_protocol_end_to_end(tiny_run):
 
 
 def test_in_sample_names_known_entries_and_scenarios_and_no_held_out_one():
-    from brhl_benchmarks.entries import ENTRIES, IN_SAMPLE, in_sample
+    from brhl_benchmarks.entries import ENTRIES, in_sample
     from brhl_benchmarks.scenarios import HELD_OUT, SCENARIOS
 
-    assert set(IN_SAMPLE) <= set(ENTRIES) and all(set(v) <= set(SCENARIOS) for v in IN_SAMPLE.values())
+    assert all(set(e.in_sample) <= set(SCENARIOS) for e in ENTRIES.values())
     assert HELD_OUT == ("heldout_period", "heldout_initial")
     assert not any(in_sample(e, s) for e in ENTRIES for s in HELD_OUT)
     assert in_sample("open_closed_ilc", "white_noise") and not in_sample("open_closed_ilc_paper", "nominal")
@@ -111,7 +115,7 @@ def test_a_failing_cell_is_recorded_and_the_others_go_on(tmp_path, monkeypatch):
     def broken(env):
         raise RuntimeError("controller exploded")
 
-    monkeypatch.setitem(entries_module.ENTRIES, "pd", broken)
+    monkeypatch.setitem(entries_module.ENTRIES, "pd", replace(entries_module.ENTRIES["pd"], make=broken))
     run(["--entries", "pd,computed_torque", "--scenarios", "nominal", "--seeds", "0", "--iterations", "2",
          "--workers", "1", "--no-progress", "--out", str(tmp_path)])
     rows = _rows(tmp_path / "results.csv")
@@ -216,7 +220,7 @@ def test_a_worker_that_dies_is_recorded_and_the_others_go_on(tmp_path, monkeypat
     def die(env):
         os._exit(3)
 
-    monkeypatch.setitem(entries_module.ENTRIES, "pd", die)
+    monkeypatch.setitem(entries_module.ENTRIES, "pd", replace(entries_module.ENTRIES["pd"], make=die))
     run(["--entries", "pd,computed_torque", "--scenarios", "nominal", "--seeds", "0,1", "--iterations", "2",
          "--workers", "2", "--no-progress", "--out", str(tmp_path)])
     rows = _rows(tmp_path / "results.csv")
@@ -230,7 +234,7 @@ def test_make_env_builds_each_scenario_and_refuses_unknown_ones() -> None:
     env = make_env("mr_damper", damper_model="bouc_wen")  # a scenario's options can be overridden
     try:
         assert env.unwrapped.knee_actuator == "mr_damper" and env.unwrapped.knee.model == "bouc_wen"
-        assert env.unwrapped.disturbances == SCENARIOS["mr_damper"]
+        assert env.unwrapped.disturbances == SCENARIOS["mr_damper"].disturbances
     finally:
         env.close()
     held = make_env("heldout_period")  # the 1.0 s gait: 200 steps, and a TimeLimit that lets them run
@@ -251,7 +255,7 @@ def _curve_rows(curves: dict[int, list[float]], statuses: dict[int, list[str]] |
 
 def test_a_lucky_dip_is_not_settling():
     """First touch counts a dip below 2 deg that does not last; settling does not."""
-    from brhl_benchmarks.report import settled_at
+    from brhl_benchmarks.metrics import settled_at
 
     dip = [5.0, 1.9, 2.5, 2.4, 2.6]
     assert iterations_to(dip) == 2 and settled_at(dip) is None
@@ -274,7 +278,7 @@ def test_a_deterministic_cell_is_one_run():
 
 
 def test_the_board_says_deterministic_instead_of_an_interval():
-    from brhl_benchmarks.report import markdown
+    from brhl_benchmarks.report.markdown import markdown
 
     same = [4.0, 2.0, 1.0]
     aggregates = aggregate(_curve_rows({0: same, 1: same}), 3)
@@ -286,7 +290,7 @@ def test_the_board_says_deterministic_instead_of_an_interval():
 
 
 def test_cells_run_dearest_first_and_the_header_has_the_overhead_factor(tiny_run):
-    from brhl_benchmarks.run import longest_first, physics_kind
+    from brhl_benchmarks.overhead import longest_first, physics_kind
 
     cells = [Cell("pd", "nominal", 0, 3), Cell("pd", "walk_nominal", 0, 3), Cell("pd", "mr_damper", 0, 3)]
     costs = {physics_kind(cells[0]): {"step_s": 1e-4, "steps_per_trial": 160},
@@ -318,7 +322,7 @@ def test_a_scenario_without_randomness_runs_once_only_after_two_seeds_agree(tmp_
 
     A controller that draws unseeded random numbers gives seeds 0 and 1 different rows: its other seeds run.
     """
-    from brhl_benchmarks.run import run_cell
+    from brhl_benchmarks.execute import run_cell
 
     (tmp_path / "noisy_ctrl.py").write_text(
         "import numpy as np\n"
@@ -353,8 +357,8 @@ def test_a_scenario_without_randomness_runs_once_only_after_two_seeds_agree(tmp_
     assert again["data"]["header"]["physics"]["cells_copied"] == 2
 
 
-def test_compare_boards_measures_what_a_solver_setting_moves(tiny_run, tmp_path) -> None:
-    """The comparison script, as a user runs it: a board against itself moves nothing; against the same
+def test_compare_measures_what_a_solver_setting_moves(tiny_run, tmp_path) -> None:
+    """``brhl-bench compare``, as a user runs it: a board against itself moves nothing; against the same
     protocol with a coarse solver residual, the learning entry's errors move and the header says why."""
     import subprocess
     import sys
@@ -362,7 +366,7 @@ def test_compare_boards_measures_what_a_solver_setting_moves(tiny_run, tmp_path)
     base, _ = tiny_run
     coarse = tmp_path / "coarse"
     run([*TINY, "--workers", "1", "--out", str(coarse), "--env-kwargs", '{"solver_residual": 0.001}'])
-    script = [sys.executable, "-m", "brhl_benchmarks.compare_boards"]
+    script = [sys.executable, "-m", "brhl_benchmarks", "compare"]
     same = subprocess.run([*script, str(base), str(base), "--out", str(tmp_path / "same.json")],
                           capture_output=True, text=True, timeout=120)
     assert same.returncode == 0, same.stderr

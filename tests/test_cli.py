@@ -11,6 +11,7 @@ import csv
 import json
 import os
 import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -209,7 +210,7 @@ def test_the_readmes_user_controller_example_runs_as_written(tmp_path) -> None:
     assert code.startswith("# my_controller.py")
     (tmp_path / "my_controller.py").write_text(code)
     assert command.startswith("PYTHONPATH=. brhl-bench ")
-    args = command.removeprefix("PYTHONPATH=. brhl-bench ").split()
+    args = shlex.split(command.removeprefix("PYTHONPATH=. brhl-bench ").replace("\\\n", " "))  # as a shell reads it
     res = bench([*args, "--no-progress"], cwd=tmp_path, pythonpath=tmp_path)
     assert res.returncode == 0, res.stderr
     out = tmp_path / args[args.index("--out") + 1]
@@ -233,7 +234,7 @@ def test_python_m_brhl_benchmarks_is_the_same_command(tmp_path) -> None:
 
 def test_without_matplotlib_the_run_succeeds_without_figures(tmp_path) -> None:
     """A plain install has no matplotlib: the results and the report are written, the figures skipped."""
-    code = ("import sys; sys.modules['matplotlib'] = None; from brhl_benchmarks.run import main; "
+    code = ("import sys; sys.modules['matplotlib'] = None; from brhl_benchmarks.cli import main; "
             f"sys.exit(main(['--entries', 'pd', *{TINY!r}, '--out', {str(tmp_path / 'x')!r}]))")
     res = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr

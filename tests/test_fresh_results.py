@@ -18,8 +18,9 @@ from pathlib import Path
 
 import pytest
 
-from brhl_benchmarks.report import cpu_name
-from brhl_benchmarks.run import Cell, run_cell
+from brhl_benchmarks.execute import run_cell
+from brhl_benchmarks.protocol import Cell
+from brhl_benchmarks.provenance import cpu_name
 
 BOARD = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "leaderboard" / "results.csv"
 BOARD_CPU = json.loads(BOARD.with_name("leaderboard.json").read_text())["header"]["cpu"].rsplit(" (", 1)[0]
@@ -60,6 +61,6 @@ def test_a_committed_cell_reproduces_bit_for_bit(entry: str, scenario: str, seed
 
 
 def test_the_board_cpu_is_read_as_the_model_name_the_runner_writes() -> None:
-    from brhl_benchmarks.report import header
+    from brhl_benchmarks.provenance import header
 
     assert header("brhl-bench", 0.0)["cpu"].rsplit(" (", 1)[0] == cpu_name()

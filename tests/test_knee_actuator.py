@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from studies import load
 
 from brhl_gym.errors import ArgumentError
 from brhl_gym.knee_actuator import DamperKnee, DriveRatio, piston_length
@@ -288,7 +289,7 @@ def test_an_unknown_brake_is_refused() -> None:
 def test_the_knee_inverse_inertia_read_back_from_pybullet_stays_under_the_bound(make_env) -> None:
     """The hybrid brake's premise: a drive torque impulse changes the knee's rate by at most the bound's
     share, at states along a tracking trial (measured from saved states, one physics step each)."""
-    from brhl_benchmarks.damper_brake import knee_inverse_inertia
+    knee_inverse_inertia = load("physics/damper_brake").knee_inverse_inertia
     from brhl_gym.knee_actuator import KNEE_INVERSE_INERTIA_BOUND
 
     values = knee_inverse_inertia(make_env(), "random", every=8)
@@ -300,7 +301,9 @@ def test_the_knee_inverse_inertia_read_back_from_pybullet_stays_under_the_bound(
 def test_the_hybrid_brake_moves_the_knee_as_the_motor_does(make_env) -> None:
     """The explicit steps of ``"hybrid"`` brake as the motor would have: the same tracking trial ends within
     a small fraction of its error, with a large share of the physics steps taken without the motor."""
-    from brhl_benchmarks.damper_brake import count_explicit, make, tracking_trials
+    count_explicit = load("physics/damper_brake").count_explicit
+    make = load("physics/damper_brake").make
+    tracking_trials = load("physics/damper_brake").tracking_trials
 
     knees, counts = {}, {}
     for brake in ("motor", "hybrid"):

@@ -1,6 +1,6 @@
 """The four-bar knee's stops hold the linkage under any action sequence (issue 13, part 4).
 
-The action families of ``python -m brhl_benchmarks.loop_error`` drive the knee into both stops; the loop
+The action families of ``python benchmarks/studies/physics/loop_error.py`` drive the knee into both stops; the loop
 must stay closed (at most 1.5 mm: the target of 1 mm is not met under random actions, 1.46 mm), the knee
 within its stops (0.5 deg), and the knee angle, ICR and D_icr reported in ``info`` must agree with the
 four-bar's closed-form kinematics (:mod:`brhl_gym.robot.fourbar`) at every step, with the tree's joint
@@ -15,12 +15,15 @@ import math
 import numpy as np
 import pybullet as pb
 import pytest
+from studies import load
 
-from brhl_benchmarks.loop_error import FAMILIES, family_env, family_steps
 from brhl_benchmarks.scenarios import make_env
 from brhl_gym.envs.track import MAX_LOOP_ERROR
 from brhl_gym.robot import fourbar
 from brhl_gym.robot.knee_stop import KneeStop
+
+_loop_error = load("physics/loop_error")
+FAMILIES, family_env, family_steps = _loop_error.FAMILIES, _loop_error.family_env, _loop_error.family_steps
 from brhl_gym.robot.params import bionic_leg
 
 LEG = bionic_leg()

@@ -6,6 +6,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from studies import load
 from toy import GAIN, ToyLiftedEnv, per_degree, run_exact, toy_model
 
 import brhl_baselines.lifted_cache as lifted_cache
@@ -208,10 +209,10 @@ def test_leaderboard_entries_build_from_the_cached_model(default_model, model_di
     monkeypatch.setenv(lifted_cache.CACHE_ENV, str(model_dir))
     monkeypatch.setattr(lifted_cache, "identify", lambda *a, **k: pytest.fail("identify() despite the cache"))
     env = make_env(disturbances=(TorqueNoise(5.0),))  # disturbances do not change the nominal model
-    no = ENTRIES["norm_optimal_ilc"](env)
+    no = ENTRIES["norm_optimal_ilc"].make(env)
     assert isinstance(no, NormOptimalILC) and no.learning.shape == (480, 480)
     np.testing.assert_array_equal(no.lifted.model.p, default_model.p)
-    assert ENTRIES["open_closed_ilc_auto"](env).config == auto_config()
+    assert ENTRIES["open_closed_ilc_auto"].make(env).config == auto_config()
 
 
 def test_norm_optimal_reaches_2_degrees_within_3_trials_on_the_environment(default_model, make_env) -> None:
@@ -231,7 +232,8 @@ def test_the_leaderboards_norm_optimal_ilc_is_the_one_selected_on_tuning_seeds()
     import json
 
     from brhl_baselines.presets import NORM_OPTIMAL_TUNED_PATH, norm_optimal_config
-    from brhl_benchmarks.tune_norm_optimal import TUNING_RUNS, select
+    TUNING_RUNS = load("tuning/tune_norm_optimal").TUNING_RUNS
+    select = load("tuning/tune_norm_optimal").select
 
     saved = json.loads(NORM_OPTIMAL_TUNED_PATH.read_text())
     cfg = norm_optimal_config()

@@ -33,18 +33,19 @@ def test_the_wheel_holds_the_files_read_at_run_time_and_no_results(wheel) -> Non
     for needed in ("brhl_gym/assets/brhl.urdf", "brhl_gym/assets/winter_gait.csv", "brhl_gym/py.typed",
                    "brhl_baselines/ilc_tuned.json", "brhl_baselines/ilc_auto.json",
                    "brhl_baselines/rl_hyperparameters.yaml", "brhl_baselines/models/ppo_residual.zip",
-                   "brhl_benchmarks/run.py"):
+                   "brhl_benchmarks/cli.py"):
         assert needed in names, needed
     shipped = [n for n in names if n.startswith("brhl_baselines/models/") and n.endswith(".zip")]
     assert shipped and all(n[:-4] + ".npz" in names for n in shipped), "every shipped model with its numpy export"
     assert not [n for n in names if "results" in n.split("/")[:-1]]
+    assert not [n for n in names if "studies" in n or "/common.py" in n], "no study in the wheel"
     assert not [n for n in names if "__pycache__" in n], "no byte code in the wheel"
 
 
 def test_the_console_scripts_point_at_installed_modules(wheel) -> None:
     (entry_points,) = [n for n in wheel.namelist() if n.endswith(".dist-info/entry_points.txt")]
     text = wheel.read(entry_points).decode()
-    assert "brhl-bench = brhl_benchmarks.run:main" in text
+    assert "brhl-bench = brhl_benchmarks.cli:main" in text
     assert "brhl-demo = brhl_gym.demo:main" in text
 
 

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from brhl_benchmarks.page import CHROMIUM_FLAGS
-from brhl_benchmarks.run import run
+from brhl_benchmarks.cli import run
+from brhl_benchmarks.report.page import CHROMIUM_FLAGS
 
 CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 
@@ -78,14 +78,14 @@ def test_the_page_command_refuses_a_folder_without_a_board_and_names_it(tmp_path
     import subprocess
     import sys
 
-    res = subprocess.run([sys.executable, "-m", "brhl_benchmarks.page", str(tmp_path)], capture_output=True,
+    res = subprocess.run([sys.executable, "-m", "brhl_benchmarks.report.page", str(tmp_path)], capture_output=True,
                          text=True, timeout=120)
     assert res.returncode == 2 and "has no leaderboard.json" in res.stderr and str(tmp_path) in res.stderr
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium is not installed")
 def test_the_page_command_writes_two_screenshots(board: Path) -> None:
-    from brhl_benchmarks.page import WINDOWS, main
+    from brhl_benchmarks.report.page import WINDOWS, main
 
     assert main([str(board)]) == 0
     for name in WINDOWS:

@@ -10,7 +10,7 @@ import pytest
 import brhl_gym  # noqa: F401
 from brhl_baselines.contract import evaluate
 from brhl_baselines.feedback import PDController
-from brhl_benchmarks.physics_replay import COMMANDS, LastTrialPhysics, joint_states, recording
+from brhl_benchmarks.overhead import COMMANDS, LastTrialPhysics, joint_states, recording
 
 ORIGINALS = {name: getattr(pb, name) for name in COMMANDS}
 

@@ -7,6 +7,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from studies import load
 
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("yaml")
@@ -233,7 +234,9 @@ def test_memory_training_checkpoints_and_resumes(tmp_path: Path) -> None:
 
 def test_the_hyperparameter_grid_varies_only_what_it_says() -> None:
     """tune_rl's grid: the YAML table with learning rate and width put in; the rest of the table kept."""
-    from brhl_benchmarks.tune_rl import LEARNING_RATES, WIDTHS, grid
+    LEARNING_RATES = load("rl/tune_rl").LEARNING_RATES
+    WIDTHS = load("rl/tune_rl").WIDTHS
+    grid = load("rl/tune_rl").grid
 
     configs = grid("ppo", "increment")
     assert len(configs) == len(LEARNING_RATES) * len(WIDTHS)
@@ -244,7 +247,7 @@ def test_the_hyperparameter_grid_varies_only_what_it_says() -> None:
 
 
 def test_the_flattening_measure_compares_the_last_fifth_with_the_fifth_before() -> None:
-    from brhl_benchmarks.rl_report import last_fifth_change
+    last_fifth_change = load("rl/rl_report").last_fifth_change
 
     curve = [{"steps": s, "rms_deg": v} for s, v in ((0, 9.0), (65, 2.0), (75, 2.0), (85, 1.0), (100, 1.0))]
     assert last_fifth_change(curve, 100) == pytest.approx(-0.5)  # still falling: not flat

@@ -8,18 +8,21 @@ import sys
 from pathlib import Path
 
 import pytest
+from studies import script
 
 
-def run_module(module: str, *args: str, timeout: float = 600) -> subprocess.CompletedProcess:
-    proc = subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, timeout=timeout)
+def run_module(study: str, *args: str, timeout: float = 600) -> subprocess.CompletedProcess:
+    """Run study ``study`` (``"perf/step_cost"``) as a user does, ``python benchmarks/studies/<study>.py args``."""
+    proc = subprocess.run([sys.executable, str(script(study)), *args], capture_output=True, text=True,
+                          timeout=timeout)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "Traceback" not in proc.stderr
     return proc
 
 
-def refused(module: str, *args: str) -> subprocess.CompletedProcess:
-    """Run ``python -m module args`` expecting argparse's refusal: exit status 2, no traceback."""
-    proc = subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, timeout=120)
+def refused(study: str, *args: str) -> subprocess.CompletedProcess:
+    """Run study ``study`` with ``args`` expecting argparse's refusal: exit status 2, no traceback."""
+    proc = subprocess.run([sys.executable, str(script(study)), *args], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, (args, proc.stderr[-3000:])
     assert "Traceback" not in proc.stderr
     return proc
@@ -27,7 +30,7 @@ def refused(module: str, *args: str) -> subprocess.CompletedProcess:
 
 @pytest.mark.slow
 def test_gain_map_predicts_a_grid_and_simulates_its_check_points(tmp_path: Path) -> None:
-    proc = run_module("brhl_benchmarks.gain_map", "--points", "2", "--iterations", "3", "--workers", "1",
+    proc = run_module("paper/gain_map", "--points", "2", "--iterations", "3", "--workers", "1",
                       "--out", str(tmp_path))
     data = json.loads((tmp_path / "gain_map.json").read_text())
     assert (tmp_path / "fig_gain_map.png").stat().st_size > 10_000
@@ -53,7 +56,7 @@ def test_table1_reads_the_paper_every_way(tmp_path: Path) -> None:
         pytest.skip(f"{TUNED_MODEL_INPUT_PATH.name} is missing: run `python -m brhl_benchmarks.tune_ilc "
                     "--initial-input model`")
     out = tmp_path / "table1.json"
-    proc = run_module("brhl_benchmarks.table1", "--iterations", "2", "--seeds", "0", "--workers", "1",
+    proc = run_module("paper/table1", "--iterations", "2", "--seeds", "0", "--workers", "1",
                       "--out", str(out))
     data = json.loads(out.read_text())
     readings = {(r["gains"], r["initial_input"]) for r in data["rows"]}
@@ -67,7 +70,7 @@ def test_table1_reads_the_paper_every_way(tmp_path: Path) -> None:
 def test_learning_ratio_is_one_without_memory_and_above_one_with_learning(tmp_path: Path) -> None:
     subprocess.run(["brhl-bench", "--entries", "pd,open_closed_ilc", "--scenarios", "nominal", "--seeds", "0",
                     "--iterations", "3", "--out", str(tmp_path), "--no-progress"], check=True, capture_output=True)
-    proc = run_module("brhl_benchmarks.learning_ratio", str(tmp_path), "--out", str(tmp_path / "ratio.json"))
+    proc = run_module("paper/learning_ratio", str(tmp_path), "--out", str(tmp_path / "ratio.json"))
     rows = {r["entry"]: r for r in json.loads((tmp_path / "ratio.json").read_text())["rows"]}
     assert rows["pd"]["ratio_mean"] == pytest.approx(1.0, abs=1e-12)  # a fixed controller, a fixed plant
     assert rows["open_closed_ilc"]["ratio_mean"] > 2.0  # 5.4 deg at iteration 1, 1.5 at iteration 3
@@ -77,7 +80,7 @@ def test_learning_ratio_is_one_without_memory_and_above_one_with_learning(tmp_pa
 @pytest.mark.slow
 def test_rl_report_scores_a_shipped_model_and_draws_the_curves(tmp_path: Path) -> None:
     out = tmp_path / "rl_models.json"
-    run_module("brhl_benchmarks.rl_report", "--only", "td3_residual", "--out", str(out))  # one training seed
+    run_module("rl/rl_report", "--only", "td3_residual", "--out", str(out))  # one training seed
     (row,) = json.loads(out.read_text())["models"]
     assert row["model"] == "td3_residual" and row["variant"] == "residual"
     assert 0 < row["nominal_rms_deg"] < 45 and 0 < row["white_noise_rms_deg"] < 45
@@ -87,7 +90,7 @@ def test_rl_report_scores_a_shipped_model_and_draws_the_curves(tmp_path: Path) -
 @pytest.mark.slow
 def test_damper_brake_times_both_brakes_and_finds_them_passive(tmp_path: Path) -> None:
     out = tmp_path / "brake.json"
-    proc = run_module("brhl_benchmarks.damper_brake", "--blocks", "1", "--out", str(out))
+    proc = run_module("physics/damper_brake", "--blocks", "1", "--out", str(out))
     data = json.loads(out.read_text())
     for workload in ("random", "tracking"):
         rows = data["workloads"][workload]
@@ -106,7 +109,7 @@ def test_damper_brake_times_both_brakes_and_finds_them_passive(tmp_path: Path) -
 @pytest.mark.slow
 def test_step_split_parts_nest_inside_the_step_and_the_cell(tmp_path: Path) -> None:
     out = tmp_path / "split.json"
-    proc = run_module("brhl_benchmarks.step_split", "--entries", "pd", "--iterations", "2", "--rounds", "1",
+    proc = run_module("perf/step_split", "--entries", "pd", "--iterations", "2", "--rounds", "1",
                       "--out", str(out))
     data = json.loads(out.read_text())
     pd = data["cells"]["pd"]
@@ -123,13 +126,13 @@ def test_step_split_parts_nest_inside_the_step_and_the_cell(tmp_path: Path) -> N
 
 
 def test_step_split_rejects_a_bad_count() -> None:
-    proc = refused("brhl_benchmarks.step_split", "--iterations", "0")
+    proc = refused("perf/step_split", "--iterations", "0")
     assert "--iterations" in proc.stderr and "positive" in proc.stderr
 
 
 def test_solver_cost_times_the_solver_per_workload_and_setting(tmp_path: Path) -> None:
     out = tmp_path / "solver.json"
-    proc = run_module("brhl_benchmarks.solver_cost", "--blocks", "1", "--iterations", "200,20",
+    proc = run_module("perf/solver_cost", "--blocks", "1", "--iterations", "200,20",
                       "--residuals", "1e-3", "--out", str(out))
     data = json.loads(out.read_text())
     for workload in ("random", "tracking"):
@@ -158,14 +161,14 @@ def test_solver_cost_rejects_bad_settings() -> None:
     for flag, bad, words in (("--iterations", "0", "positive integers"), ("--iterations", "200,x", "positive integers"),
                              ("--iterations", "", "positive integers"), ("--residuals", "0", "m/s"),
                              ("--residuals", "1e-4,x", "m/s"), ("--residuals", "nan", "m/s")):
-        proc = refused("brhl_benchmarks.solver_cost", flag, bad)
+        proc = refused("perf/solver_cost", flag, bad)
         assert flag in proc.stderr and words in proc.stderr, proc.stderr
 
 
 @pytest.mark.slow
 def test_bouc_wen_accuracy_compares_both_integrations_on_the_knee_inputs(tmp_path: Path) -> None:
     out = tmp_path / "bw.json"
-    proc = run_module("brhl_benchmarks.bouc_wen_accuracy", "--repeats", "1", "--out", str(out))
+    proc = run_module("physics/bouc_wen_accuracy", "--repeats", "1", "--out", str(out))
     data = json.loads(out.read_text())
     for workload in ("tracking", "random"):
         row = data[workload]
@@ -176,4 +179,4 @@ def test_bouc_wen_accuracy_compares_both_integrations_on_the_knee_inputs(tmp_pat
         assert 1.0 <= closed["substeps_per_physics_step"] < general["substeps_per_physics_step"] / 3
         assert 0.0 <= row["closed_form_turning_share"] < 0.05 and 0.0 < row["velocity_reversal_share"] < 1.0
         assert f"{workload}: closed_form" in proc.stdout
-    assert "--repeats" in refused("brhl_benchmarks.bouc_wen_accuracy", "--repeats", "0").stderr
+    assert "--repeats" in refused("physics/bouc_wen_accuracy", "--repeats", "0").stderr

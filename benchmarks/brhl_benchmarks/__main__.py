@@ -2,6 +2,6 @@
 
 import sys
 
-from brhl_benchmarks.run import main
+from brhl_benchmarks.cli import main
 
 sys.exit(main())

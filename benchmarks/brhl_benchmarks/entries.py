@@ -32,24 +32,57 @@ from __future__ import annotations
 import importlib
 import json
 from collections.abc import Callable
+from dataclasses import dataclass, replace
 from importlib.metadata import entry_points
 from pathlib import Path
 
 from brhl_baselines.feedback import ComputedTorqueController, PDController
 from brhl_baselines.presets import make_ilc, make_norm_optimal
-from brhl_baselines.rl import MODELS
+from brhl_baselines.rl import MODELS, RLController
+from brhl_benchmarks.scenarios import SCENARIOS
 from brhl_gym.errors import ArgumentError
 
-ILC_SCHEMES = {"open_closed_ilc": "open_closed", "open_loop_ilc": "open_loop", "closed_loop_ilc": "closed_loop"}
-MEMORY_AGENTS = ("ppo_memory", "ppo_residual_memory", "ppo_increment", "ppo_learned_gain")
-RL_AGENTS = ("ppo", "sac", "td3", "ppo_residual", "sac_residual", "td3_residual", *MEMORY_AGENTS)
 SEED_MARK = "__seed"
 """``<agent>__seed<k>``: the agent trained with training seed k (``models/seeds/``); the shipped one is seed 0."""
+FAMILIES = {"ILC": "tab:blue", "model-based ILC": "tab:purple", "feedback": "tab:gray", "RL": "tab:orange",
+            "RL with memory": "tab:red", "other": "tab:green"}
+"""The families of entries, in the report's order, with the figures' colour of each."""
+TUNED_ILC = ("nominal", "white_noise")
+"""Where the tuned ILC presets were selected (``benchmarks/studies/tuning/tune_ilc.py``: nominal seed 1000,
+white_noise seeds 1001-1002)."""
 
 
-def base_entry(name: str) -> str:
-    """The entry an ``<agent>__seed<k>`` entry is a training seed of (the name itself otherwise)."""
-    return name.partition(SEED_MARK)[0]
+@dataclass(frozen=True)
+class Entry:
+    """One entry of the leaderboard.
+
+    Attributes:
+        name: the name on the command line and in the report.
+        make: ``make(env) -> controller`` (the contract of :mod:`brhl_baselines.contract`).
+        family: one of :data:`FAMILIES`.
+        summary: one line: what the controller is.
+        in_sample: the scenarios whose conditions selected its preset or trained its agent (on other
+            seeds where the scenario is random): its rows there are in-sample.
+        track_only: it runs on ``BRHL/Track-v0`` only.
+        training_seed_of: for an RL agent's other training seed, the entry it is a seed of.
+    """
+
+    name: str
+    make: Callable
+    family: str
+    summary: str
+    in_sample: tuple[str, ...] = ()
+    track_only: bool = False
+    training_seed_of: str | None = None
+
+    @property
+    def base(self) -> str:
+        """The entry whose training seed this is (the name itself otherwise)."""
+        return self.training_seed_of or self.name
+
+
+def _ilc(scheme: str, preset: str) -> Callable:
+    return lambda env: make_ilc(env, scheme, preset)
 
 
 def _model_file(name: str) -> Path:
@@ -60,89 +93,88 @@ def _model_file(name: str) -> Path:
     return MODELS / "seeds" / f"{stem}{SEED_MARK}{k}.zip" if k else MODELS / f"{stem}.zip"
 
 
-def _seed_agents() -> tuple[str, ...]:
-    """Every shipped training seed of an RL agent, as an entry name."""
-    names = []
-    for path in sorted((MODELS / "seeds").glob(f"*{SEED_MARK}*.npz")):
-        stem, _, k = path.stem.partition(SEED_MARK)
-        algo, _, variant = stem.partition("_")
-        names.append(f"{algo if variant == 'torque' else stem}{SEED_MARK}{k}")
-    return tuple(n for n in names if base_entry(n) in RL_AGENTS)
-
-
-SEED_AGENTS = _seed_agents()
-"""The other training seeds of the shipped agents: their own rows, and runs of their agent across scenarios."""
-IN_SAMPLE: dict[str, tuple[str, ...]] = {
-    **{name: ("nominal", "white_noise") for name in ILC_SCHEMES},  # tune_ilc: nominal 1000, white_noise 1001-1002
-    "open_closed_ilc_auto": ("nominal",),  # designed on the identified model of the nominal plant
-    "norm_optimal_ilc": ("nominal", "white_noise", "mismatch"),  # tune_norm_optimal: those scenarios, seeds >= 1000
-    **{name: ("nominal",) for name in RL_AGENTS if name not in MEMORY_AGENTS},  # trained on the nominal env
-    **{name: ("combined",) for name in MEMORY_AGENTS},  # trained under combined's disturbances, seeds >= 10 000
-}
-"""Entry -> the scenarios whose conditions its preset was selected or its agent trained on (on other seeds,
-where the scenario is random). Its rows there are in-sample; ``pd``, ``computed_torque`` and the paper's
-gains were not selected on any scenario, and the ``heldout_`` scenarios are out-of-sample for every entry."""
-
-
-def _ilc(scheme: str, preset: str) -> Callable:
-    return lambda env: make_ilc(env, scheme, preset)
-
-
 def _rl(name: str) -> Callable:
     def make(env):
-        from brhl_baselines.rl import RLController
-
-        variant = base_entry(name).partition("_")[2] or "torque"
+        variant = name.partition(SEED_MARK)[0].partition("_")[2] or "torque"
         return RLController.load(_model_file(name), variant, env)
     return make
 
 
-ENTRIES: dict[str, Callable] = {
-    **{name: _ilc(scheme, "tuned") for name, scheme in ILC_SCHEMES.items()},
-    **{f"{name}_paper": _ilc(scheme, "paper") for name, scheme in ILC_SCHEMES.items()},
-    "open_closed_ilc_auto": _ilc("open_closed", "auto"),
-    "norm_optimal_ilc": make_norm_optimal,
-    "pd": PDController.for_env,
-    "computed_torque": ComputedTorqueController.for_env,
-    **{name: _rl(name) for name in (*RL_AGENTS, *SEED_AGENTS)},
-}
-"""Entry name -> ``make(env) -> controller``."""
+def _rl_entry(name: str, summary: str, memory: bool = False) -> Entry:
+    # the memory agents trained under combined's disturbances (seeds >= 10 000), the others on the nominal env
+    return Entry(name, _rl(name), "RL with memory" if memory else "RL", summary,
+                 in_sample=("combined",) if memory else ("nominal",), track_only=True)
+
+
+_SCHEMES = {"open_closed_ilc": ("open_closed", "the paper's P-type open-closed-loop ILC (Eq. 2)"),
+            "open_loop_ilc": ("open_loop", "open-loop ILC (Eq. 2 with Gamma = 0)"),
+            "closed_loop_ilc": ("closed_loop", "closed-loop ILC (Eq. 2 with Gamma' = 0)")}
+_RECORDS = (
+    *(Entry(name, _ilc(scheme, "tuned"), "ILC", f"{summary}, tuned preset", in_sample=TUNED_ILC)
+      for name, (scheme, summary) in _SCHEMES.items()),
+    *(Entry(f"{name}_paper", _ilc(scheme, "paper"), "ILC", f"{summary}, the paper's gains")
+      for name, (scheme, summary) in _SCHEMES.items()),
+    Entry("open_closed_ilc_auto", _ilc("open_closed", "auto"), "model-based ILC",
+          "the paper's law with gains designed on the identified model of the nominal plant", in_sample=("nominal",)),
+    Entry("norm_optimal_ilc", make_norm_optimal, "model-based ILC",
+          "norm-optimal ILC: the learning gain computed from the identified lifted model",
+          in_sample=("nominal", "white_noise", "mismatch"), track_only=True),
+    Entry("pd", PDController.for_env, "feedback", "PD feedback on every joint"),
+    Entry("computed_torque", ComputedTorqueController.for_env, "feedback", "computed-torque feedback"),
+    _rl_entry("ppo", "PPO, torque actions"),
+    _rl_entry("sac", "SAC, torque actions"),
+    _rl_entry("td3", "TD3, torque actions"),
+    _rl_entry("ppo_residual", "PPO, residual on the tuned ILC's feedforward"),
+    _rl_entry("sac_residual", "SAC, residual on the tuned ILC's feedforward"),
+    _rl_entry("td3_residual", "TD3, residual on the tuned ILC's feedforward"),
+    _rl_entry("ppo_memory", "PPO that sees the previous trial", memory=True),
+    _rl_entry("ppo_residual_memory", "PPO residual that sees the previous trial", memory=True),
+    _rl_entry("ppo_increment", "PPO that changes a kept feedforward from trial to trial", memory=True),
+    _rl_entry("ppo_learned_gain", "PPO that sets a learning gain on a kept feedforward", memory=True),
+)
+"""Norm-optimal ILC and the RL agents run on ``BRHL/Track-v0`` only: the agents' networks take Track-v0's 32
+observations, and the lifted model assumes the fixed crotch, on which the artificial leg does not move the
+bionic one. ``pd``, ``computed_torque`` and the paper's gains were not selected on any scenario."""
+
+
+def _seed_entries(records) -> tuple[Entry, ...]:
+    """Every shipped training seed of an RL agent (``models/seeds/``), as an entry of its own."""
+    known = {r.name: r for r in records}
+    out = []
+    for path in sorted((MODELS / "seeds").glob(f"*{SEED_MARK}*.npz")):
+        stem, _, k = path.stem.partition(SEED_MARK)
+        algo, _, variant = stem.partition("_")
+        base = algo if variant == "torque" else stem
+        if base in known:
+            name = f"{base}{SEED_MARK}{k}"
+            out.append(replace(known[base], name=name, make=_rl(name), training_seed_of=base))
+    return tuple(out)
+
+
+ENTRIES: dict[str, Entry] = {e.name: e for e in (*_RECORDS, *_seed_entries(_RECORDS))}
+"""Entry name -> its record: the built-in entries, the RL agents' other training seeds last."""
 ENTRY_POINT_GROUP = "brhl_gym.entries"
 """The entry-point group in which installed distributions register named entries."""
 
 
-TRACK_ONLY = (*RL_AGENTS, *SEED_AGENTS, "norm_optimal_ilc")
-"""Entries that run on ``BRHL/Track-v0`` only: the shipped RL agents (their networks take Track-v0's 32
-observations) and norm-optimal ILC (its lifted model assumes the fixed crotch, on which the artificial
-leg does not move the bionic one)."""
+def base_entry(name: str) -> str:
+    """The entry an ``<agent>__seed<k>`` entry is a training seed of (the name itself otherwise)."""
+    return ENTRIES[name].base if name in ENTRIES else name.partition(SEED_MARK)[0]
 
 
 def family(entry: str) -> str:
-    """The family an entry belongs to, for the figures: ILC, model-based ILC, feedback, RL, RL with memory."""
-    base = base_entry(entry)
-    if base in ("open_closed_ilc_auto", "norm_optimal_ilc"):
-        return "model-based ILC"
-    if base.endswith("_ilc") or base.endswith("_ilc_paper"):
-        return "ILC"
-    if base in ("pd", "computed_torque"):
-        return "feedback"
-    if base in MEMORY_AGENTS:
-        return "RL with memory"
-    if base in RL_AGENTS:
-        return "RL"
-    return "other"
+    """The family of an entry (:data:`FAMILIES`); "other" for one that is not built in."""
+    return ENTRIES[entry].family if entry in ENTRIES else "other"
 
 
 def in_sample(entry: str, scenario: str) -> bool:
     """Whether ``entry``'s result in ``scenario`` is in-sample: its conditions selected or trained the entry."""
-    return scenario in IN_SAMPLE.get(base_entry(entry), ())
+    return entry in ENTRIES and scenario in ENTRIES[entry].in_sample
 
 
 def applies(entry: str, scenario: str) -> bool:
-    """Whether ``entry`` runs in ``scenario``: every entry does, but those of :data:`TRACK_ONLY` only there."""
-    from brhl_benchmarks.scenarios import env_id
-
-    return entry not in TRACK_ONLY or env_id(scenario) == "BRHL/Track-v0"
+    """Whether ``entry`` runs in ``scenario``: every entry does, but a Track-only one only on Track-v0."""
+    return not (entry in ENTRIES and ENTRIES[entry].track_only) or SCENARIOS[scenario].env_id == "BRHL/Track-v0"
 
 
 def installed_entries() -> dict[str, str]:
@@ -163,7 +195,7 @@ def resolve(name: str) -> Callable:
             is not callable.
     """
     if name in ENTRIES:
-        return ENTRIES[name]
+        return ENTRIES[name].make
     target = installed_entries().get(name, name)
     module_name, colon, attribute = target.partition(":")
     if not colon or not module_name or not attribute:
@@ -186,7 +218,7 @@ def resolve(name: str) -> Callable:
 
 def rl_training_curve(name: str) -> list[dict] | None:
     """The training curve (episode, E_RMS) of an RL entry from its shipped record, or None."""
-    if base_entry(name) not in RL_AGENTS:
+    if family(name) not in ("RL", "RL with memory"):
         return None
     path = _model_file(name).with_suffix(".json")
     return json.loads(path.read_text())["curve"] if path.is_file() else None

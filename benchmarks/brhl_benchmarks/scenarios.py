@@ -1,40 +1,33 @@
-"""Named disturbance scenarios of the benchmark: the level of each disturbance and whether it repeats.
+"""The leaderboard's scenarios: one :class:`Scenario` record each, everything else derived from them.
+
+A scenario is an environment (``BRHL/Track-v0`` or ``BRHL/Walk-v0``), its disturbances
+(:mod:`brhl_gym.noise`) and further ``gym.make`` arguments, whether it is held out, and a one-line
+summary. The command line's choices, the report's sections and sentences, and the cells' physics kinds
+are read from :data:`SCENARIOS`; adding a scenario is one record in :data:`_RECORDS`.
 
 The paper (Fig. 4) adds white noise to the bionic leg's state equation without giving its level; we
-use a torque noise of 5 N m standard deviation per joint, held over each 5 ms control step (about 15 %
-of the bionic knee's RMS drive torque along the gait), new in every iteration.
+use a torque noise of 5 N m standard deviation per joint, held over each 5 ms control step, new in
+every iteration.
 
-| scenario | disturbances | repetitive |
-|---|---|---|
-| ``nominal`` | none | - |
-| ``white_noise`` | torque noise 5 N m per bionic joint | no |
-| ``white_noise_high`` | torque noise 15 N m per bionic joint | no |
-| ``sensor_noise`` | angle noise 0.5 deg on every measured joint angle | no |
-| ``initial_error`` | initial angles off by 2 deg (std) on every joint, new each iteration | no |
-| ``mismatch`` | plant masses +-10 %, lengths +-3 % (std) against the nominal model | yes (per experiment) |
-| ``combined`` | white_noise + sensor_noise + initial_error + mismatch | as above |
-| ``mr_damper`` | none; the bionic knee driven by a semi-active MR damper (Bingham model) | - |
-| ``walk_nominal`` | none, on ``BRHL/Walk-v0`` (the robot walking on the ground) | - |
-| ``walk_white_noise`` | as ``white_noise``, on ``BRHL/Walk-v0`` | no |
-| ``walk_mr_damper`` | as ``mr_damper``, on ``BRHL/Walk-v0`` | - |
-| ``heldout_period`` | as ``mismatch``, with a gait period of 1.0 s instead of 0.8 s (200 steps a trial) | yes |
-| ``heldout_initial`` | initial angles off by 5 deg (std) on every joint, new each iteration | no |
-
-The two ``heldout_`` scenarios are held out: no tuning of an ILC preset or a learning gain and no RL
-training touches their conditions (the presets were selected on ``nominal`` and ``white_noise``, the RL
-agents trained at the 0.8 s period, with initial errors of at most 2 deg std), so every entry's row
-there is out-of-sample.
+The held-out scenarios: no tuning of an ILC preset or a learning gain and no RL training touches their
+conditions (the presets were selected on ``nominal`` and ``white_noise``, the RL agents trained at the
+0.8 s period, with initial errors of at most 2 deg std), so every entry's row there is out-of-sample.
 
 ``mr_damper`` changes the actuator, not the disturbances: the controllers' knee action is realized by
-the damper (``knee_actuator="mr_damper"``, :mod:`brhl_gym.knee_actuator`), which can only dissipate.
-A damper step costs about 1.9 times an ideal-knee step with the Bingham model, and 2.4 times with the
-Bouc-Wen model (``damper_model="bouc_wen"``; ``benchmarks/brhl_benchmarks/perf.py``).
+the damper (``knee_actuator="mr_damper"``, :mod:`brhl_gym.knee_actuator`), which can only dissipate. What
+a damper step costs against an ideal-knee step: ``python benchmarks/studies/perf/perf.py``.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
+import gymnasium as gym
+
+import brhl_gym  # noqa: F401  (registers the environments)
+from brhl_gym.envs.track import DEFAULT_CONTROL_DT, DEFAULT_PERIOD
+from brhl_gym.errors import expect
 from brhl_gym.noise import Disturbance, InitialStateError, ParameterMismatch, SensorNoise, TorqueNoise
 
 WHITE_NOISE_STD_NM = 5.0
@@ -47,56 +40,95 @@ HELDOUT_INITIAL_ERROR_STD_RAD = math.radians(5.0)
 HELDOUT_PERIOD_S = 1.0
 MASS_MISMATCH_STD = 0.10
 LENGTH_MISMATCH_STD = 0.03
+TRACK, WALK = "BRHL/Track-v0", "BRHL/Walk-v0"
+DAMPER = {"knee_actuator": "mr_damper", "damper_model": "bingham"}
+"""The semi-active knee's ``gym.make`` arguments."""
 
-SCENARIOS: dict[str, tuple[Disturbance, ...]] = {
-    "nominal": (),
-    "white_noise": (TorqueNoise(WHITE_NOISE_STD_NM),),
-    "white_noise_high": (TorqueNoise(WHITE_NOISE_HIGH_STD_NM),),
-    "sensor_noise": (SensorNoise(SENSOR_NOISE_STD_RAD),),
-    "initial_error": (InitialStateError(INITIAL_ERROR_STD_RAD),),
-    "mismatch": (ParameterMismatch(MASS_MISMATCH_STD, LENGTH_MISMATCH_STD),),
-    "combined": (TorqueNoise(WHITE_NOISE_STD_NM), SensorNoise(SENSOR_NOISE_STD_RAD),
-                 InitialStateError(INITIAL_ERROR_STD_RAD), ParameterMismatch(MASS_MISMATCH_STD, LENGTH_MISMATCH_STD)),
-    "mr_damper": (),
-    "walk_nominal": (),
-    "walk_white_noise": (TorqueNoise(WHITE_NOISE_STD_NM),),
-    "walk_mr_damper": (),
-    "heldout_period": (ParameterMismatch(MASS_MISMATCH_STD, LENGTH_MISMATCH_STD),),
-    "heldout_initial": (InitialStateError(HELDOUT_INITIAL_ERROR_STD_RAD),),
-}
-"""Scenario name -> the disturbances of the environment (see the table above)."""
-ENV_OPTIONS: dict[str, dict] = {"mr_damper": {"knee_actuator": "mr_damper", "damper_model": "bingham"},
-                                "walk_mr_damper": {"knee_actuator": "mr_damper", "damper_model": "bingham"},
-                                "heldout_period": {"period": HELDOUT_PERIOD_S}}
-"""Scenario name -> further ``gym.make`` arguments, where a scenario has them."""
-ENV_IDS: dict[str, str] = {name: "BRHL/Walk-v0" for name in SCENARIOS if name.startswith("walk_")}
-"""Scenario name -> the registered environment, where it is not ``BRHL/Track-v0``."""
-HELD_OUT = tuple(name for name in SCENARIOS if name.startswith("heldout_"))
+
+@dataclass(frozen=True)
+class Scenario:
+    """One scenario of the leaderboard.
+
+    Attributes:
+        name: the name on the command line and in the report.
+        summary: one line: what is disturbed, and how.
+        disturbances: the environment's disturbances (none: nothing is drawn from a seed).
+        env_id: the registered environment.
+        env_kwargs: further ``gym.make`` arguments (an actuator, a gait period).
+        held_out: no tuning, training or selection used its conditions.
+        repetitive: whether the disturbance repeats from trial to trial ("yes", "no", "-" for none).
+    """
+
+    name: str
+    summary: str
+    disturbances: tuple[Disturbance, ...] = ()
+    env_id: str = TRACK
+    env_kwargs: dict = field(default_factory=dict)
+    held_out: bool = False
+    repetitive: str = "-"
+
+    @property
+    def random(self) -> bool:
+        """Whether anything in the scenario is drawn from the seed (else every seed gives the same run)."""
+        return bool(self.disturbances)
+
+    def make(self, **kwargs) -> gym.Env:
+        """``gym.make`` of the scenario's environment; ``kwargs`` add to (or override) its arguments.
+
+        With another ``period`` or ``control_dt``, the ``TimeLimit`` is set to the trial's length.
+        """
+        kwargs = {"disturbances": self.disturbances, **self.env_kwargs, **kwargs}
+        if ("period" in kwargs or "control_dt" in kwargs) and "max_episode_steps" not in kwargs:
+            # another trial length: Gymnasium's TimeLimit must not cut the trial short (the registered 160 steps)
+            period, control_dt = kwargs.get("period", DEFAULT_PERIOD), kwargs.get("control_dt", DEFAULT_CONTROL_DT)
+            if isinstance(period, int | float) and isinstance(control_dt, int | float) and control_dt > 0:
+                kwargs["max_episode_steps"] = max(1, round(period / control_dt))
+        return gym.make(self.env_id, **kwargs)
+
+
+_TORQUE = TorqueNoise(WHITE_NOISE_STD_NM)
+_SENSOR = SensorNoise(SENSOR_NOISE_STD_RAD)
+_INITIAL = InitialStateError(INITIAL_ERROR_STD_RAD)
+_MISMATCH = ParameterMismatch(MASS_MISMATCH_STD, LENGTH_MISMATCH_STD)
+_RECORDS = (
+    Scenario("nominal", "none"),
+    Scenario("white_noise", "torque noise 5 N m per bionic joint", (_TORQUE,), repetitive="no"),
+    Scenario("white_noise_high", "torque noise 15 N m per bionic joint", (TorqueNoise(WHITE_NOISE_HIGH_STD_NM),),
+             repetitive="no"),
+    Scenario("sensor_noise", "angle noise 0.5 deg on every measured joint angle", (_SENSOR,), repetitive="no"),
+    Scenario("initial_error", "initial angles off by 2 deg (std) on every joint, new each iteration", (_INITIAL,),
+             repetitive="no"),
+    Scenario("mismatch", "plant masses +-10 %, lengths +-3 % (std) against the nominal model", (_MISMATCH,),
+             repetitive="yes (per experiment)"),
+    Scenario("combined", "white_noise + sensor_noise + initial_error + mismatch",
+             (_TORQUE, _SENSOR, _INITIAL, _MISMATCH), repetitive="as above"),
+    Scenario("mr_damper", "none; the bionic knee driven by a semi-active MR damper (Bingham model)",
+             env_kwargs=DAMPER),
+    Scenario("walk_nominal", "none, on BRHL/Walk-v0 (the robot walking on the ground)", env_id=WALK),
+    Scenario("walk_white_noise", "as white_noise, on BRHL/Walk-v0", (_TORQUE,), env_id=WALK, repetitive="no"),
+    Scenario("walk_mr_damper", "as mr_damper, on BRHL/Walk-v0", env_id=WALK, env_kwargs=DAMPER),
+    Scenario("heldout_period", "as mismatch, with a gait period of 1.0 s instead of 0.8 s (200 steps a trial)",
+             (_MISMATCH,), env_kwargs={"period": HELDOUT_PERIOD_S}, held_out=True, repetitive="yes"),
+    Scenario("heldout_initial", "initial angles off by 5 deg (std) on every joint, new each iteration",
+             (InitialStateError(HELDOUT_INITIAL_ERROR_STD_RAD),), held_out=True, repetitive="no"),
+)
+SCENARIOS: dict[str, Scenario] = {s.name: s for s in _RECORDS}
+"""Scenario name -> its record, in the report's order."""
+HELD_OUT = tuple(name for name, s in SCENARIOS.items() if s.held_out)
 """The held-out scenarios: conditions no tuning or training used."""
 
 
 def env_id(scenario: str) -> str:
     """The registered environment of ``scenario``."""
-    return ENV_IDS.get(scenario, "BRHL/Track-v0")
+    return scenario_named(scenario).env_id
 
 
-def make_env(scenario: str, **kwargs):
-    """``gym.make`` of the scenario's environment (:func:`env_id`); ``kwargs`` add to (or override) its arguments.
+def scenario_named(name: str) -> Scenario:
+    """The record of scenario ``name``; an :class:`~brhl_gym.errors.ArgumentError` names the valid ones."""
+    expect(name in SCENARIOS, "scenario", name, f"one of {list(SCENARIOS)}")
+    return SCENARIOS[name]
 
-    With another ``period`` or ``control_dt``, the ``TimeLimit`` is set to the trial's length.
-    """
-    import gymnasium as gym
 
-    import brhl_gym  # noqa: F401
-    from brhl_gym.errors import expect
-
-    expect(scenario in SCENARIOS, "scenario", scenario, f"one of {list(SCENARIOS)}")
-    kwargs = {"disturbances": SCENARIOS[scenario], **ENV_OPTIONS.get(scenario, {}), **kwargs}
-    if ("period" in kwargs or "control_dt" in kwargs) and "max_episode_steps" not in kwargs:
-        # another trial length: Gymnasium's TimeLimit must not cut the trial short (the registered 160 steps)
-        from brhl_gym.envs.track import DEFAULT_CONTROL_DT, DEFAULT_PERIOD
-
-        period, control_dt = kwargs.get("period", DEFAULT_PERIOD), kwargs.get("control_dt", DEFAULT_CONTROL_DT)
-        if isinstance(period, int | float) and isinstance(control_dt, int | float) and control_dt > 0:
-            kwargs["max_episode_steps"] = max(1, round(period / control_dt))
-    return gym.make(env_id(scenario), **kwargs)
+def make_env(scenario: str, **kwargs) -> gym.Env:
+    """``gym.make`` of scenario ``scenario`` (:meth:`Scenario.make`)."""
+    return scenario_named(scenario).make(**kwargs)

@@ -1,0 +1,211 @@
+"""The executor: a protocol's cells run serially, in a process pool or on Ray, each written as it finishes.
+
+A cell that raises is recorded with ``status = "failed: ..."`` and the others go on; a worker process
+that dies is recorded the same way after its cell was tried again alone. Cells of a scenario without
+randomness are run for the protocol's proof seeds first; where those agree bit for bit, the other seeds'
+cells are proved copies (:func:`copy_proved`), not runs.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+
+import numpy as np
+
+from brhl_baselines.contract import evaluate
+from brhl_baselines.lifted_cache import lifted_model
+from brhl_benchmarks.entries import resolve
+from brhl_benchmarks.overhead import LastTrialPhysics, physics_kind
+from brhl_benchmarks.protocol import Cell, Protocol
+from brhl_benchmarks.results import failed_row, finished_ok, same_cell, write_cell, write_copy
+from brhl_benchmarks.scenarios import SCENARIOS
+from brhl_gym.errors import ArgumentError
+
+Finished = Callable[[Cell, tuple], None]
+"""Called with each cell and its result (rows, arrays, physics) as soon as it finishes."""
+
+
+def run_cell(cell: Cell) -> tuple[list[dict], dict, dict]:
+    """Run one cell; its rows, the arrays of its first and last trial (for the figures), and its physics.
+
+    The physics: the last trial's PyBullet commands replayed raw (``physics_step_s``, s per control
+    step, and ``physics_identical``; :class:`brhl_benchmarks.overhead.LastTrialPhysics`), for the run's
+    overhead factor.
+
+    Never raises: an error becomes one row with ``status = "failed: <type>: <message>"``.
+    """
+    try:
+        env = SCENARIOS[cell.scenario].make(**json.loads(cell.env_kwargs or "{}"))
+        try:
+            controller = resolve(cell.entry)(env)
+            probe = LastTrialPhysics(env, cell.iterations)
+            try:
+                records = evaluate(controller, probe, cell.iterations, seed=cell.seed)
+            finally:
+                probe.stop()
+            physics = probe.replay()
+        finally:
+            env.close()
+    except Exception as exc:  # recorded, so that the other cells go on
+        return [failed_row(cell, f"{type(exc).__name__}: {exc}")], {}, {}
+    base = {"entry": cell.entry, "scenario": cell.scenario, "seed": cell.seed}
+    rows = [{**base, "iteration": r.iteration, "rms_deg": r.rms_deg, "rms_all_deg": r.rms_all_deg,
+             "peak_err_deg": r.peak_err_deg, "effort_rms_nm": r.effort_rms_nm, "wall_s": r.wall_s,
+             "status": r.status} for r in records]
+    arrays = {}
+    for which, r in (("first", records[0]), ("last", records[-1])):
+        arrays[f"{which}_time"] = (np.arange(r.trial["steps"]) + 1) * env.unwrapped.control_dt
+        arrays[f"{which}_knee"] = r.trial["q"][:, 4]
+        arrays[f"{which}_reference"] = r.trial["reference"][:, 1]
+    return rows, arrays, physics
+
+
+def progress_bar(total: int, initial: int):
+    """A tqdm bar of trials on stderr, or a plain counter where tqdm is not installed."""
+    try:
+        from tqdm import tqdm
+    except ImportError:  # tqdm is optional: a plain counter instead
+        class Plain:
+            n = initial
+
+            def update(self, k: int) -> None:
+                self.n += k
+                print(f"brhl-bench: {self.n}/{total} trials", file=sys.stderr)
+
+            def close(self) -> None:
+                pass
+
+        return Plain()
+    return tqdm(total=total, initial=initial, unit="trial", desc="brhl-bench", smoothing=0.05)
+
+
+def cache_kinds(cells: list[Cell]) -> list[tuple[str, str]]:
+    """(scenario, env_kwargs) of one cell per physics kind whose norm-optimal ILC needs a lifted model."""
+    kinds: dict[str, tuple[str, str]] = {}
+    for cell in cells:
+        if cell.entry == "norm_optimal_ilc":
+            kinds.setdefault(physics_kind(cell), (cell.scenario, cell.env_kwargs))
+    return list(kinds.values())
+
+
+def warm_cache(scenario: str, env_kwargs: str) -> None:
+    """Identify norm-optimal ILC's lifted model of one physics kind into the cache (a pool job)."""
+    try:
+        env = SCENARIOS[scenario].make(**json.loads(env_kwargs or "{}"))
+        try:
+            lifted_model(env)
+        finally:
+            env.close()
+    except Exception:  # noqa: BLE001  the cell itself will fail and record why
+        return
+
+
+def run_cells(cells: list[Cell], out, workers: int, executor: str = "process", ray_address: str | None = None,
+              resume: bool = False, progress: bool = True) -> dict:
+    """Run every cell not already done (with ``resume``), writing each as soon as it finishes.
+
+    Returns ``skipped`` and ``run`` (the counts resumed and run) and ``cells_run`` (the cells run).
+    """
+    done = {c for c in cells if resume and finished_ok(out, c)}
+    todo = [c for c in cells if c not in done]
+    bar = progress_bar(sum(c.iterations for c in cells), sum(c.iterations for c in done)) if progress else None
+
+    def finished(cell: Cell, result: tuple) -> None:
+        write_cell(out, cell, *result)
+        if bar is not None:
+            bar.update(cell.iterations)
+
+    try:
+        if executor == "ray":
+            run_ray(todo, finished, ray_address)
+        elif workers <= 1:
+            for cell in todo:
+                finished(cell, run_cell(cell))
+        else:
+            run_pool(todo, finished, workers)
+    finally:
+        if bar is not None:
+            bar.close()
+    return {"skipped": len(done), "run": len(todo), "cells_run": todo}
+
+
+def copy_proved(out, protocol: Protocol, deferred: list[Cell], resume: bool) -> tuple[list[Cell], list[Cell]]:
+    """Write each deferred cell as a copy where its scenario's proof seeds agree; (copied, still to run).
+
+    A copy has the first proof seed's rows with its own seed and no wall time (NaN), the same arrays, and
+    a ``<cell>.copy.json`` beside it naming the cells that proved it.
+    """
+    copied, rest = [], []
+    proofs: dict[tuple[str, str], tuple[Cell, Cell, bool]] = {}  # one proof per entry and scenario
+    for cell in deferred:
+        if resume and finished_ok(out, cell):
+            continue  # done before (a copy or a run)
+        key = (cell.entry, cell.scenario)
+        if key not in proofs:
+            a, b = (cell.with_seed(s) for s in protocol.proof_seeds())
+            proofs[key] = (a, b, same_cell(out, a, b))
+        a, b, same = proofs[key]
+        if same:
+            write_copy(out, cell, (a, b))
+            copied.append(cell)
+        else:
+            rest.append(cell)
+    return copied, rest
+
+
+def run_pool(cells: list[Cell], finished: Finished, workers: int) -> None:
+    """Run cells in a process pool; a worker that dies is recorded as a failed cell and the others go on.
+
+    When a worker dies the pool breaks and every cell in flight fails with it; each of those is run
+    again alone, in a pool of its own, and recorded as failed only if its worker dies again.
+    """
+    broken = []
+    with ProcessPoolExecutor(workers) as pool:
+        # the lifted models first, each identified once by one worker while the others run cells; the
+        # norm-optimal cells that need them last, so that they find them cached
+        for scenario, env_kwargs in cache_kinds(cells):
+            pool.submit(warm_cache, scenario, env_kwargs)
+        queue = sorted(cells, key=lambda c: c.entry == "norm_optimal_ilc")  # stable: dearest first otherwise
+        pending = {pool.submit(run_cell, c): c for c in queue}
+        try:
+            while pending:
+                complete, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in complete:
+                    cell = pending.pop(future)
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool:
+                        broken.append(cell)
+                        continue
+                    finished(cell, result)
+        except BaseException:
+            for future in pending:
+                future.cancel()
+            raise
+    for cell in broken:
+        with ProcessPoolExecutor(1) as alone:
+            try:
+                result = alone.submit(run_cell, cell).result()
+            except BrokenProcessPool:
+                result = ([failed_row(cell, "the worker process died")], {}, {})
+        finished(cell, result)
+
+
+def run_ray(cells: list[Cell], finished: Finished, address: str | None) -> None:
+    """Run cells as Ray tasks (a local Ray, or the cluster at ``address``); a task is retried on a lost node."""
+    try:
+        import ray
+    except ImportError as exc:
+        raise ArgumentError("--executor ray needs Ray: pip install 'brhl-gym[ray]'") from exc
+    ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+    remote = ray.remote(max_retries=3)(run_cell)
+    pending = {remote.remote(c): c for c in cells}
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        for ref in ready:
+            finished(pending.pop(ref), ray.get(ref))
+

@@ -1,0 +1,125 @@
+"""Metrics of a leaderboard from its raw per-iteration rows, aggregated over seeds per entry and scenario.
+
+Per entry and scenario, over seeds: iterations to E_RMS < 2 deg (the paper's stopping rule; a seed that
+never gets there counts as K + 1 and the count of seeds that did is reported), E_RMS after iterations 1,
+10 and K, peak knee error and effort at K, the largest rise of E_RMS from one iteration to the next
+(monotonicity), and wall time per iteration. Each as mean +- std and as IQM (the mean of the middle 50 %,
+``scipy.stats.trim_mean``) with a 95 % percentile bootstrap interval (``scipy.stats.bootstrap``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import stats
+
+from brhl_benchmarks.entries import in_sample
+
+THRESHOLD_DEG = 2.0
+"""The paper's stopping rule: E_RMS < 2 deg."""
+THRESHOLDS_DEG = (2.0, 1.0, 0.5)
+"""The thresholds of the Table 1 section: the paper's and two stricter ones, where the schemes separate."""
+PAPER_TABLE1 = {"open_loop_ilc": 15, "closed_loop_ilc": 17, "open_closed_ilc": 9}
+"""The paper's Table 1: iterations to E_RMS < 2."""
+
+
+def iterations_to(curve, threshold: float = THRESHOLD_DEG) -> int | None:
+    """The first iteration (1-based) whose E_RMS is below ``threshold``, or None (not reached): first touch."""
+    return next((k for k, v in enumerate(curve, start=1) if v < threshold), None)
+
+
+def settled_at(curve, threshold: float = THRESHOLD_DEG) -> int | None:
+    """The first iteration (1-based) from which E_RMS stays below ``threshold`` to the end, or None.
+
+    Unlike :func:`iterations_to`, a lucky dip below the threshold that does not last is not counted.
+    """
+    k = None
+    for i, v in enumerate(curve, start=1):
+        if v < threshold:
+            k = i if k is None else k
+        else:
+            k = None
+    return k
+
+
+def max_rise(curve) -> float:
+    """The largest increase of E_RMS from one iteration to the next (0 for a non-increasing curve)."""
+    diffs = np.diff(np.asarray(curve, dtype=float))
+    return float(max(0.0, np.max(diffs))) if diffs.size else 0.0
+
+
+def iqm(values, axis: int = -1):
+    """Interquartile mean: the mean of the middle 50 % of the values (along ``axis``)."""
+    out = stats.trim_mean(np.asarray(values, dtype=float), 0.25, axis=axis)
+    return float(out) if np.ndim(out) == 0 else out
+
+
+def summary(values, seed: int = 0) -> dict:
+    """mean, sample std, IQM and the IQM's 95 % bootstrap interval of per-seed values (NaN-free).
+
+    The IQM is scipy's ``trim_mean(x, 0.25)``, rliable's definition: a quarter of the values, rounded
+    down, cut from each end (the middle 3 of 5 seeds). The std is the sample std (ddof = 1), NaN for one
+    value.
+    """
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return {"mean": math.nan, "std": math.nan, "iqm": math.nan, "ci95": [math.nan, math.nan], "n": 0}
+    out = {"mean": float(np.mean(x)), "std": float(np.std(x, ddof=1)) if x.size > 1 else math.nan, "iqm": iqm(x),
+           "n": int(x.size)}
+    if x.size < 2 or np.ptp(x) == 0.0:
+        out["ci95"] = [out["iqm"], out["iqm"]]
+    else:
+        res = stats.bootstrap((x,), iqm, confidence_level=0.95, n_resamples=2000, method="percentile",
+                              random_state=np.random.default_rng(seed), vectorized=True)
+        out["ci95"] = [float(res.confidence_interval.low), float(res.confidence_interval.high)]
+    return out
+
+
+def aggregate(rows: list[dict], iterations: int) -> list[dict]:
+    """One record per (entry, scenario) in the order the rows come, from the raw rows."""
+    groups: dict[tuple[str, str], dict[int, list[dict]]] = {}
+    for r in rows:
+        groups.setdefault((r["entry"], r["scenario"]), {}).setdefault(r["seed"], []).append(r)
+    out = []
+    at = sorted({1, min(10, iterations), iterations})
+    for (entry, scenario), seeds in groups.items():
+        # a cell that raised is a failure; a trial that terminated (a physics blow-up) is a result
+        failed = [s for s, rs in seeds.items() if any(r["status"].startswith("failed") for r in rs)]
+        ok = {s: sorted(rs, key=lambda r: r["iteration"]) for s, rs in seeds.items() if s not in failed}
+        curves = {s: [r["rms_deg"] for r in rs] for s, rs in ok.items()}
+        # a trial that blew up never counts as below the threshold, whatever its partial error
+        # a deterministic cell (the environment and the controller draw nothing) gives the same rows for every
+        # seed: it is one run, not a sample of them
+        signature = {s: tuple((r["rms_deg"], r["status"]) for r in rs) for s, rs in ok.items()}
+        deterministic = len(ok) > 1 and len(set(signature.values())) == 1
+        if deterministic:
+            keep = min(ok)
+            ok, curves = {keep: ok[keep]}, {keep: curves[keep]}
+        ok_curves = {s: [r["rms_deg"] if r["status"] == "ok" else math.inf for r in rs] for s, rs in ok.items()}
+        reached_at = {f"{t:g}": {s: iterations_to(c, t) for s, c in ok_curves.items()} for t in THRESHOLDS_DEG}
+        reached = reached_at[f"{THRESHOLD_DEG:g}"]
+        settled = {f"{t:g}": {s: settled_at(c, t) for s, c in ok_curves.items()} for t in THRESHOLDS_DEG}
+        rec = {
+            "entry": entry, "scenario": scenario, "in_sample": in_sample(entry, scenario),
+            "seeds": sorted(seeds), "failed_seeds": sorted(failed),
+            "deterministic": deterministic, "runs": len(ok),
+            "settling": {t: {"settled": sum(v is not None for v in d.values()), "of": len(d),
+                             "median": float(np.median([v for v in d.values() if v is not None]))
+                             if any(v is not None for v in d.values()) else None} for t, d in settled.items()},
+            "failures": {s: next(r["status"] for r in seeds[s] if r["status"].startswith("failed")) for s in failed},
+            "terminated_trials": sum(r["status"].startswith("terminated") for rs in ok.values() for r in rs),
+            "iterations_to_2deg": summary([reached[s] or iterations + 1 for s in ok]),
+            "reached": sum(v is not None for v in reached.values()),
+            "iterations_to": {t: summary([r[s] or iterations + 1 for s in ok]) for t, r in reached_at.items()},
+            "reached_at": {t: sum(v is not None for v in r.values()) for t, r in reached_at.items()},
+            "rms_deg_at": {k: summary([c[k - 1] for c in curves.values() if len(c) >= k]) for k in at},
+            "peak_err_deg": summary([rs[-1]["peak_err_deg"] for rs in ok.values()]),
+            "effort_rms_nm": summary([rs[-1]["effort_rms_nm"] for rs in ok.values()]),
+            "max_rise_deg": summary([max_rise(c) for c in curves.values()]),
+            "wall_s_per_iteration": summary([np.mean([r["wall_s"] for r in rs]) for rs in ok.values()]),
+            "mean_curve": np.mean([c for c in curves.values()], axis=0).tolist() if curves else [],
+        }
+        out.append(rec)
+    return out

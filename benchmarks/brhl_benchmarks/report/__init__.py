@@ -1,0 +1,74 @@
+"""The leaderboard's report from its raw rows: ``leaderboard.md``, ``leaderboard.json``, the figures and the page.
+
+python -m brhl_benchmarks.report OUT     # the report of OUT again, from OUT/results.csv
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+from brhl_benchmarks.metrics import aggregate
+from brhl_benchmarks.protocol import Protocol
+from brhl_benchmarks.provenance import git_commit, header, utc_now
+from brhl_benchmarks.report.figures import figures
+from brhl_benchmarks.report.intervals import across_scenarios
+from brhl_benchmarks.report.markdown import markdown
+from brhl_benchmarks.report.page import write_page
+from brhl_benchmarks.results import parse_rows
+from brhl_benchmarks.scenarios import SCENARIOS
+
+
+def across(rows: list[dict], protocol: Protocol) -> dict:
+    """Aggregates across scenarios (:mod:`brhl_benchmarks.report.intervals`): every Track-v0 scenario, and the held-out ones.
+
+    Without rliable (a plain ``pip install brhl-gym``), none: a line on stderr says so.
+    """
+    if importlib.util.find_spec("rliable") is None:
+        print("brhl-bench: no aggregates across scenarios: they need rliable (pip install 'brhl-gym[bench]')",
+              file=sys.stderr)
+        return {}
+    track = [s for s in protocol.scenarios if SCENARIOS[s].env_id == "BRHL/Track-v0"]
+    sets = {"track": track, "held_out": [s for s in track if SCENARIOS[s].held_out]}
+    return across_scenarios(rows, {k: v for k, v in sets.items() if v}, protocol.iterations, list(protocol.entries))
+
+
+def write(rows: list[dict], protocol: Protocol, out: Path, head: dict, protocol_record: dict | None = None) -> dict:
+    """Write the report of ``rows`` under ``head`` into ``out``; returns its markdown, data and figures."""
+    aggregates = aggregate(rows, protocol.iterations)
+    across_scenarios = across(rows, protocol)
+    md = markdown(aggregates, protocol, head, across_scenarios)
+    (out / "leaderboard.md").write_text(md + "\n")
+    data = {"header": head, "protocol": protocol_record or protocol.as_dict(), "aggregates": aggregates,
+            "across_scenarios": across_scenarios}
+    (out / "leaderboard.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
+    figs = figures(aggregates, protocol, out, across_scenarios)
+    write_page(out)
+    return {"markdown": md, "data": data, "figures": [str(f) for f in figs]}
+
+
+def write_report(rows: list[dict], protocol: Protocol, out: Path, command: str, wall_s: float,
+                 physics: dict | None = None, profile: str | None = None) -> dict:
+    """``leaderboard.md``, ``leaderboard.json``, the figures and ``leaderboard.html`` in ``out``; returns them.
+
+    ``physics``: the run's raw step costs and overhead factor (:func:`brhl_benchmarks.overhead.physics_overhead`).
+    ``profile``: what kind of board this is, where it is not the protocol asked for (the quick profile).
+    """
+    head = header(command, wall_s) | {"env_kwargs": json.loads(protocol.env_kwargs or "{}")}
+    if profile:
+        head["profile"] = profile
+    if physics:
+        head["physics"] = physics
+    return write(rows, protocol, out, head)
+
+
+def regenerate(out: Path) -> dict:
+    """Rewrite the report of ``out`` from its ``results.csv``, keeping the run's header."""
+    old = json.loads((out / "leaderboard.json").read_text())
+    protocol = Protocol.from_dict(old["protocol"])
+    rows = parse_rows((out / "results.csv").read_text())
+    command = f"`python -m brhl_benchmarks.report {out}`"
+    head = old["header"] | {"report_regenerated": f"{command} at commit {git_commit()}, {utc_now()}"}
+    return write(rows, protocol, out, head, old["protocol"])

@@ -1,0 +1,244 @@
+"""The leaderboard's figures, drawn from its aggregates (so they regenerate from ``results.csv`` alone).
+
+- ``fig_intervals.png``: per scenario, each entry's IQM of E_RMS at iteration K with its 95 % bootstrap
+  interval, sorted, coloured by family, the 2 deg threshold marked (rliable's interval-estimate plot).
+- ``fig_heatmap.png``: entries x scenarios, the IQM at K on a log colour scale, the value in each cell.
+- ``fig3_rms_nominal.png``, ``fig4_rms_white_noise.png``: the paper's Fig. 3 and 4 (the three tuned ILC
+  schemes, as the paper draws them), then a panel per family, and the RL agents' training curves
+  against environment steps with the tuned open-closed ILC's iteration k at k x 160 steps.
+- ``fig2_knee_tracking.png``: the paper's Fig. 2, knee tracking in the first and the last iteration.
+- ``performance_profile.png``: the aggregates across scenarios (:mod:`brhl_benchmarks.report.intervals`).
+
+Without matplotlib (a plain ``pip install brhl-gym``), no figures: a line on stderr says so.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from brhl_benchmarks.entries import FAMILIES, family, rl_training_curve
+from brhl_benchmarks.metrics import THRESHOLD_DEG
+from brhl_benchmarks.report.markdown import ACROSS_TITLES
+
+FAMILY_COLOURS = FAMILIES
+PAPER_SCHEMES = ("open_closed_ilc", "open_loop_ilc", "closed_loop_ilc")
+
+
+def _final(rec: dict, k: int) -> tuple[float, float, float]:
+    """IQM at iteration k and its interval (the single run's value, twice, for a deterministic cell)."""
+    q = rec["rms_deg_at"][k]
+    if not q["n"]:
+        return math.nan, math.nan, math.nan
+    if rec.get("deterministic"):
+        return q["mean"], q["mean"], q["mean"]
+    return q["iqm"], q["ci95"][0], q["ci95"][1]
+
+
+def interval_figure(aggregates: list[dict], protocol, folder: Path) -> Path:
+    """One panel per scenario: IQM @K with its 95 % interval per entry, sorted, coloured by family."""
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+
+
+    k = protocol.iterations
+    scenarios = [s for s in protocol.scenarios if any(r["scenario"] == s for r in aggregates)]
+    cols = min(4, len(scenarios))
+    rows = math.ceil(len(scenarios) / cols)
+    n_entries = max(sum(r["scenario"] == s for r in aggregates) for s in scenarios)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 0.22 * n_entries * rows + 1.2 * rows), squeeze=False)
+    for ax, scenario in zip(axes.flat, scenarios, strict=False):
+        recs = [r for r in aggregates if r["scenario"] == scenario]
+        recs.sort(key=lambda r: _final(r, k)[0] if not math.isnan(_final(r, k)[0]) else math.inf)
+        for y, r in enumerate(recs):
+            mid, low, high = _final(r, k)
+            colour = FAMILY_COLOURS[family(r["entry"])]
+            ax.plot([low, high], [y, y], color=colour, lw=4, alpha=0.45, solid_capstyle="butt")
+            ax.plot([mid], [y], marker="|", color=colour, ms=10, mew=2)
+        ax.set_yticks(range(len(recs)), [r["entry"] for r in recs], fontsize=6)
+        ax.invert_yaxis()
+        ax.set_xscale("log")
+        ax.axvline(THRESHOLD_DEG, color="grey", lw=0.8, ls=":")
+        ax.set_title(scenario, fontsize=9)
+        ax.tick_params(axis="x", labelsize=7)
+        ax.set_xlabel(f"IQM E_RMS @{k} (deg)", fontsize=7)
+    for ax in list(axes.flat)[len(scenarios):]:
+        ax.axis("off")
+    handles = [Line2D([], [], color=c, lw=4, alpha=0.6, label=f) for f, c in FAMILY_COLOURS.items() if f != "other"]
+    fig.legend(handles=handles, loc="lower right", fontsize=8, ncol=len(handles))
+    fig.suptitle(f"E_RMS at iteration {k}: IQM over seeds {list(protocol.seeds)} with 95 % bootstrap intervals "
+                 "(a deterministic cell: one run, no interval); dotted: 2 deg", fontsize=10)
+    fig.tight_layout(rect=(0, 0.03, 1, 0.97))
+    path = folder / "fig_intervals.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def heatmap(aggregates: list[dict], protocol, folder: Path) -> Path:
+    """Entries x scenarios: the IQM of E_RMS @K on a log colour scale, its value in each cell."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    k = protocol.iterations
+    scenarios = [s for s in protocol.scenarios if any(r["scenario"] == s for r in aggregates)]
+    entries = [e for e in protocol.entries if any(r["entry"] == e for r in aggregates)]
+    values = np.full((len(entries), len(scenarios)), np.nan)
+    for r in aggregates:
+        if r["entry"] in entries and r["scenario"] in scenarios:
+            values[entries.index(r["entry"]), scenarios.index(r["scenario"])] = _final(r, k)[0]
+    medians = [float(np.median(row[np.isfinite(row)])) if np.isfinite(row).any() else math.inf for row in values]
+    order = np.argsort(medians, kind="stable")  # the best entries on top; an entry with no value last
+    values, entries = values[order], [entries[i] for i in order]
+    finite = values[np.isfinite(values) & (values > 0)]
+    norm = LogNorm(vmin=max(finite.min(), 1e-3), vmax=finite.max()) if finite.size else None
+    fig, ax = plt.subplots(figsize=(1.0 * len(scenarios) + 3, 0.3 * len(entries) + 1.8))
+    image = ax.imshow(np.ma.masked_invalid(values), cmap="viridis_r", norm=norm, aspect="auto")
+    for i in range(len(entries)):
+        for j in range(len(scenarios)):
+            v = values[i, j]
+            text = "-" if not np.isfinite(v) else (f"{v:.2f}" if v < 10 else f"{v:.0f}")
+            ax.text(j, i, text, ha="center", va="center", fontsize=6,
+                    color="white" if np.isfinite(v) and norm is not None and norm(v) > 0.6 else "black")
+    ax.set_xticks(range(len(scenarios)), scenarios, rotation=40, ha="right", fontsize=7)
+    ax.set_yticks(range(len(entries)), entries, fontsize=7)
+    fig.colorbar(image, ax=ax, label=f"IQM E_RMS @{k} (deg), log scale")
+    ax.set_title(f"The whole board: IQM E_RMS at iteration {k} (-: the entry does not run there)", fontsize=9)
+    fig.tight_layout()
+    path = folder / "fig_heatmap.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def family_curves(aggregates: list[dict], protocol, folder: Path, scenario: str, name: str, title: str) -> Path | None:
+    """The paper's figure (the three tuned ILC schemes), a panel per family, and the RL training curves."""
+    import matplotlib.pyplot as plt
+
+
+    recs = {r["entry"]: r for r in aggregates if r["scenario"] == scenario and r["mean_curve"]}
+    if not recs:
+        return None
+    paper = [e for e in PAPER_SCHEMES if e in recs]
+    panels = [("the paper's schemes (tuned)", paper)] if paper else []
+    for fam in FAMILY_COLOURS:
+        members = [e for e in recs if family(e) == fam and "__seed" not in e]
+        if members:
+            panels.append((fam, members))
+    # the RL training curves, a panel per RL family (the training-seed entries left out)
+    training = [(fam, [e for e in recs if family(e) == fam and "__seed" not in e and rl_training_curve(e)])
+                for fam in ("RL", "RL with memory")]
+    training = [(fam, members) for fam, members in training if members]
+    n = len(panels) + len(training)
+    cols = 3
+    fig, axes = plt.subplots(math.ceil(n / cols), cols, figsize=(15, 4 * math.ceil(n / cols)), squeeze=False)
+    flat = list(axes.flat)
+    for ax, (label, members) in zip(flat, panels, strict=False):
+        for e in members:
+            curve = recs[e]["mean_curve"]
+            ax.plot(np.arange(1, len(curve) + 1), curve, marker=".", label=e)
+        ax.set_title(label, fontsize=9)
+        ax.set_yscale("log")
+        ax.set_xlabel("iteration")
+        ax.set_ylabel("E_RMS (deg)")
+        ax.axhline(THRESHOLD_DEG, color="grey", lw=0.8, ls=":")
+        ax.legend(fontsize=7)
+    for ax, (label, members) in zip(flat[len(panels):], training, strict=False):
+        for e in members:
+            curve = rl_training_curve(e)
+            ax.plot([max(c["steps"], 1) for c in curve], [c["rms_deg"] for c in curve], label=e)
+        if "open_closed_ilc" in recs:
+            ilc = recs["open_closed_ilc"]["mean_curve"]
+            ax.plot(np.arange(1, len(ilc) + 1) * 160, ilc, "k--", label="open_closed_ilc, iteration k at k x 160")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.axhline(THRESHOLD_DEG, color="grey", lw=0.8, ls=":")
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel("E_RMS during training (deg)")
+        ax.set_title(f"{label}: training curves (their own evaluation seeds)", fontsize=9)
+        ax.legend(fontsize=6)
+    for ax in flat[n:]:
+        ax.axis("off")
+    fig.suptitle(f"{title}, mean over seeds {list(protocol.seeds)}, K = {protocol.iterations}")
+    fig.tight_layout()
+    path = folder / name
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def knee_tracking(protocol, out: Path, folder: Path) -> Path | None:
+    """The paper's Fig. 2 from the saved arrays of the first open-closed (else any) nominal cell."""
+    import matplotlib.pyplot as plt
+
+    k = protocol.iterations
+    entry = next((e for e in ("open_closed_ilc", *protocol.entries) if e in protocol.entries), None)
+    npz = out / "cells" / f"{entry}__nominal__{protocol.seeds[0]}.npz"
+    if entry is None or not npz.is_file():
+        return None
+    data = np.load(npz)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    for ax, which, label in zip(axes, ("first", "last"), ("iteration 1", f"iteration {k}"), strict=True):
+        ax.plot(data[f"{which}_time"], np.degrees(data[f"{which}_reference"]), label="reference (master, delayed)")
+        ax.plot(data[f"{which}_time"], np.degrees(data[f"{which}_knee"]), ls="--", label="bionic knee")
+        ax.set_title(f"{entry}, {label}")
+        ax.set_xlabel("t (s)")
+    axes[0].set_ylabel("relative knee angle (deg)")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Fig. 2: tracking of the relative knee angle, nominal")
+    fig.tight_layout()
+    path = folder / "fig2_knee_tracking.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def profile_figure(result: dict, folder: Path) -> list[Path]:
+    """Performance profiles of every entry, one panel per scenario set."""
+    import matplotlib.pyplot as plt
+
+    if not result:
+        return []
+    fig, axes = plt.subplots(1, len(result), figsize=(7 * len(result), 5), squeeze=False)
+    colours = plt.cm.tab20(np.linspace(0, 1, 20))
+
+    for ax, (name, res) in zip(axes[0], result.items(), strict=True):
+        for i, e in enumerate(res["order"]):
+            prof = res["profiles"][e]
+            line, = ax.plot(prof["tau_deg"], prof["fraction"], label=e, color=colours[i % 20])
+            ax.fill_between(prof["tau_deg"], prof["low"], prof["high"], color=line.get_color(), alpha=0.15)
+        ax.set_xscale("log")
+        ax.set_xlabel("tau: E_RMS threshold (deg)")
+        ax.set_ylabel("fraction of runs x scenarios with E_RMS < tau")
+        ax.set_title(f"{ACROSS_TITLES.get(name, name)} ({len(res['seeds'])} seeds x {len(res['scenarios'])})")
+        ax.legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    path = folder / "performance_profile.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
+
+
+def figures(aggregates: list[dict], protocol, out: Path, across_scenarios: dict | None = None) -> list[Path]:
+    """Every figure of the module docstring, in ``out/figures``; the paths written."""
+    try:
+        import matplotlib
+    except ImportError:
+        print("brhl-bench: no figures: they need matplotlib (pip install 'brhl-gym[bench]')", file=sys.stderr)
+        return []
+    matplotlib.use("Agg")
+    folder = out / "figures"
+    folder.mkdir(parents=True, exist_ok=True)
+    written = [interval_figure(aggregates, protocol, folder), heatmap(aggregates, protocol, folder)]
+    for scenario, name, title in (("nominal", "fig3_rms_nominal.png", "Fig. 3: E_RMS, nominal"),
+                                  ("white_noise", "fig4_rms_white_noise.png", "Fig. 4: E_RMS, white noise")):
+        written.append(family_curves(aggregates, protocol, folder, scenario, name, title))
+    written.append(knee_tracking(protocol, out, folder))
+    written += profile_figure(across_scenarios or {}, folder)
+    return [p for p in written if p is not None]
+
+
+__all__ = ["figures", "family_curves", "heatmap", "interval_figure", "knee_tracking", "profile_figure"]

@@ -1,0 +1,179 @@
+"""The leaderboard page in markdown: one table per scenario, the paper's Table 1, the aggregates across scenarios.
+
+Every list, label and sentence about scenarios and entries is read from their records
+(:mod:`brhl_benchmarks.scenarios`, :mod:`brhl_benchmarks.entries`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+from brhl_benchmarks.entries import ENTRIES, in_sample
+from brhl_benchmarks.metrics import PAPER_TABLE1, THRESHOLD_DEG, THRESHOLDS_DEG
+from brhl_benchmarks.scenarios import SCENARIOS
+
+
+def _fmt(s: dict, digits: int = 2) -> str:
+    if not s["n"]:
+        return "-"
+    if s["n"] == 1:
+        return f"{s['mean']:.{digits}f}"
+    return f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}"
+
+
+def _settles(rec: dict, threshold: float = THRESHOLD_DEG) -> str:
+    """Median settling iteration among the runs that settle, and how many of how many did."""
+    st = rec["settling"][f"{threshold:g}"]
+    if st["settled"] == 0:
+        return f"not settled (0/{st['of']})"
+    median = f"{st['median']:g}"
+    return f"{median} ({st['settled']}/{st['of']})"
+
+
+def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dict | None = None) -> str:
+    """The leaderboard page."""
+    k = protocol.iterations
+    ten = min(10, k)
+    mid = f" @{ten} |" if 1 < ten < k else ""
+    lines = ["# BRHL leaderboard", "",
+             f"brhl-gym {head['brhl_gym']}, commit {head['commit']}, {head['date']}, {head['cpu']}, "
+             f"Python {head['python']}; {head['wall_s']} s.", ""]
+    if head.get("profile"):
+        lines += [f"Profile: {head['profile']}.", ""]
+    if "report_regenerated" in head:
+        lines += [f"Report regenerated from these results: {head['report_regenerated']}", ""]
+    lines += [f"Command: `{head['command']}`", ""]
+    if head.get("physics"):
+        lines += [physics_paragraph(head["physics"]), ""]
+    if head.get("env_kwargs"):
+        lines += [f"Environment arguments of every scenario: `{json.dumps(head['env_kwargs'])}`", ""]
+    trim = (len(protocol.seeds) - 2 * (len(protocol.seeds) // 4))
+    lines += [f"Seeds {list(protocol.seeds)}, K = {k} iterations. E_RMS: the bionic knee's RMS error on the 0.02 s "
+              "grid (deg). Values: mean ± sample std over the seeds' runs. A cell whose runs are identical for "
+              "every seed (nothing random in the scenario or the controller) is one run: its values stand alone "
+              "and its interval reads 'deterministic'. 'Settles < 2°': the median, over the runs that settle, "
+              f"of the first iteration from which E_RMS stays below {THRESHOLD_DEG:g}° to iteration K, and how many "
+              "runs settle (first touch, the first iteration below, is in leaderboard.json). A trial that blew up "
+              "(terminated by the environment) is scored over the whole trial with its last error held. IQM: the "
+              f"mean of the runs with a quarter cut from each end (rliable's; the middle {trim} of "
+              f"{len(protocol.seeds)}), with a 95 % percentile bootstrap interval over the runs: with "
+              f"{len(protocol.seeds)} runs it cannot reach beyond their range. " + in_sample_sentence(protocol), ""]
+    for scenario in protocol.scenarios:
+        recs = [r for r in aggregates if r["scenario"] == scenario]
+        recs.sort(key=lambda r: (r["rms_deg_at"][k]["iqm"] if r["rms_deg_at"][k]["n"] else math.inf))
+        lines += [f"## {scenario}", "",
+                  f"| entry | settles < 2° | E_RMS @1 |{mid} @{k} | IQM @{k} [95 % CI] | peak @{k} | "
+                  f"effort @{k} (N·m) | max rise | s/iteration |",
+                  "|---|---|---|" + ("---|" if mid else "") + "---|---|---|---|---|---|"]
+        for r in recs:
+            q = r["rms_deg_at"][k]
+            ci = f"{q['iqm']:.2f} [{q['ci95'][0]:.2f}, {q['ci95'][1]:.2f}]" if q["n"] else "-"
+            if r.get("deterministic"):
+                ci = "deterministic"
+            failed = f" ({len(r['failed_seeds'])} failed)" if r["failed_seeds"] else ""
+            if r["terminated_trials"]:
+                failed += f" ({r['terminated_trials']} trials blew up)"
+            middle = f" {_fmt(r['rms_deg_at'][ten])} |" if mid else ""
+            if r.get("in_sample"):
+                failed += " *in-sample*"
+            lines.append(f"| `{r['entry']}`{failed} | {_settles(r)} | {_fmt(r['rms_deg_at'][1])} |{middle} "
+                         f"{_fmt(q)} | {ci} | {_fmt(r['peak_err_deg'])} | "
+                         f"{_fmt(r['effort_rms_nm'], 1)} | {_fmt(r['max_rise_deg'])} | "
+                         f"{_fmt(r['wall_s_per_iteration'], 3)} |")
+        lines.append("")
+    table1 = [r for r in aggregates if r["entry"] in PAPER_TABLE1 and r["scenario"] in ("nominal", "white_noise")]
+    if table1:
+        present = [s for s in ("nominal", "white_noise") if any(r["scenario"] == s for r in table1)]
+        columns = [f"{s} < {t:g}°" for s in present for t in THRESHOLDS_DEG]
+        lines += ["## The paper's Table 1 from these runs", "",
+                  f"Iterations to settle below {', '.join(f'{t:g}°' for t in THRESHOLDS_DEG)} (median over the "
+                  "runs that settle, and how many do; the paper's Table 1 is for "
+                  f"{THRESHOLD_DEG:g}°, the stricter thresholds show where the schemes separate). The tuned "
+                  "presets were selected on this environment (nominal and white noise, tuning seeds 1000-1002), so "
+                  "these rows are in-sample for the tuning.", "",
+                  "| scheme | paper (< 2°) | " + " | ".join(columns) + " |", "|---|---|" + "---|" * len(columns)]
+        for entry in PAPER_TABLE1:
+            cells = [_settles(r, t) for s in present for r in table1 if r["entry"] == entry and r["scenario"] == s
+                     for t in THRESHOLDS_DEG]
+            if cells:
+                lines.append(f"| `{entry}` | {PAPER_TABLE1[entry]} | " + " | ".join(cells) + " |")
+        lines.append("")
+    lines += across_markdown(across_scenarios or {}, protocol)
+    return "\n".join(lines)
+
+
+ACROSS_TITLES = {"track": "every Track-v0 scenario", "held_out": "the held-out scenarios"}
+"""The titles of the sets of scenarios that the aggregates across scenarios pool."""
+
+
+def across_markdown(result: dict, protocol) -> list[str]:
+    """The section of the aggregates across scenarios."""
+    if not result:
+        return []
+    k = protocol.iterations
+    lines = ["## Across scenarios", "",
+             f"Scores: E_RMS @{k} (deg) of every run, a matrix of runs (seeds) x scenarios per entry, aggregated "
+             "with rliable: the IQM over all runs and scenarios and the median of the scenarios' means, with 95 % "
+             "stratified bootstrap intervals (seeds resampled within each scenario, 2000 draws); a deterministic "
+             "scenario enters as the same value in every row. P(A < B): paired probability of improvement, per "
+             "scenario the fraction of seeds on which A ends lower than B (ties half), averaged over scenarios, "
+             "with a 95 % interval from resampling the seeds jointly. With 5 seeds per scenario the intervals are "
+             "wide: a difference whose intervals overlap is not established. Performance profiles: "
+             "`leaderboard.json` and "
+             "`figures/performance_profile.png`.", ""]
+    for name, res in result.items():
+        lines += [f"### {ACROSS_TITLES.get(name, name)}: {len(res['seeds'])} seeds x {len(res['scenarios'])} "
+                  f"scenarios ({', '.join(res['scenarios'])})", "",
+                  f"| entry | runs per scenario | IQM @{k} [95 % CI] | median @{k} [95 % CI] | in-sample scenarios "
+                  "among them |", "|---|---|---|---|---|"]
+        for e in res["order"]:
+            a = res["aggregates"][e]
+            own = [s for s in res["scenarios"] if in_sample(e, s)]
+            runs = f"{a['runs']}" + (f" ({a['training_seeds']} training seeds)" if a["training_seeds"] > 1 else "")
+            lines.append(f"| `{e}` | {runs} | {a['iqm']:.3f} [{a['iqm_ci95'][0]:.3f}, {a['iqm_ci95'][1]:.3f}] | "
+                         f"{a['median']:.3f} [{a['median_ci95'][0]:.3f}, {a['median_ci95'][1]:.3f}] | "
+                         f"{', '.join(own) or '-'} |")
+        lines += ["", "| A | B | P(A < B) [95 % CI] |", "|---|---|---|"]
+        for c in res["probability_of_improvement"]:
+            ci = f"[{c['ci95'][0]:.2f}, {c['ci95'][1]:.2f}]"
+            lines.append(f"| `{c['a']}` | `{c['b']}` | {c['p_a_better']:.2f} {ci} |")
+        lines.append("")
+    return lines
+
+
+def physics_paragraph(ph: dict) -> str:
+    """What the run cost against its raw physics (:func:`brhl_benchmarks.overhead.physics_overhead`)."""
+    costs = ", ".join(f"{k} {v:g} µs" for k, v in ph["raw_step_us"].items())
+    text = (f"Raw PyBullet control step on a trial of random actions, measured at the run's start "
+            f"(and at its end: the lower of the two): {costs}. {ph['cells_run']} cells "
+            f"run on {ph['workers']} worker(s) in {ph['cells_wall_s']:g} s for {ph['physics_s']:g} s "
+            f"of raw physics: overhead factor {ph['overhead_factor']} (wall x workers / physics).")
+    if ph.get("overhead_factor_replayed") is not None and ph.get("replays"):
+        kinds = ", ".join(f"{k} {v:g} µs" for k, v in ph["raw_step_us_replayed"].items())
+        text += (f" Against the cells' own physics, each cell's last trial replayed raw ({kinds} per step, "
+                 f"means over the cells; {ph['replays_identical']} of {ph['replays']} replays ended in their "
+                 f"trial's state bit for bit): {ph['physics_replayed_s']:g} s, overhead factor "
+                 f"{ph['overhead_factor_replayed']}.")
+    if ph.get("cells_copied"):
+        text += (f" {ph['cells_copied']} cells of scenarios without randomness were not run: for each "
+                 "entry there, the first two seeds gave bit-identical rows and arrays, and the other "
+                 "seeds' cells are copies of the first's (`cells/*.copy.json`, no wall time).")
+    return text
+
+
+def in_sample_sentence(protocol) -> str:
+    """Which rows are in-sample and which scenarios are held out, from the entry and scenario records."""
+    groups: dict[tuple[str, ...], list[str]] = {}
+    for name in protocol.entries:
+        entry = ENTRIES.get(name)
+        if entry is not None and entry.in_sample and entry.training_seed_of is None:
+            groups.setdefault(entry.in_sample, []).append(name)
+    parts = [f"{', '.join(f'`{e}`' for e in names)} on {', '.join(f'`{s}`' for s in where)}"
+             for where, names in groups.items()]
+    held_out = [f"`{s}`" for s in protocol.scenarios if s in SCENARIOS and SCENARIOS[s].held_out]
+    text = ("*In-sample* marks a row whose scenario selected the entry's preset or trained its agent (on other "
+            "seeds where the scenario is random)" + (": " + "; ".join(parts) if parts else "") + ".")
+    if held_out:
+        text += f" Held out, out-of-sample for every entry: {', '.join(held_out)}."
+    return text

@@ -1,0 +1,130 @@
+"""What the studies share: the results folder, their workloads, timers of PyBullet calls and tuning curves.
+
+A study is a script on the public API of brhl_gym, brhl_baselines and brhl_benchmarks, run from a checkout
+(``python benchmarks/studies/perf/step_cost.py``); it finds this module by putting ``benchmarks/studies`` on
+``sys.path`` first.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pybullet as pb
+
+import brhl_gym  # noqa: F401  (registers the environments)
+from brhl_baselines.contract import evaluate
+from brhl_baselines.presets import make_ilc
+from brhl_benchmarks.scenarios import make_env
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
+"""``benchmarks/results``: where each study saves its latest output."""
+TRACKING_ITERATIONS = 5
+"""Iterations of the tracking workload (:func:`tracking_trials`)."""
+
+
+def make_knee_env(model: str | None, brake: str = "hybrid", env_id: str = "BRHL/Track-v0", **kwargs):
+    """An env with the ideal knee (``model`` None) or the damper knee of ``model`` braked by ``brake``."""
+    if model is not None:
+        kwargs |= {"knee_actuator": "mr_damper", "damper_model": model}
+    env = gym.make(env_id, **kwargs)
+    if model is not None:
+        env.unwrapped.knee.brake = brake
+    return env
+
+
+def random_trials(env, seed: int = 0, amplitude: float = 0.5):
+    """One trial of random actions in [-amplitude, amplitude]; yields each step's ``info`` and its seconds."""
+    shape = (env.unwrapped.n_steps, 3)
+    actions = np.random.default_rng(seed).uniform(-amplitude, amplitude, shape).astype(np.float32)
+    env.reset(seed=seed)
+    for a in actions:
+        start = time.perf_counter()
+        out = env.step(a)
+        yield out[4], time.perf_counter() - start
+        if out[2] or out[3]:
+            return
+
+
+def tracking_trials(env, seed: int = 0):
+    """Tuned open-closed ILC over :data:`TRACKING_ITERATIONS` iterations; yields as :func:`random_trials`."""
+    ctrl = make_ilc(env, "open_closed", "tuned")
+    obs, _ = env.reset(seed=seed)
+    for k in range(TRACKING_ITERATIONS):
+        if k:
+            obs, _ = env.reset()
+        ctrl.begin_trial()
+        while True:
+            action, _ = ctrl.predict(obs)
+            start = time.perf_counter()
+            obs, _, terminated, truncated, info = env.step(action)
+            yield info, time.perf_counter() - start
+            if terminated or truncated:
+                break
+        ctrl.end_trial(info["trial"])
+
+
+WORKLOADS = {"random": random_trials, "tracking": tracking_trials}
+
+
+def timed(obj, name: str, totals: dict[str, float], key: str):
+    """Replace ``obj.name`` by a wrapper that adds each call's seconds to ``totals[key]``; returns the original."""
+    inner = getattr(obj, name)
+
+    def wrapper(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return inner(*args, **kwargs)
+        finally:
+            totals[key] += time.perf_counter() - start
+
+    setattr(obj, name, wrapper)
+    return inner
+
+
+@contextmanager
+def step_simulation_timer() -> Iterator[dict[str, float]]:
+    """Time every ``pybullet.stepSimulation`` call while the block runs.
+
+    Yields a dict whose ``"stepSimulation"`` entry the calls' seconds add up in (set it to 0.0 to start a new
+    sum); ``brhl_gym.sim`` calls the function through the module, so replacing it there catches every call.
+    """
+    totals: dict[str, float] = defaultdict(float)
+    step_simulation = timed(pb, "stepSimulation", totals, "stepSimulation")
+    try:
+        yield totals
+    finally:
+        pb.stepSimulation = step_simulation
+
+
+def workload_cost(steps, physics: dict[str, float]) -> tuple[dict[str, float], list[dict]]:
+    """``env.step`` and ``stepSimulation`` (us per control step) over one pass of a workload, and its ``info``s.
+
+    ``steps``: a workload's ``(info, seconds)`` pairs (:func:`tracking_trials`);
+    ``physics``: the running sums of :func:`step_simulation_timer`, whose sum starts again here.
+    """
+    physics["stepSimulation"], total, infos = 0.0, 0.0, []
+    for info, seconds in steps:
+        total += seconds
+        infos.append(info)
+    n = len(infos)
+    return {"env_step_us": total / n * 1e6, "step_simulation_us": physics["stepSimulation"] / n * 1e6}, infos
+
+
+def tuning_curves(make, runs, iterations: int) -> list[list[float]]:
+    """E_RMS per iteration of ``make(env)``'s controller on each (scenario, seed) of ``runs``.
+
+    A trial that blew up scores infinity, so that it never counts as below a threshold.
+    """
+    curves = []
+    for scenario, seed in runs:
+        env = make_env(scenario)
+        records = evaluate(make(env), env, iterations, seed=seed)
+        env.close()
+        curves.append([r.rms_deg if r.status == "ok" else float("inf") for r in records])
+    return curves

@@ -1,0 +1,96 @@
+"""How ``BRHL/Walk-v0`` walks: strides of the tuned open-closed ILC, their gait and ground reaction.
+
+Three runs of K strides with the master controller and the tuned open-closed ILC on the bionic leg:
+every stride from the same state (ILC's identical initial condition), each stride where the last
+ended (``continuous=True``), and the MR-damper knee from the same state. For every stride it prints
+the speed against the gait's, the master's and the bionic knee's RMS errors, the mean vertical ground
+reaction over the weight the boom does not carry, each foot's slip and stance fraction and the bionic
+knee drive's work by sign, and the fitted gait's planned swing clearance. The step cost of Walk-v0
+against Track-v0 is measured by ``python benchmarks/studies/perf/perf.py``.
+
+    python benchmarks/studies/walk/walk.py [--strides 20] [--out benchmarks/results/walk.json]
+        [--env-kwargs '{"gait_fit": false, "master_learning": {"q_filter_hz": 5.0}}'] [--runs same_start ...]
+
+``--env-kwargs`` (JSON) goes to every run's ``gym.make`` (a ``master_learning`` object becomes a
+:class:`~brhl_gym.master.MasterLearning`); ``--runs`` picks some of the three runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from brhl_baselines.contract import evaluate
+from brhl_baselines.presets import make_ilc
+from brhl_benchmarks.provenance import save_json
+from brhl_benchmarks.scenarios import make_env
+from brhl_gym.master import MasterLearning
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/studies, for common.py
+
+RUNS = {"same_start": ("walk_nominal", {}), "continuous": ("walk_nominal", {"continuous": True}),
+        "mr_damper": ("walk_mr_damper", {})}
+
+
+def stride_rows(records) -> list[dict]:
+    """One row of gait measures per stride."""
+    rows = []
+    for r in records:
+        t = r.trial
+        rows.append({"stride": r.iteration, "status": r.status, "speed_m_s": t["stride_speed"],
+                     "master_rms_deg": [t["master_rms_deg_joints"][j] for j in ("hip", "knee", "ankle")],
+                     "bionic_knee_rms_deg": r.rms_deg, "mean_grf_ratio": t["mean_grf_ratio"],
+                     "slip_mm": (t["slip_total"] * 1e3).tolist(), "stance_fraction": t["stance_fraction"].tolist(),
+                     "knee_work_j": [t["knee_work_positive"], t["knee_work_negative"]],
+                     "max_loop_error_mm": t["max_loop_error"] * 1e3})
+    return rows
+
+
+def env_kwargs(text: str) -> dict:
+    """The ``--env-kwargs`` JSON as keyword arguments of ``gym.make``."""
+    kwargs = json.loads(text)
+    if isinstance(kwargs.get("master_learning"), dict):
+        kwargs["master_learning"] = MasterLearning(**{k: tuple(v) if isinstance(v, list) else v
+                                                      for k, v in kwargs["master_learning"].items()})
+    return kwargs
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description="how BRHL/Walk-v0 walks with the tuned open-closed ILC")
+    parser.add_argument("--strides", type=int, default=20)
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/walk.json"))
+    parser.add_argument("--env-kwargs", default="{}", help="JSON keyword arguments for every run's environment")
+    parser.add_argument("--runs", nargs="+", choices=list(RUNS), default=list(RUNS))
+    args = parser.parse_args(argv)
+    extra = env_kwargs(args.env_kwargs)
+    result: dict = {"strides": args.strides, "env_kwargs": json.loads(args.env_kwargs)}
+    for name in args.runs:
+        scenario, kwargs = RUNS[name]
+        env = make_env(scenario, **kwargs, **extra)
+        try:
+            rows = stride_rows(evaluate(make_ilc(env, "open_closed", "tuned"), env, args.strides, seed=0))
+            fitted = env.unwrapped.fitted
+            result[name] = {"gait_speed_m_s": env.unwrapped.gait_speed, "rows": rows,
+                            "swing_clearance_mm": None if fitted is None else fitted.info["swing_clearance_m"] * 1e3}
+        finally:
+            env.close()
+        clearance = result[name]["swing_clearance_mm"]
+        print(f"\n{name} ({scenario}, {kwargs or 'same start'}): gait speed {result[name]['gait_speed_m_s']:.2f} m/s"
+              + ("" if clearance is None else f", planned swing clearance {clearance:.1f} mm"))
+        print("stride | status | speed | master RMS hip/knee/ankle | bionic knee | GRF/W | slip a/b mm | "
+              "stance a/b | knee work +/- J | loop mm")
+        for r in rows:
+            print(f"{r['stride']:>3} | {r['status'][:24]:<24} | {r['speed_m_s']:5.2f} | "
+                  + "/".join(f"{v:.2f}" for v in r["master_rms_deg"])
+                  + f" | {r['bionic_knee_rms_deg']:.2f} | {r['mean_grf_ratio']:.3f} | "
+                  + "/".join(f"{v:.0f}" for v in r["slip_mm"]) + " | "
+                  + "/".join(f"{v:.2f}" for v in r["stance_fraction"])
+                  + f" | {r['knee_work_j'][0]:.1f}/{r['knee_work_j'][1]:.1f} | {r['max_loop_error_mm']:.2f}")
+    save_json(args.out, result)
+    return result
+
+
+if __name__ == "__main__":
+    main()
