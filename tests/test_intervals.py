@@ -8,7 +8,7 @@ from scipy import stats
 
 pytest.importorskip("rliable")
 
-from brhl_benchmarks.intervals import (  # noqa: E402
+from brhl_benchmarks.report.intervals import (  # noqa: E402
     aggregate_intervals,
     paired_improvement,
     performance_profiles,
@@ -84,7 +84,7 @@ def test_paired_improvement_uses_the_common_seeds() -> None:
 
 
 def test_training_seeds_are_runs_of_their_agent_and_pair_by_evaluation_seed() -> None:
-    from brhl_benchmarks.intervals import merge_training_seeds
+    from brhl_benchmarks.report.intervals import merge_training_seeds
 
     ev = np.array([[1.0], [2.0], [3.0]])
     merged, seeds = merge_training_seeds({"ppo": ev, "ppo__seed1": ev + 10, "ppo__seed2": ev + 20, "pd": ev + 0.5})

@@ -88,7 +88,7 @@ class Blocked(importlib.abc.MetaPathFinder):
 
 
 sys.meta_path.insert(0, Blocked())
-from brhl_benchmarks.run import run
+from brhl_benchmarks.cli import run
 report = run(["--entries", "ppo,sac_residual", "--scenarios", "nominal", "--seeds", "0", "--iterations", "2",
               "--out", sys.argv[1], "--no-progress"])
 assert "torch" not in sys.modules and "stable_baselines3" not in sys.modules

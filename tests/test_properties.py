@@ -13,7 +13,7 @@ from toy import GAIN, ToyLiftedEnv, per_degree, run_exact
 
 from brhl_baselines.ilc import ClosedLoopILC, OpenClosedILC, OpenLoopILC
 from brhl_baselines.ilc_config import ILCConfig
-from brhl_benchmarks.report import iqm, iterations_to, max_rise, summary
+from brhl_benchmarks.metrics import iqm, iterations_to, max_rise, summary
 from brhl_gym.errors import ActionError, GaitFileError, TrialOverError
 from brhl_gym.gait import GaitReference, load_gait_csv
 

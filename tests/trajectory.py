@@ -74,7 +74,7 @@ def versions() -> np.ndarray:
 
     import pybullet
 
-    from brhl_benchmarks.report import cpu_name
+    from brhl_benchmarks.provenance import cpu_name
 
     return np.array([str(pybullet.getAPIVersion()), platform.machine(), cpu_name()])
 
