@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from brhl_baselines.lifted import LiftedILC, LiftedModel
 from brhl_baselines.gain_design import config_of, design_one, joint_shape, start_point
+from brhl_baselines.lifted import LiftedILC, LiftedModel
 
 N, TS = 30, 0.005
 INERTIA = np.array([0.2, 0.05, 0.01])  # kg m^2: three joints of decreasing inertia

@@ -186,8 +186,8 @@ class Replay:
 
 def test_identify_on_a_short_trial(make_env) -> None:
     """identify() on a 0.2 s trial about a soft PD's input (no torque at its limit: identify does not clip)."""
-    from brhl_baselines.lifted import identify, nominal_input
     from brhl_baselines.feedback import PDController
+    from brhl_baselines.lifted import identify, nominal_input
 
     env = make_env(period=0.2, max_episode_steps=40)
     n = env.unwrapped.n_steps
