@@ -38,3 +38,18 @@ def make_env() -> Iterator[Callable[..., gym.Env]]:
     yield make
     for env in envs:
         env.close()
+
+
+TIERS = ("unit", "integration", "regression", "e2e")
+"""The test tiers (pyproject.toml's markers): every test carries exactly one, usually a module's ``pytestmark``."""
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Refuse a test that is in no tier or in two, so that ``pytest -m unit`` cannot miss or double a test."""
+    wrong = []
+    for item in items:
+        tiers = {m.name for m in item.iter_markers() if m.name in TIERS}
+        if len(tiers) != 1:
+            wrong.append(f"{item.nodeid}: tiers {sorted(tiers) or 'none'}")
+    if wrong:
+        raise pytest.UsageError(f"every test needs exactly one tier marker of {TIERS}:\n  " + "\n  ".join(wrong))

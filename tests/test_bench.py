@@ -19,6 +19,8 @@ from brhl_benchmarks.protocol import Cell, Protocol
 from brhl_benchmarks.results import COLUMNS, read_cell
 from brhl_gym.errors import ArgumentError
 
+pytestmark = pytest.mark.integration
+
 TINY = ["--entries", "pd,open_closed_ilc", "--scenarios", "nominal,white_noise", "--seeds", "0,1",
         "--iterations", "3", "--no-progress"]
 

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.e2e
+
 REPO = Path(__file__).resolve().parents[1]
 TINY = ["--scenarios", "nominal", "--seeds", "0", "--iterations", "2", "--workers", "1", "--no-progress"]
 

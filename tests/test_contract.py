@@ -13,6 +13,8 @@ from brhl_baselines.ilc_config import PAPER, ILCConfig
 from brhl_baselines.presets import TUNED_PATH, make_ilc
 from brhl_gym.errors import ArgumentError
 
+pytestmark = pytest.mark.unit
+
 
 class PredictOnly:
     """An SB3-model-like controller: ``predict`` and nothing else; a recurrent state counts the steps."""

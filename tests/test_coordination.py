@@ -8,6 +8,8 @@ import pytest
 from brhl_gym.errors import ArgumentError
 from brhl_gym.noise import SensorNoise
 
+pytestmark = pytest.mark.unit
+
 
 def trials(env, k: int, seed: int | None = 0) -> list[dict]:
     out = []

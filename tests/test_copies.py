@@ -16,6 +16,8 @@ import brhl_gym  # noqa: F401
 from brhl_gym.noise import InitialStateError, ParameterMismatch, SensorNoise, TorqueNoise
 from brhl_gym.sim import BRHLSim
 
+pytestmark = pytest.mark.integration
+
 NOISY = (TorqueNoise(3.0), SensorNoise(0.005), InitialStateError(0.02))
 
 

@@ -26,6 +26,8 @@ from brhl_gym.noise import InitialStateError, ParameterMismatch, SensorNoise, To
 from brhl_gym.robot import fourbar
 from brhl_gym.robot.params import BRHLParams, bionic_leg
 
+pytestmark = pytest.mark.unit
+
 REPO = Path(__file__).resolve().parents[1]
 N_STEPS, DT, PERIOD, DELAY_STEPS = 160, 0.005, 0.8, 80
 NOISY = (TorqueNoise(std_nm=2.0), SensorNoise(std_rad=0.002))
@@ -90,7 +92,7 @@ def test_gymnasium_check_env_no_warning(make_env) -> None:
 
 
 def test_sb3_check_env_no_warning(make_env) -> None:
-    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+    sb3_check_env = pytest.importorskip("stable_baselines3.common.env_checker").check_env
 
     env = make_env()
     with warnings.catch_warnings():

@@ -13,6 +13,8 @@ from brhl_gym.errors import ArgumentError, LinkageError
 from brhl_gym.robot import fourbar as fb
 from brhl_gym.robot.fourbar import FourBarGeometry
 
+pytestmark = pytest.mark.unit
+
 DEG = math.pi / 180.0
 DEFAULT = FourBarGeometry.default()
 ILLUSTRATIVE = FourBarGeometry.illustrative()

@@ -22,6 +22,8 @@ from brhl_benchmarks.execute import run_cell
 from brhl_benchmarks.protocol import Cell
 from brhl_benchmarks.provenance import cpu_name
 
+pytestmark = pytest.mark.regression
+
 BOARD = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "leaderboard" / "results.csv"
 BOARD_CPU = json.loads(BOARD.with_name("leaderboard.json").read_text())["header"]["cpu"].rsplit(" (", 1)[0]
 """The CPU model that ran the committed board (its header says "<model> (<n> cores)")."""

@@ -8,6 +8,8 @@ import pytest
 from brhl_baselines.gain_design import config_of, design_one, joint_shape, start_point
 from brhl_baselines.lifted import LiftedILC, LiftedModel
 
+pytestmark = pytest.mark.unit
+
 N, TS = 30, 0.005
 INERTIA = np.array([0.2, 0.05, 0.01])  # kg m^2: three joints of decreasing inertia
 

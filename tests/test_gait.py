@@ -11,6 +11,8 @@ import pytest
 from brhl_gym.errors import ArgumentError, GaitFileError, GaitFileNotFoundError
 from brhl_gym.gait import JOINTS, REQUIRED_COLUMNS, GaitReference, GaitTable, load_gait_csv, winter_gait_path
 
+pytestmark = pytest.mark.unit
+
 HEADER = ",".join(REQUIRED_COLUMNS)
 HIP, KNEE, ANKLE = range(3)
 PERIOD = 1.1  # s; not 1, so that a reference that confuses phase with time fails the landmark tests

@@ -14,6 +14,8 @@ from brhl_gym.robot.params import BRHLParams
 from brhl_gym.robot.urdf import foot_contact_centres
 from brhl_gym.sim import BRHLSim
 
+pytestmark = pytest.mark.unit
+
 PERIOD = 0.8
 
 

@@ -34,6 +34,8 @@ from brhl_baselines.ilc_config import PAPER, ILCConfig, gain_matrix
 from brhl_baselines.presets import make_ilc, paper_config
 from brhl_gym.errors import ArgumentError
 
+pytestmark = pytest.mark.unit
+
 K = 6
 
 

@@ -16,6 +16,8 @@ from brhl_benchmarks.report.intervals import (  # noqa: E402
     score_matrices,
 )
 
+pytestmark = pytest.mark.unit
+
 
 def rows_of(values: dict[str, np.ndarray], scenarios: list[str], k: int = 3) -> list[dict]:
     """Raw leaderboard rows: entry -> (seeds x scenarios) E_RMS at iteration k (earlier iterations 99)."""

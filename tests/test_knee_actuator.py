@@ -15,6 +15,8 @@ from brhl_gym.mr_damper import BinghamParams
 from brhl_gym.robot import fourbar
 from brhl_gym.robot.params import BRHLParams
 
+pytestmark = pytest.mark.unit
+
 DT = 0.001
 GEOMETRY = BRHLParams().bionic.fourbar
 
@@ -302,8 +304,8 @@ def test_the_hybrid_brake_moves_the_knee_as_the_motor_does(make_env) -> None:
     """The explicit steps of ``"hybrid"`` brake as the motor would have: the same tracking trial ends within
     a small fraction of its error, with a large share of the physics steps taken without the motor."""
     count_explicit = load("physics/damper_brake").count_explicit
-    make = load("physics/damper_brake").make
-    tracking_trials = load("physics/damper_brake").tracking_trials
+    make = load("common").make_knee_env
+    tracking_trials = load("common").tracking_trials
 
     knees, counts = {}, {}
     for brake in ("motor", "hybrid"):

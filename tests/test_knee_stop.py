@@ -21,10 +21,12 @@ from brhl_benchmarks.scenarios import make_env
 from brhl_gym.envs.track import MAX_LOOP_ERROR
 from brhl_gym.robot import fourbar
 from brhl_gym.robot.knee_stop import KneeStop
+from brhl_gym.robot.params import bionic_leg
 
 _loop_error = load("physics/loop_error")
 FAMILIES, family_env, family_steps = _loop_error.FAMILIES, _loop_error.family_env, _loop_error.family_steps
-from brhl_gym.robot.params import bionic_leg
+
+pytestmark = pytest.mark.integration
 
 LEG = bionic_leg()
 GEOM = LEG.fourbar

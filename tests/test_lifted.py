@@ -15,6 +15,8 @@ from brhl_baselines.ilc import ClosedLoopILC, OpenClosedILC, OpenLoopILC
 from brhl_baselines.ilc_config import ILCConfig
 from brhl_baselines.lifted import LiftedILC, paper_condition, q_filter_matrix
 
+pytestmark = pytest.mark.unit
+
 K = 6
 
 

@@ -13,6 +13,8 @@ import brhl_baselines.lifted_cache as lifted_cache
 import brhl_gym  # noqa: F401  (registers BRHL/Track-v0)
 import brhl_gym.sim
 
+pytestmark = pytest.mark.integration
+
 ENV_ID = "BRHL/Track-v0"
 
 

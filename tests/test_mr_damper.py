@@ -24,6 +24,8 @@ from brhl_gym.mr_damper import (
     passive_force,
 )
 
+pytestmark = pytest.mark.unit
+
 BINGHAM = BinghamParams()
 BOUC_WEN = BoucWenParams()
 

@@ -17,6 +17,8 @@ from brhl_baselines.norm_optimal import NormOptimalConfig, NormOptimalILC, norm_
 from brhl_gym.errors import ArgumentError
 from brhl_gym.noise import TorqueNoise
 
+pytestmark = pytest.mark.integration
+
 K = 6
 
 

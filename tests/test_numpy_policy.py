@@ -15,6 +15,8 @@ from brhl_baselines.numpy_policy import NumpyPolicy
 from brhl_baselines.rl import MODELS
 from brhl_gym.errors import ArgumentError
 
+pytestmark = pytest.mark.integration
+
 SHIPPED = sorted(MODELS.glob("*.zip"))
 
 

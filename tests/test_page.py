@@ -11,6 +11,8 @@ import pytest
 from brhl_benchmarks.cli import run
 from brhl_benchmarks.report.page import CHROMIUM_FLAGS
 
+pytestmark = pytest.mark.e2e
+
 CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 
 

@@ -17,6 +17,8 @@ from brhl_gym.robot.params import BRHLParams, Segment
 from brhl_gym.robot.urdf import build_urdf
 from brhl_gym.trial import TrialRecorder, rms_deg
 
+pytestmark = pytest.mark.unit
+
 
 def test_shipped_urdf_is_the_generated_one():
     assert asset_path("brhl.urdf").read_text() == build_urdf(BRHLParams())

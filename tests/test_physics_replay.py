@@ -12,13 +12,15 @@ from brhl_baselines.contract import evaluate
 from brhl_baselines.feedback import PDController
 from brhl_benchmarks.overhead import COMMANDS, LastTrialPhysics, joint_states, recording
 
+pytestmark = pytest.mark.integration
+
 ORIGINALS = {name: getattr(pb, name) for name in COMMANDS}
 
 
 def _probe(env_id: str, iterations: int = 2, **kwargs):
     env = gym.make(env_id, **kwargs)
-    probe = LastTrialPhysics(PDController.for_env(env), env.unwrapped.sim, iterations)
-    records = evaluate(probe, env, iterations, seed=0)
+    probe = LastTrialPhysics(env, iterations)
+    records = evaluate(PDController.for_env(env), probe, iterations, seed=0)
     return env, probe, records
 
 
@@ -59,7 +61,7 @@ def test_the_record_copies_list_arguments_and_the_block_restores_pybullet_on_err
     forces = [0.0] * 6
     try:
         with pytest.raises(RuntimeError), recording() as calls:
-            pb.setJointMotorControlArray(sim.body, sim._torque_joints, pb.TORQUE_CONTROL, forces=forces,
+            pb.setJointMotorControlArray(sim.body, sim.torque_joints, pb.TORQUE_CONTROL, forces=forces,
                                          physicsClientId=sim.client)
             forces[0] = 5.0  # the caller reuses its list: the record keeps what was sent
             raise RuntimeError("inside the block")
@@ -79,11 +81,11 @@ def test_an_evaluation_that_raises_leaves_pybullet_as_it_was():
             return super().act(observation, step)
 
     env = gym.make("BRHL/Track-v0")
-    probe = LastTrialPhysics(Failing.for_env(env), env.unwrapped.sim, 1)
+    probe = LastTrialPhysics(env, 1)
     try:
         with pytest.raises(ValueError):
-            evaluate(probe, env, 1, seed=0)
-        probe.close()
+            evaluate(Failing.for_env(env), probe, 1, seed=0)
+        probe.stop()
         assert all(getattr(pb, name) is f for name, f in ORIGINALS.items())
         assert probe.replay() == {}  # no finished trial, nothing to replay
         assert np.isfinite(joint_states(env.unwrapped.sim)).all()
@@ -93,10 +95,25 @@ def test_an_evaluation_that_raises_leaves_pybullet_as_it_was():
 
 def test_without_a_simulator_nothing_is_recorded():
     env = gym.make("BRHL/Track-v0")
-    probe = LastTrialPhysics(PDController.for_env(env), None, 1)
+    probe = LastTrialPhysics(env, 1)
+    probe.sim = None  # as for an environment without a BRHLSim
     try:
-        evaluate(probe, env, 1, seed=0)
+        evaluate(PDController.for_env(env), probe, 1, seed=0)
         assert probe.replay() == {}
         assert all(getattr(pb, name) is f for name, f in ORIGINALS.items())
     finally:
         env.close()
+
+
+def test_the_recording_changes_nothing_the_controller_sees():
+    """The records of an evaluation through the recording wrapper equal those without it, bit for bit."""
+    env, _, recorded = _probe("BRHL/Track-v0", iterations=3)
+    env.close()
+    plain = gym.make("BRHL/Track-v0")
+    try:
+        records = evaluate(PDController.for_env(plain), plain, 3, seed=0)
+    finally:
+        plain.close()
+    assert [(r.rms_deg, r.effort_rms_nm, r.status) for r in records] == \
+        [(r.rms_deg, r.effort_rms_nm, r.status) for r in recorded]
+    assert np.array_equal(records[-1].trial["q"], recorded[-1].trial["q"])

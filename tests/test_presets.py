@@ -9,6 +9,8 @@ import pytest
 from brhl_baselines import presets
 from brhl_gym.errors import ArgumentError
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.mark.parametrize("kind", sorted(presets.PRESET_FILES))
 def test_rewriting_a_committed_preset_gives_the_same_bytes(kind, tmp_path) -> None:

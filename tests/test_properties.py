@@ -17,6 +17,8 @@ from brhl_benchmarks.metrics import iqm, iterations_to, max_rise, summary
 from brhl_gym.errors import ActionError, GaitFileError, TrialOverError
 from brhl_gym.gait import GaitReference, load_gait_csv
 
+pytestmark = pytest.mark.unit
+
 FAST = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 gains = st.one_of(st.just(0.0), st.floats(1e-3, 1.8))  # b * gamma_r per joint (subnormal gains are refused)

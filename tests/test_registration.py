@@ -7,10 +7,13 @@ import sys
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
 import brhl_gym
 from brhl_gym.demo import main as demo_main
 from brhl_gym.gait import winter_gait_path
+
+pytestmark = pytest.mark.e2e
 
 
 def test_module_qualified_id_in_a_fresh_process():

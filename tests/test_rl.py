@@ -27,6 +27,8 @@ from brhl_baselines.train_rl import Settings, budget_steps, main  # noqa: E402
 from brhl_gym.envs.track import OBS_INDEX  # noqa: E402
 from brhl_gym.errors import ArgumentError  # noqa: E402
 
+pytestmark = pytest.mark.integration
+
 TINY = {"ppo": {"n_steps": 160, "batch_size": 80, "n_epochs": 1}, "sac": {"learning_starts": 80},
         "td3": {"learning_starts": 80}}
 

@@ -19,6 +19,8 @@ from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics
 from brhl_gym.robot.params import BRHLParams, LegParams
 from brhl_gym.sim import BRHLSim
 
+pytestmark = pytest.mark.unit
+
 DEG = math.pi / 180.0
 SEGMENT_LINKS = {"artificial": ("a_thigh", "a_shank", "a_foot"), "bionic": ("b_thigh", "b_shank", "b_foot")}
 A_JOINTS = ("a_hip", "a_knee", "a_ankle")

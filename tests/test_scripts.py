@@ -10,6 +10,8 @@ from pathlib import Path
 import pytest
 from studies import script
 
+pytestmark = pytest.mark.e2e
+
 
 def run_module(study: str, *args: str, timeout: float = 600) -> subprocess.CompletedProcess:
     """Run study ``study`` (``"perf/step_cost"``) as a user does, ``python benchmarks/studies/<study>.py args``."""

@@ -20,6 +20,8 @@ from brhl_gym.rig import BoomRig
 from brhl_gym.robot.params import BRHLParams
 from brhl_gym.sim import ACTUATED, BRHLSim
 
+pytestmark = pytest.mark.unit
+
 READ_JOINT_NAMES = ("a_hip", "a_knee", "a_ankle", "b_hip", "b_ankle", "b_knee_anterior", "b_knee_coupler")
 READ_LINK_NAMES = ("b_thigh", "b_anterior_bar", "b_posterior_bar", "b_shank")
 LOGGED = ("getJointState", "getJointStates", "getLinkStates", "setJointMotorControl2",

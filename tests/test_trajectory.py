@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 from trajectory import PATH, record, versions
 
+pytestmark = pytest.mark.regression
+
 
 @pytest.fixture(scope="module")
 def recorded():

@@ -20,6 +20,8 @@ from brhl_gym.rig import GRAVITY, BoomRig
 from brhl_gym.robot.params import BRHLParams
 from brhl_gym.sim import BRHLSim
 
+pytestmark = pytest.mark.integration
+
 
 @pytest.fixture
 def walk(make_env):
@@ -57,7 +59,7 @@ def test_standing_the_ground_carries_the_weight_the_boom_does_not() -> None:
 
 
 def test_walk_env_passes_the_checkers(walk) -> None:
-    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+    sb3_check_env = pytest.importorskip("stable_baselines3.common.env_checker").check_env
 
     env = walk()
     check_env(env.unwrapped, skip_render_check=True)

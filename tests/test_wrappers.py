@@ -17,9 +17,11 @@ from brhl_gym.errors import ArgumentError
 from brhl_gym.noise import TorqueNoise
 from brhl_gym.wrappers import PreviousTrial
 
+pytestmark = pytest.mark.unit
+
 
 def test_the_wrapped_env_passes_the_checkers_and_declares_its_space(make_env) -> None:
-    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+    sb3_check_env = pytest.importorskip("stable_baselines3.common.env_checker").check_env
 
     env = PreviousTrial(make_env(), leads=(0, 3, 5))
     assert env.observation_space.shape == (32 + 3 * 6 + 1,)

@@ -13,6 +13,8 @@ pytest.importorskip("yaml")
 from brhl_baselines.rl import ALGORITHMS  # noqa: E402
 from brhl_baselines.zoo import ZOO_DIR, ZOO_VARIANTS, render  # noqa: E402
 
+pytestmark = pytest.mark.e2e
+
 
 def test_the_shipped_files_are_written_from_the_table() -> None:
     for algo in ALGORITHMS:

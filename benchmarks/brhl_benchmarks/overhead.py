@@ -64,7 +64,7 @@ def replay(sim, calls: list[tuple]) -> tuple[float, int]:
 
     Returns the seconds it took and the control steps it covered (``stepSimulation`` calls / substeps).
     """
-    cid, body, reads, links, substeps = sim.client, sim.body, sim._read_joints, sim._links, sim.substeps
+    cid, body, reads, links, substeps = sim.client, sim.body, sim.read_joints, sim.read_links, sim.substeps
     step, joint_states, link_states = pb.stepSimulation, pb.getJointStates, pb.getLinkStates
     physics_steps = 0
     start = time.perf_counter()
@@ -150,8 +150,8 @@ class LastTrialPhysics(gym.Wrapper):
 
 def raw_trial(sim, torques: np.ndarray) -> float:
     """Seconds for one trial of raw PyBullet calls with the recorded torques (n_steps, 6)."""
-    cid, body, joints, links = sim.client, sim.body, sim.actuated, sim._links
-    reads = sim._read_joints
+    cid, body, joints, links = sim.client, sim.body, sim.actuated, sim.read_links
+    reads = sim.read_joints
     substeps = sim.substeps
     commands = [list(map(float, row)) for row in torques]
     start = time.perf_counter()

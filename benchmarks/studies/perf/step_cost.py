@@ -23,55 +23,10 @@ import numpy as np
 import pybullet as pb
 
 import brhl_gym
+from brhl_benchmarks.overhead import raw_trial, recorded_torques
 from brhl_benchmarks.provenance import cpu_name, save_json
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/studies, for common.py
-
-
-def raw_trial(sim, torques: np.ndarray) -> float:
-    """Seconds for one trial of raw PyBullet calls with the recorded torques (n_steps, 6)."""
-    cid, body, joints, links = sim.client, sim.body, sim.actuated, sim._links
-    reads = sim._read_joints
-    substeps = sim.substeps
-    commands = [list(map(float, row)) for row in torques]
-    start = time.perf_counter()
-    for forces in commands:
-        for _ in range(substeps):
-            pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
-            pb.stepSimulation(physicsClientId=cid)
-        pb.getJointStates(body, reads, physicsClientId=cid)
-        pb.getLinkStates(body, links, computeLinkVelocity=1, computeForwardKinematics=1, physicsClientId=cid)
-    return time.perf_counter() - start
-
-
-def recorded_torques(env, actions: np.ndarray, seed: int = 0) -> np.ndarray:
-    """The joint torques (n, 6) of one trial of ``actions`` from ``reset(seed)``, up to an early end."""
-    raw = env.unwrapped
-    raw.reset(seed=seed)
-    torques = []
-    for a in actions:
-        _, _, terminated, truncated, info = raw.step(a)
-        torques.append(info["torque"])
-        if terminated or truncated:
-            break
-    return np.array(torques)
-
-
-def raw_step_seconds(env, trials: int = 5, seed: int = 0) -> float:
-    """The raw PyBullet cost of one control step of ``env`` (s): the median over ``trials`` replays.
-
-    One trial of small random actions records the joint torques (:func:`recorded_torques`);
-    :func:`raw_trial` replays them. A trial that ends early (a fall on the walking rig) is replayed up to
-    there.
-    """
-    raw = env.unwrapped
-    actions = np.random.default_rng(seed).uniform(-0.3, 0.3, (raw.n_steps, 3)).astype(np.float32)
-    torques = recorded_torques(env, actions, seed)
-    times = []
-    for _ in range(trials):
-        raw.reset()
-        times.append(raw_trial(raw.sim, torques) / len(torques))
-    return float(np.median(times))
 
 
 def env_trial(env, actions: np.ndarray) -> float:
