@@ -142,6 +142,138 @@ class ParameterMismatch(Disturbance):
         return replace(params, artificial=leg(params.artificial, 0), bionic=leg(params.bionic, 1))
 
 
+
+@dataclass(frozen=True)
+class ActuatorDelay(Disturbance):
+    """The bionic leg's torques act a whole number of control steps late (a transport delay).
+
+    The commanded bionic torques pass through a first-in, first-out queue: the torque applied at step n is
+    the one commanded at step n - ``steps``. Until ``steps`` commands have been given in a trial, the
+    trial's first command is held (applied at steps 0 to ``steps``), so a trial never starts with a torque
+    nobody commanded. The queue starts afresh in every trial. With the MR-damper knee the delayed command is
+    the drive torque asked of the damper. Deterministic: nothing is drawn, every iteration is the same.
+
+    Attributes:
+        steps: the delay (control steps, a non-negative integer).
+    """
+
+    kind: ClassVar[str] = "actuator_delay"
+    levels: ClassVar[tuple[tuple[str, str], ...]] = (("steps", "control steps"),)
+    steps: int = 0
+    repetitive: bool = field(default=True, kw_only=True)
+
+    def __post_init__(self) -> None:
+        """Validate the delay: a whole number of control steps."""
+        expect(isinstance(self.steps, int | np.integer) and not isinstance(self.steps, bool) and self.steps >= 0,
+               "steps", self.steps, "a non-negative integer number of control steps")
+
+    def sample(self, rng: np.random.Generator, n_steps: int) -> np.ndarray:
+        """The delay as a one-element integer array (control steps); ``rng`` is not used."""
+        return np.array([int(self.steps)])
+
+
+@dataclass(frozen=True)
+class TorqueBias(Disturbance):
+    """A constant torque added to each bionic joint's applied torque at every step.
+
+    Drawn per joint from N(0, ``std_nm``^2). Repetitive by default: one bias per experiment, the same in
+    every iteration (an offset of a torque sensor or a motor driver); with ``repetitive=False`` a new bias
+    per iteration, constant within it. Like :class:`TorqueNoise` it acts on the bionic hip, the knee's drive
+    T2 (beside the MR damper, if any) and the ankle.
+
+    Attributes:
+        std_nm: standard deviation of the bias per joint (N m).
+    """
+
+    kind: ClassVar[str] = "torque_bias"
+    levels: ClassVar[tuple[tuple[str, str], ...]] = (("std_nm", "N m"),)
+    std_nm: float = 0.0
+    repetitive: bool = field(default=True, kw_only=True)
+
+    def sample(self, rng: np.random.Generator, n_steps: int) -> np.ndarray:
+        """Biases (3,) N m for the bionic hip, knee (T2) and ankle."""
+        return self.std_nm * rng.standard_normal(3)
+
+
+@dataclass(frozen=True)
+class JointFriction(Disturbance):
+    """Extra Coulomb and viscous friction at the bionic leg's joints.
+
+    The friction torque ``-coulomb_nm * sign(qd) - viscous_nm_s * qd`` (:func:`friction_torque`) is added
+    to the applied torque of the bionic hip, knee and ankle, held over the control step. It acts from the
+    joint rates of the previous read-out, the state at the start of the step (the state after the last
+    step, or the trial's initial state), not from the rates within the step: the simulator's torque
+    commands are constant over a control step. The four-bar knee's friction is computed from its relative
+    thigh-to-shank rate qd[4] and applied as a torque on the drive (index 4 of the torque vector, T2);
+    the drive turns the same way as the knee, so it opposes the knee's motion. A rate of exactly zero gets
+    no Coulomb friction. Deterministic: nothing is drawn.
+
+    Attributes:
+        coulomb_nm: Coulomb friction torque (N m).
+        viscous_nm_s: viscous friction coefficient (N m s/rad).
+    """
+
+    kind: ClassVar[str] = "joint_friction"
+    levels: ClassVar[tuple[tuple[str, str], ...]] = (("coulomb_nm", "N m"), ("viscous_nm_s", "N m s/rad"))
+    coulomb_nm: float = 0.0
+    viscous_nm_s: float = 0.0
+    repetitive: bool = field(default=True, kw_only=True)
+
+    def sample(self, rng: np.random.Generator, n_steps: int) -> np.ndarray:
+        """The coefficients (2,): Coulomb (N m) and viscous (N m s/rad); ``rng`` is not used."""
+        return np.array([float(self.coulomb_nm), float(self.viscous_nm_s)])
+
+
+def friction_torque(qd: list[float], coulomb_nm: float, viscous_nm_s: float) -> list[float]:
+    """Friction torques (N m) ``-coulomb_nm * sign(w) - viscous_nm_s * w`` for the joint rates ``qd`` (rad/s)."""
+    return [-coulomb_nm * ((w > 0) - (w < 0)) - viscous_nm_s * w for w in qd]
+
+
+@dataclass(frozen=True)
+class Payload(Disturbance):
+    """An extra point mass fixed to the bionic shank: the simulated plant changes, the nominal model does not.
+
+    The mass sits on the shank's axis at ``position`` (a fraction of the shank's length from the knee
+    centre, the convention of :attr:`~brhl_gym.robot.params.Segment.com`; 0.5 is mid-shank, 1 the ankle).
+    :meth:`apply` merges it with the shank into one rigid segment: mass m + m_p, centre of mass at the
+    mass-weighted mean of the two, moment of inertia about the new centre of mass by the parallel-axis
+    theorem, I = I_s + m (c - c')^2 L^2 + m_p (s - c')^2 L^2. Repetitive: the plant of one experiment.
+
+    Attributes:
+        mass_kg: the payload's mass (kg).
+        position: where it sits, as a fraction of the shank's length from the knee centre, in [0, 1].
+    """
+
+    kind: ClassVar[str] = "payload"
+    levels: ClassVar[tuple[tuple[str, str], ...]] = (("mass_kg", "kg"),)
+    mass_kg: float = 0.0
+    position: float = field(default=0.5, kw_only=True)
+    repetitive: bool = field(default=True, kw_only=True)
+
+    def __post_init__(self) -> None:
+        """Validate the mass and its position."""
+        super().__post_init__()
+        expect(isinstance(self.position, int | float) and not isinstance(self.position, bool)
+               and 0.0 <= self.position <= 1.0, "position", self.position,
+               "a fraction of the shank's length from the knee centre in [0, 1]")
+
+    def sample(self, rng: np.random.Generator, n_steps: int) -> np.ndarray:
+        """The payload (2,): mass (kg) and position (fraction of the shank's length); ``rng`` is not used."""
+        return np.array([float(self.mass_kg), float(self.position)])
+
+    @staticmethod
+    def apply(params: BRHLParams, payload: np.ndarray) -> BRHLParams:
+        """The plant: ``params`` with the payload from :meth:`sample` merged into the bionic shank."""
+        mass, position = float(payload[0]), float(payload[1])
+        shank = params.bionic.shank
+        total = shank.mass + mass
+        com = (shank.mass * shank.com + mass * position) / total
+        inertia = (shank.inertia + shank.mass * ((shank.com - com) * shank.length) ** 2
+                   + mass * ((position - com) * shank.length) ** 2)
+        merged = replace(shank, mass=total, com=com, gyration=math.sqrt(inertia / total) / shank.length)
+        return replace(params, bionic=replace(params.bionic, shank=merged))
+
+
 @dataclass
 class DisturbanceStreams:
     """The realizations of one experiment's disturbances, iteration by iteration.
