@@ -7,6 +7,7 @@ import operator
 import os
 import sys
 import warnings
+from collections import deque
 from typing import Any
 
 import gymnasium as gym
@@ -21,12 +22,17 @@ from brhl_gym.knee_actuator import KNEE_ACTUATORS, DamperKnee, DriveRatio, equiv
 from brhl_gym.master import MasterController, MasterGains
 from brhl_gym.mr_damper import MODELS as DAMPER_MODELS
 from brhl_gym.noise import (
+    ActuatorDelay,
     Disturbance,
     DisturbanceStreams,
     InitialStateError,
+    JointFriction,
     ParameterMismatch,
+    Payload,
     SensorNoise,
+    TorqueBias,
     TorqueNoise,
+    friction_torque,
 )
 from brhl_gym.robot.params import JOINTS, BRHLParams
 from brhl_gym.sim import SOLVER_RESIDUAL, BRHLSim
@@ -371,12 +377,18 @@ class BRHLTrackEnv(gym.Env):
         else:
             tau = [c * lim for c, lim in zip(clipped, limits, strict=True)]
             tau_b, tau_a = tau[:3], tau[3:]
+        if self._delay_queue is not None:  # the command of `steps` steps ago (the trial's first until then)
+            self._delay_queue.append(tau_b)
+            tau_b = list(self._delay_queue[0])
         knee = self.knee
         if knee is not None:  # the damper realizes the knee's drive torque; noise still adds to it
             knee.begin_step(self._state.q[4], self._damper_lever(self._state.icr), tau_b[1])
             tau_b[1] = 0.0
         if self._torque_noise is not None:
             tau_b = [t + w for t, w in zip(tau_b, self._torque_noise[n], strict=True)]
+        if self._friction is not None:  # from the rates at the step's start, the knee's on the drive
+            friction = friction_torque(self._state.qd[3:6], *self._friction)
+            tau_b = [t + f for t, f in zip(tau_b, friction, strict=True)]
         torque = tau_a + tau_b
         self.sim.step(torque, knee)
         if knee is not None:
@@ -549,11 +561,12 @@ class BRHLTrackEnv(gym.Env):
         return values
 
     def _draw_disturbances(self) -> None:
-        """This iteration's realizations: torque noise, sensor noise, initial error, plant parameters."""
+        """This iteration's realizations: torque noise and bias, sensor noise, initial error, plant, delay, friction."""
         n = self.n_steps
         torque_noise, sensor = np.zeros((n, 3)), np.zeros((n + 1, 6))
         self._initial_error = np.zeros(6)
         plant = self.params
+        delay, friction = 0, np.zeros(2)
         kinds = set()
         for d, value in self._streams.next_iteration(n):
             kinds.add(type(d))
@@ -565,11 +578,21 @@ class BRHLTrackEnv(gym.Env):
                 self._initial_error = self._initial_error + value
             elif isinstance(d, ParameterMismatch):
                 plant = ParameterMismatch.apply(plant, value)
+            elif isinstance(d, TorqueBias):
+                torque_noise = torque_noise + value  # the same bias at every step
+            elif isinstance(d, ActuatorDelay):
+                delay += int(value[0])  # delays in series add up
+            elif isinstance(d, JointFriction):
+                friction = friction + value
+            elif isinstance(d, Payload):
+                plant = Payload.apply(plant, value)
             else:
                 raise ArgumentError(f"disturbances: unsupported kind {type(d).__name__}")
         # absent noise is None, not zeros: the undisturbed hot path does no arithmetic with it
-        self._torque_noise = torque_noise.tolist() if TorqueNoise in kinds else None
+        self._torque_noise = torque_noise.tolist() if kinds & {TorqueNoise, TorqueBias} else None
         self._sensor = sensor if SensorNoise in kinds else None
+        self._delay_queue = deque(maxlen=delay + 1) if delay > 0 else None  # afresh in every trial
+        self._friction = tuple(friction.tolist()) if JointFriction in kinds else None
         if plant != self._plant:
             self.sim.reload(plant)
             self._plant = plant
