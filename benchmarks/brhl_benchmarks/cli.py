@@ -34,10 +34,11 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
+from brhl_baselines.lifted_cache import cache_dir
 from brhl_benchmarks.compare import compare, read_board, summary_lines
 from brhl_benchmarks.entries import ENTRIES, ENTRY_POINT_GROUP, entry_names, resolve
 from brhl_benchmarks.execute import copy_proved, run_cells
-from brhl_benchmarks.overhead import longest_first, lower_of, physics_overhead, raw_costs
+from brhl_benchmarks.overhead import cached_costs, longest_first, lower_of, physics_overhead, raw_costs, save_costs
 from brhl_benchmarks.protocol import (
     DEFAULT_ITERATIONS,
     DEFAULT_SEEDS,
@@ -97,6 +98,11 @@ def _env_kwargs(text: str) -> dict:
         raise argparse.ArgumentTypeError(f"--env-kwargs must be a JSON object such as '{{\"period\": 1.0}}'; "
                                          f"got {text!r}")
     return kwargs
+
+
+def raw_costs_file() -> Path:
+    """Where this machine's raw costs are kept between runs: ``raw_costs.json`` in the model cache's folder."""
+    return cache_dir() / "raw_costs.json"
 
 
 EXIT_STATUS = """exit status:
@@ -191,7 +197,10 @@ def run(argv: list[str] | None = None) -> dict:
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    costs = raw_costs(cells)
+    # the raw cost at the start: an earlier run's on this machine where there is one (off the critical path),
+    # else measured now; measured again after the cells in every run, and kept for the next
+    known = cached_costs(raw_costs_file(), cells)
+    costs = known or raw_costs(cells)
     deferred = protocol.deferred(cells)
     later = set(deferred)
     execution = (args.workers, args.executor, args.ray_address, args.resume, args.progress)
@@ -201,11 +210,15 @@ def run(argv: list[str] | None = None) -> dict:
     cells_run = first["cells_run"] + more["cells_run"]
     skipped = first["skipped"] + more["skipped"] + len(deferred) - len(copied) - len(rest)
     cells_wall = time.perf_counter() - start
-    costs = lower_of(costs, raw_costs(cells))  # measured again after the cells
+    end_costs = raw_costs(cells)
+    save_costs(raw_costs_file(), end_costs)
+    costs = lower_of(costs, end_costs)
     rows = merge(out, cells)
     command = "brhl-bench " + " ".join(shlex.quote(a) for a in argv)
     workers = 1 if args.executor != "ray" and args.workers <= 1 else args.workers
-    physics = physics_overhead(cells_run, costs, cells_wall, workers, out) | {"cells_copied": copied_cells(out, cells)}
+    physics = physics_overhead(cells_run, costs, cells_wall, workers, out) | {"cells_copied": copied_cells(out, cells),
+                                                                            "start_cost_from": "an earlier run on this "
+                                                                            "machine" if known else "this run"}
     report = write_report(rows, protocol, out, command.strip(), time.perf_counter() - start, physics, profile)
     report["failed_cells"] = sorted({f"{r['entry']}__{r['scenario']}__{r['seed']}: {r['status']}"
                                      for r in rows if r["status"].startswith("failed")})

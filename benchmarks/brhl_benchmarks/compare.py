@@ -92,16 +92,16 @@ def summary_lines(result: dict) -> list[str]:
     for side in ("base", "other"):
         h = result[side]
         lines.append(f"{side:5s} {h['commit']} {json.dumps(h['env_kwargs'])}: {h['wall_s']} s, overhead factor "
-              f"{h['overhead_factor']} (random-action raw) / {h['overhead_factor_replayed']} (own physics)")
+                     f"{h['overhead_factor']} (random-action raw) / {h['overhead_factor_replayed']} (own physics)")
     for s, c in result["terminated_trials"].items():
         lines.append(f"  {s:22s} trials blown up: {c['base']:5d} -> {c['other']:5d}")
     r = result["rms_change"]
     if r["pairs"]:
-        lines.append(f"E_RMS@{result['iteration']} means under {r['under_deg']} deg ({r['pairs']} pairs): relative change "
-              f"median {r['median']:.2%}, 90th percentile {r['p90']:.2%}, largest {r['max']:.2%}")
+        lines.append(f"E_RMS@{result['iteration']} means under {r['under_deg']} deg ({r['pairs']} pairs): relative "
+                     f"change median {r['median']:.2%}, 90th percentile {r['p90']:.2%}, largest {r['max']:.2%}")
     for p in result["moved"]["pairs"]:
         lines.append(f"  moved: {p['entry']} on {p['scenario']}: {p['base']:.3f} -> {p['other']:.3f} deg")
     g = result["ranking"]
     lines.append(f"{g['scenario']}'s first {g['top']}: {'the same' if g['same_top'] else 'changed'} "
-          f"({', '.join(g['base'])}{'' if g['same_top'] else ' -> ' + ', '.join(g['other'])})")
+                 f"({', '.join(g['base'])}{'' if g['same_top'] else ' -> ' + ', '.join(g['other'])})")
     return lines

@@ -17,15 +17,19 @@ The overhead factor is wall time x workers / the physics of the cells run (:func
 from __future__ import annotations
 
 import json
+import os
 import time
 from contextlib import contextmanager
+from importlib import metadata
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pybullet as pb
 
 from brhl_benchmarks.protocol import Cell, canonical_env_kwargs
-from brhl_benchmarks.results import read_physics
+from brhl_benchmarks.provenance import cpu_name
+from brhl_benchmarks.results import atomic_write, read_physics
 from brhl_benchmarks.scenarios import SCENARIOS
 
 COMMANDS = ("setJointMotorControlArray", "setJointMotorControl2", "stepSimulation", "resetJointState",
@@ -216,6 +220,41 @@ def raw_costs(cells: list[Cell]) -> dict[str, dict]:
             finally:
                 env.close()
     return out
+
+
+def machine_key() -> str:
+    """This machine as far as a raw cost depends on it: CPU model and count, PyBullet's version and build."""
+    return f"{cpu_name()} ({os.cpu_count()} cores); pybullet {pb.getAPIVersion()} {metadata.version('pybullet')}"
+
+
+def cached_costs(path: Path, cells: list[Cell]) -> dict[str, dict] | None:
+    """The raw costs of ``cells``' kinds measured by an earlier run on this machine (:func:`save_costs`), or None.
+
+    None where the file is missing or unreadable, was written on another machine, or lacks one of the kinds.
+    """
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or data.get("machine") != machine_key():
+        return None
+    kinds = data.get("kinds", {})
+    wanted = {physics_kind(c) for c in cells}
+    return {k: kinds[k] for k in wanted} if wanted <= set(kinds) else None
+
+
+def save_costs(path: Path, costs: dict[str, dict]) -> None:
+    """Keep ``costs`` (:func:`raw_costs`) for this machine's next runs, beside the kinds kept before."""
+    kept = {}
+    try:
+        old = json.loads(path.read_text())
+        if old.get("machine") == machine_key():
+            kept = old.get("kinds", {})
+    except (OSError, ValueError, AttributeError):
+        pass
+    kinds = kept | {k: {"step_s": v["step_s"], "steps_per_trial": v["steps_per_trial"]} for k, v in costs.items()}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(path, json.dumps({"machine": machine_key(), "kinds": kinds}, indent=1).encode())
 
 
 def lower_of(start: dict[str, dict], end: dict[str, dict]) -> dict[str, dict]:

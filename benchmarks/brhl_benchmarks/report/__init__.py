@@ -22,15 +22,18 @@ from brhl_benchmarks.scenarios import SCENARIOS
 
 
 def across(rows: list[dict], protocol: Protocol) -> dict:
-    """Aggregates across scenarios (:mod:`brhl_benchmarks.report.intervals`): every Track-v0 scenario, and the held-out ones.
+    """Aggregates across scenarios (:mod:`brhl_benchmarks.report.intervals`): Track-v0's, and the held-out ones.
 
-    Without rliable (a plain ``pip install brhl-gym``), none: a line on stderr says so.
+    None for a run of one Track-v0 scenario (nothing to pool), and none without rliable (a plain ``pip install
+    brhl-gym``): a line on stderr says so.
     """
+    track = [s for s in protocol.scenarios if s in SCENARIOS and SCENARIOS[s].env_id == "BRHL/Track-v0"]
+    if len(track) < 2:
+        return {}
     if importlib.util.find_spec("rliable") is None:
         print("brhl-bench: no aggregates across scenarios: they need rliable (pip install 'brhl-gym[bench]')",
               file=sys.stderr)
         return {}
-    track = [s for s in protocol.scenarios if SCENARIOS[s].env_id == "BRHL/Track-v0"]
     sets = {"track": track, "held_out": [s for s in track if SCENARIOS[s].held_out]}
     return across_scenarios(rows, {k: v for k, v in sets.items() if v}, protocol.iterations, list(protocol.entries))
 

@@ -145,8 +145,9 @@ def across_markdown(result: dict, protocol) -> list[str]:
 def physics_paragraph(ph: dict) -> str:
     """What the run cost against its raw physics (:func:`brhl_benchmarks.overhead.physics_overhead`)."""
     costs = ", ".join(f"{k} {v:g} µs" for k, v in ph["raw_step_us"].items())
-    text = (f"Raw PyBullet control step on a trial of random actions, measured at the run's start "
-            f"(and at its end: the lower of the two): {costs}. {ph['cells_run']} cells "
+    start = ph.get("start_cost_from", "this run")
+    text = (f"Raw PyBullet control step on a trial of random actions, measured at the start ({start}) and at "
+            f"the run's end, the lower of the two: {costs}. {ph['cells_run']} cells "
             f"run on {ph['workers']} worker(s) in {ph['cells_wall_s']:g} s for {ph['physics_s']:g} s "
             f"of raw physics: overhead factor {ph['overhead_factor']} (wall x workers / physics).")
     if ph.get("overhead_factor_replayed") is not None and ph.get("replays"):
