@@ -77,7 +77,7 @@ def test_in_sample_names_known_entries_and_scenarios_and_no_held_out_one():
     from brhl_benchmarks.scenarios import HELD_OUT, SCENARIOS
 
     assert all(set(e.in_sample) <= set(SCENARIOS) for e in ENTRIES.values())
-    assert HELD_OUT == ("heldout_period", "heldout_initial")
+    assert HELD_OUT and all(SCENARIOS[s].held_out for s in HELD_OUT)
     assert not any(in_sample(e, s) for e in ENTRIES for s in HELD_OUT)
     assert in_sample("open_closed_ilc", "white_noise") and not in_sample("open_closed_ilc_paper", "nominal")
 

@@ -9,9 +9,11 @@ The paper (Fig. 4) adds white noise to the bionic leg's state equation without g
 use a torque noise of 5 N m standard deviation per joint, held over each 5 ms control step, new in
 every iteration.
 
-The held-out scenarios: no tuning of an ILC preset or a learning gain and no RL training touches their
-conditions (the presets were selected on ``nominal`` and ``white_noise``, the RL agents trained at the
-0.8 s period, with initial errors of at most 2 deg std), so every entry's row there is out-of-sample.
+The held-out suite (:data:`HELD_OUT_SUITE`): no tuning of an ILC preset or a learning gain, no RL training
+and no selection touches their conditions (the presets were selected on ``nominal`` and ``white_noise``,
+the RL agents trained on ``nominal`` and ``combined``'s disturbances at the 0.8 s period), so every entry's
+row there is out-of-sample. ``heldout_period`` and ``heldout_initial`` keep their names (their rows are on
+the committed boards) but are not held out: runs of their conditions were seen before they were declared.
 
 ``mr_damper`` changes the actuator, not the disturbances: the controllers' knee action is realized by
 the damper (``knee_actuator="mr_damper"``, :mod:`brhl_gym.knee_actuator`), which can only dissipate. What
@@ -28,7 +30,17 @@ import gymnasium as gym
 import brhl_gym  # noqa: F401  (registers the environments)
 from brhl_gym.envs.track import DEFAULT_CONTROL_DT, DEFAULT_PERIOD
 from brhl_gym.errors import expect
-from brhl_gym.noise import Disturbance, InitialStateError, ParameterMismatch, SensorNoise, TorqueNoise
+from brhl_gym.noise import (
+    ActuatorDelay,
+    Disturbance,
+    InitialStateError,
+    JointFriction,
+    ParameterMismatch,
+    Payload,
+    SensorNoise,
+    TorqueBias,
+    TorqueNoise,
+)
 
 WHITE_NOISE_STD_NM = 5.0
 """The paper's Fig. 4 disturbance, as we set it (N m per joint)."""
@@ -86,6 +98,30 @@ class Scenario:
         return gym.make(self.env_id, **kwargs)
 
 
+HELD_OUT_SUITE = (
+    Scenario("period_0.9s", "none, at a gait period of 0.9 s (180 steps a trial)", env_kwargs={"period": 0.9},
+             held_out=True),
+    Scenario("period_1.2s", "none, at a gait period of 1.2 s (240 steps a trial)", env_kwargs={"period": 1.2},
+             held_out=True),
+    Scenario("actuator_delay", "the bionic torques act 2 control steps (10 ms) late", (ActuatorDelay(2),),
+             held_out=True, repetitive="yes"),
+    Scenario("torque_bias", "a constant torque bias per bionic joint, 3 N m (std), drawn per experiment",
+             (TorqueBias(3.0),), held_out=True, repetitive="yes (per experiment)"),
+    Scenario("joint_friction", "friction at the bionic joints: 1 N m Coulomb, 0.5 N m s/rad viscous",
+             (JointFriction(1.0, 0.5),), held_out=True, repetitive="yes"),
+    Scenario("shank_payload", "a 1 kg point mass at the middle of the bionic shank", (Payload(1.0),), held_out=True,
+             repetitive="yes"),
+    Scenario("delay_and_friction", "the torques 1 control step late, and friction of 0.5 N m, 0.2 N m s/rad",
+             (ActuatorDelay(1), JointFriction(0.5, 0.2)), held_out=True, repetitive="yes"),
+    Scenario("walk_torque_bias", "as torque_bias, on BRHL/Walk-v0", (TorqueBias(3.0),), env_id=WALK, held_out=True,
+             repetitive="yes (per experiment)"),
+    Scenario("walk_shank_payload", "as shank_payload, on BRHL/Walk-v0", (Payload(1.0),), env_id=WALK, held_out=True,
+             repetitive="yes"),
+)
+"""The held-out suite: conditions that no tuning, training or selection has used (other gait periods, new
+disturbance types, walking with them), declared before any run of them. No preset, gain, design decision
+or RL checkpoint may be chosen with them (``tests/test_heldout.py``)."""
+
 _TORQUE = TorqueNoise(WHITE_NOISE_STD_NM)
 _SENSOR = SensorNoise(SENSOR_NOISE_STD_RAD)
 _INITIAL = InitialStateError(INITIAL_ERROR_STD_RAD)
@@ -107,10 +143,13 @@ _RECORDS = (
     Scenario("walk_nominal", "none, on BRHL/Walk-v0 (the robot walking on the ground)", env_id=WALK),
     Scenario("walk_white_noise", "as white_noise, on BRHL/Walk-v0", (_TORQUE,), env_id=WALK, repetitive="no"),
     Scenario("walk_mr_damper", "as mr_damper, on BRHL/Walk-v0", env_id=WALK, env_kwargs=DAMPER),
-    Scenario("heldout_period", "as mismatch, with a gait period of 1.0 s instead of 0.8 s (200 steps a trial)",
-             (_MISMATCH,), env_kwargs={"period": HELDOUT_PERIOD_S}, held_out=True, repetitive="yes"),
-    Scenario("heldout_initial", "initial angles off by 5 deg (std) on every joint, new each iteration",
-             (InitialStateError(HELDOUT_INITIAL_ERROR_STD_RAD),), held_out=True, repetitive="no"),
+    Scenario("heldout_period", "as mismatch, with a gait period of 1.0 s instead of 0.8 s (200 steps a trial); "
+             "not held out: its runs were seen before it was declared", (_MISMATCH,),
+             env_kwargs={"period": HELDOUT_PERIOD_S}, repetitive="yes"),
+    Scenario("heldout_initial", "initial angles off by 5 deg (std) on every joint, new each iteration; not held "
+             "out: declared after tuning had seen such runs", (InitialStateError(HELDOUT_INITIAL_ERROR_STD_RAD),),
+             repetitive="no"),
+    *HELD_OUT_SUITE,
 )
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in _RECORDS}
 """Scenario name -> its record, in the report's order."""
