@@ -33,9 +33,9 @@ explicitly applied torque at the damper's yield force could overshoot through ze
 physics step and then push the knee. The velocity motor of ``"motor"`` cannot: target 0, its torque
 bounded by the damper's, solved implicitly with the constraints, so it applies the damper's torque against
 the motion, or less if that is enough to stop the joint. But every physics step with the motor costs the
-solver a row and, when it holds the knee, most of its iterations (``python -m
-brhl_benchmarks.damper_brake``). ``"hybrid"`` (the default) uses the motor only where it is needed: when
-one physics step of the damper's torque T could stop the drive joint, |T| kappa dt >= |omega|, with kappa
+solver a row and, when it holds the knee, most of its iterations
+(``python benchmarks/studies/physics/damper_brake.py``). ``"hybrid"`` (the default) uses the motor only where it
+is needed: when one physics step of the damper's torque T could stop the drive joint, |T| kappa dt >= |omega|, with kappa
 an upper bound on the drive joint's acceleration per unit drive torque, r^2
 :data:`KNEE_INVERSE_INERTIA_BOUND`. Elsewhere the torque -T sgn(omega) is applied explicitly: it cannot
 reverse the joint within the step, so it only ever brakes, as the motor would have.
@@ -62,7 +62,7 @@ BRAKES = ("hybrid", "motor")
 KNEE_INVERSE_INERTIA_BOUND = 100.0
 """Bound (rad/s^2 per N m) on the knee's flexion acceleration per unit knee torque, the rest of the robot
 free: about twice the largest measured on Track-v0 and Walk-v0, nominal and with the plant mismatch of the
-leaderboard (``python -m brhl_benchmarks.damper_brake``; a test reads it back from PyBullet)."""
+leaderboard (``python benchmarks/studies/physics/damper_brake.py``; a test reads it back from PyBullet)."""
 
 
 @functools.lru_cache(maxsize=64)
@@ -84,9 +84,8 @@ class DriveRatio:
 
     The rate of PyBullet's drive joint ``b_knee_anterior``, which turns about the URDF's +y: minus the
     anterior bar's counter-clockwise rate in the linkage's frame, ``-joint_rates(phi, 1).anterior``,
-    positive over the knee's range (3.74 at extension, 1.48 at 16 deg, 0.35 at 90 deg). Solving the loop
-    every control step is slow (about 80 us); linear interpolation in the table matches
-    :func:`brhl_gym.robot.fourbar.joint_rates` to a few parts per million.
+    positive over the knee's range. Solving the loop every control step is slow; linear interpolation in
+    the table matches :func:`brhl_gym.robot.fourbar.joint_rates` to a few parts per million (a test holds it).
 
     Args:
         geometry: the four-bar.

@@ -98,7 +98,7 @@ class MasterLearning:
         lead: m, control steps.
         q_filter_hz: the Q-filter's cut-off (Hz, Butterworth of order 2 run forwards and backwards); 15 Hz
             with the fitted gait of Walk-v0 gave a smaller master and bionic-knee error than the earlier
-            5 Hz in ``python -m brhl_benchmarks.walk``.
+            5 Hz in ``python benchmarks/studies/walk/walk.py``.
         stance_gain_scale: factors on the PD gains (hip, knee, ankle) while the leg's foot carries more
             than ``stance_load``: a stiff PD loop on a loaded leg fights the ground contact.
         stance_load: N, the mean vertical ground reaction over the last control step above which the

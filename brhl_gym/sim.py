@@ -15,11 +15,9 @@ the stop is decided by the last :meth:`BRHLSim.read`, so a state restored behind
 through :meth:`BRHLSim.restore`, which makes the next step check (``pybullet.restoreState`` restores the
 joints but neither that decision nor the motors).
 
-The solver's error reduction parameter stays PyBullet's (0.2). With 0.8 the loop closed tighter when the
-bars turn fast (0.56 mm at most instead of 1.46 mm under random actions, ``python -m
-brhl_benchmarks.loop_error``), but the lifted model identified about the computed-torque trial no longer
-predicted norm-optimal ILC's first trial (12.3 deg predicted, 5.36 deg measured) and the ILC ended at
-0.52 deg after 4 trials instead of 0.16 deg.
+The solver's error reduction parameter stays PyBullet's (0.2): a larger one closes the loop tighter but
+spoils the lifted model of norm-optimal ILC (``benchmarks/REJECTED.md``; the loop's opening is measured by
+``python benchmarks/studies/physics/loop_error.py``).
 """
 
 from __future__ import annotations

@@ -150,7 +150,7 @@ def test_tuned_open_closed_ilc_learns(make_env) -> None:
     (Measured with the shipped ilc_tuned.json: 5.37, 2.32, 1.51, 1.28, 1.10 deg.)
     """
     if not TUNED_PATH.is_file():
-        pytest.skip(f"{TUNED_PATH.name} is missing: run `python -m brhl_benchmarks.tune_ilc`")
+        pytest.skip(f"{TUNED_PATH.name} is missing: run `python benchmarks/studies/tuning/tune_ilc.py`")
     env = make_env()
     records = evaluate(make_ilc(env, "open_closed", "tuned"), env, 5, seed=0)
     assert all(r.status == "ok" for r in records)

@@ -1,4 +1,4 @@
-"""A scenario or an entry is one record: added to its registry, it reaches the command line, the cells and the report."""
+"""A scenario or an entry is one record: added to its registry, it reaches the command line, the cells, the report."""
 
 from __future__ import annotations
 

@@ -55,7 +55,7 @@ def test_table1_reads_the_paper_every_way(tmp_path: Path) -> None:
     from brhl_baselines.presets import TUNED_MODEL_INPUT_PATH
 
     if not TUNED_MODEL_INPUT_PATH.is_file():
-        pytest.skip(f"{TUNED_MODEL_INPUT_PATH.name} is missing: run `python -m brhl_benchmarks.tune_ilc "
+        pytest.skip(f"{TUNED_MODEL_INPUT_PATH.name} is missing: run `python benchmarks/studies/tuning/tune_ilc.py "
                     "--initial-input model`")
     out = tmp_path / "table1.json"
     proc = run_module("paper/table1", "--iterations", "2", "--seeds", "0", "--workers", "1",

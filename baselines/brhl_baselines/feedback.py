@@ -92,7 +92,7 @@ class ComputedTorqueController(TrialController):
         """The inverse dynamics M(q) qdd + h(q, qd) (N m), the knee's as the four-bar's drive torque T2.
 
         T2 = tau_knee / r(phi), r = d alpha_A / d phi from the linkage's loop solved at phi. (The env's
-        tabled ratio, :class:`brhl_gym.knee_actuator.DriveRatio`, would save about 90 us per control step,
+        tabled ratio, :class:`brhl_gym.knee_actuator.DriveRatio`, would be cheaper (``benchmarks/REJECTED.md``),
         but its parts-per-million difference moves this trial, which is norm-optimal ILC's linearization
         input, and with it every committed result of norm-optimal ILC.)
         """

@@ -2,7 +2,7 @@
 
 ``paper``: Gamma = 1 N m/deg and Gamma' = 25 N m/deg (the paper's Section 4), every robust option off;
 open-loop and closed-loop ILC take the paper's Gamma' and Gamma alone. ``tuned``: read from
-``ilc_tuned.json`` beside this file, written by the tuning script ``python -m brhl_benchmarks.tune_ilc``
+``ilc_tuned.json`` beside this file, written by the tuning script ``python benchmarks/studies/tuning/tune_ilc.py``
 (the procedure and grid are in that script's docstring and in the file). Every preset file is written
 through :func:`write_preset`, which checks that the readers of this module accept it.
 """
@@ -26,7 +26,7 @@ TUNED_MODEL_INPUT_PATH = Path(__file__).with_name("ilc_tuned_model_input.json")
 """The tuned presets when every trial-1 input is the nominal model's (``initial_input="model"``)."""
 NORM_OPTIMAL_TUNED_PATH = Path(__file__).with_name("norm_optimal_tuned.json")
 """The selected Q-filter and input weight of the leaderboard's norm-optimal ILC
-(``python -m brhl_benchmarks.tune_norm_optimal``)."""
+(``python benchmarks/studies/tuning/tune_norm_optimal.py``)."""
 PAPER_READINGS = ("deg", "rad")
 """The units the paper's unitless Gamma = 1, Gamma' = 25 may be read in: N m per degree or per radian."""
 AUTO_PATH = Path(__file__).with_name("ilc_auto.json")
@@ -59,7 +59,8 @@ def tuned_config(scheme: str, initial_input: str = "zero") -> ILCConfig:
     path = tuned_path(initial_input)
     if not path.is_file():
         flag = "" if initial_input == "zero" else f" --initial-input {initial_input}"
-        raise FileNotFoundError(f"{path} is missing: run `python -m brhl_benchmarks.tune_ilc{flag}` to create it")
+        raise FileNotFoundError(f"{path} is missing: run `python benchmarks/studies/tuning/tune_ilc.py{flag}` "
+                                "to create it")
     data = json.loads(path.read_text())["schemes"][scheme]["best"]
     return ILCConfig.from_dict(data)
 
@@ -86,7 +87,8 @@ def paper_config(scheme: str, reading: str = "deg") -> ILCConfig:
 def auto_config() -> ILCConfig:
     """The open-closed configuration designed on the lifted model (``ilc_auto.json``)."""
     if not AUTO_PATH.is_file():
-        raise FileNotFoundError(f"{AUTO_PATH} is missing: run `python -m brhl_benchmarks.design_ilc` to create it")
+        raise FileNotFoundError(f"{AUTO_PATH} is missing: run `python benchmarks/studies/tuning/design_ilc.py` "
+                                "to create it")
     return ILCConfig.from_dict(json.loads(AUTO_PATH.read_text())["best"]["config"])
 
 
@@ -110,7 +112,7 @@ def make_ilc(env, scheme: str, preset: str = "tuned") -> OpenClosedILC:
 def norm_optimal_config() -> NormOptimalConfig:
     """The leaderboard's ``norm_optimal_ilc``: unit joint weights, the Q-filter and Rw of ``norm_optimal_tuned.json``.
 
-    Those two were selected on tuning seeds by ``python -m brhl_benchmarks.tune_norm_optimal``. Its feedback
+    Those two were selected on tuning seeds by ``python benchmarks/studies/tuning/tune_norm_optimal.py``. Its feedback
     gains are the tuned open-closed ILC's, so both start from the same first trial and differ only in how
     they learn.
     """

@@ -60,7 +60,7 @@ MAX_JOINT_SPEED = 100.0
 """A joint faster than this (rad/s) is a physics blow-up."""
 MAX_LOOP_ERROR = 0.003
 """A four-bar loop opened wider than this (m) is a broken constraint: about twice the most that any action
-sequence of ``python -m brhl_benchmarks.loop_error`` opens it with the knee's stops (1.46 mm), 6 % of a bar."""
+sequence of ``python benchmarks/studies/physics/loop_error.py`` opens it with the knee's stops."""
 _PI3, _V3 = [math.pi] * 3, [MAX_JOINT_SPEED] * 3
 OBS_BOUNDS = np.array(_PI3 + _V3 + _PI3 + _V3 + _PI3 * 3 + _PI3 + _V3 + _PI3 + [1.0, 1.0], dtype=np.float32)
 """Symmetric bounds of the observation, see the class docstring."""

@@ -13,7 +13,8 @@ and us per damper step (the median over ``--repeats`` replays). Also the share o
 piston velocity has the other sign than the step before's, and the share in which the closed form fell
 back to the (y, z) equations because w turned within a sub-step.
 
-    python benchmarks/studies/physics/bouc_wen_accuracy.py [--repeats 5] [--out benchmarks/results/bouc_wen_accuracy.json]
+    python benchmarks/studies/physics/bouc_wen_accuracy.py [--repeats 5] [--out
+    benchmarks/results/bouc_wen_accuracy.json]
 """
 
 from __future__ import annotations

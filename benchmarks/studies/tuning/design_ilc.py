@@ -12,7 +12,8 @@
 
 Everything is saved to ``benchmarks/results/design_ilc.json``.
 
-    python benchmarks/studies/tuning/design_ilc.py [--iterations 30] [--design-iterations 10] [--seeds 0,1,2,3,4] [--measure-only]
+    python benchmarks/studies/tuning/design_ilc.py [--iterations 30] [--design-iterations 10] [--seeds 0,1,2,3,4]
+    [--measure-only]
 """
 
 from __future__ import annotations
