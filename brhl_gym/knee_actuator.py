@@ -34,9 +34,9 @@ physics step and then push the knee. The velocity motor of ``"motor"`` cannot: t
 bounded by the damper's, solved implicitly with the constraints, so it applies the damper's torque against
 the motion, or less if that is enough to stop the joint. But every physics step with the motor costs the
 solver a row and, when it holds the knee, most of its iterations
-(``python benchmarks/studies/physics/damper_brake.py``). ``"hybrid"`` (the default) uses the motor only where it
-is needed: when one physics step of the damper's torque T could stop the drive joint, |T| kappa dt >= |omega|, with kappa
-an upper bound on the drive joint's acceleration per unit drive torque, r^2
+(``python benchmarks/studies/physics/damper_brake.py``). ``"hybrid"`` (the default) uses the motor only where
+it is needed: when one physics step of the damper's torque T could stop the drive joint, |T| kappa dt >= |omega|,
+with kappa an upper bound on the drive joint's acceleration per unit drive torque, r^2
 :data:`KNEE_INVERSE_INERTIA_BOUND`. Elsewhere the torque -T sgn(omega) is applied explicitly: it cannot
 reverse the joint within the step, so it only ever brakes, as the motor would have.
 """
