@@ -29,6 +29,7 @@ A built-in name wins over an installed entry point of the same name.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import json
 from collections.abc import Callable
@@ -65,6 +66,7 @@ class Entry:
             seeds where the scenario is random): its rows there are in-sample.
         track_only: it runs on ``BRHL/Track-v0`` only.
         training_seed_of: for an RL agent's other training seed, the entry it is a seed of.
+        borrows_from: the entries whose tuned gains it takes (its rows are in-sample where theirs are).
     """
 
     name: str
@@ -74,6 +76,7 @@ class Entry:
     in_sample: tuple[str, ...] = ()
     track_only: bool = False
     training_seed_of: str | None = None
+    borrows_from: tuple[str, ...] = ()
 
     @property
     def base(self) -> str:
@@ -100,10 +103,10 @@ def _rl(name: str) -> Callable:
     return make
 
 
-def _rl_entry(name: str, summary: str, memory: bool = False) -> Entry:
+def _rl_entry(name: str, summary: str, memory: bool = False, borrows_from: tuple[str, ...] = ()) -> Entry:
     # the memory agents trained under combined's disturbances (seeds >= 10 000), the others on the nominal env
     return Entry(name, _rl(name), "RL with memory" if memory else "RL", summary,
-                 in_sample=("combined",) if memory else ("nominal",), track_only=True)
+                 in_sample=("combined",) if memory else ("nominal",), track_only=True, borrows_from=borrows_from)
 
 
 _SCHEMES = {"open_closed_ilc": ("open_closed", "the paper's P-type open-closed-loop ILC (Eq. 2)"),
@@ -118,7 +121,7 @@ _RECORDS = (
           "the paper's law with gains designed on the identified model of the nominal plant", in_sample=("nominal",)),
     Entry("norm_optimal_ilc", make_norm_optimal, "model-based ILC",
           "norm-optimal ILC: the learning gain computed from the identified lifted model",
-          in_sample=("nominal", "white_noise", "mismatch"), track_only=True),
+          in_sample=("nominal", "white_noise", "mismatch"), track_only=True, borrows_from=("open_closed_ilc",)),
     Entry("pd", PDController.for_env, "feedback", "PD feedback on every joint"),
     Entry("computed_torque", ComputedTorqueController.for_env, "feedback", "computed-torque feedback"),
     _rl_entry("ppo", "PPO, torque actions"),
@@ -130,7 +133,8 @@ _RECORDS = (
     _rl_entry("ppo_memory", "PPO that sees the previous trial", memory=True),
     _rl_entry("ppo_residual_memory", "PPO residual that sees the previous trial", memory=True),
     _rl_entry("ppo_increment", "PPO that changes a kept feedforward from trial to trial", memory=True),
-    _rl_entry("ppo_learned_gain", "PPO that sets a learning gain on a kept feedforward", memory=True),
+    _rl_entry("ppo_learned_gain", "PPO that sets a learning gain on a kept feedforward", memory=True,
+              borrows_from=("open_closed_ilc",)),
 )
 """Norm-optimal ILC and the RL agents run on ``BRHL/Track-v0`` only: the agents' networks take Track-v0's 32
 observations, and the lifted model assumes the fixed crotch, on which the artificial leg does not move the
@@ -167,9 +171,41 @@ def family(entry: str) -> str:
     return ENTRIES[entry].family if entry in ENTRIES else "other"
 
 
+def components(scenario: str) -> tuple[str, ...]:
+    """The scenarios whose disturbances are part of ``scenario``'s (itself included), from the records.
+
+    A component runs the same environment with the same arguments, and each of its disturbances is one of
+    ``scenario``'s: ``combined``'s are ``white_noise``, ``sensor_noise``, ``initial_error`` and ``mismatch``.
+    A scenario without disturbances is a component of none but itself.
+    """
+    if scenario not in SCENARIOS:
+        return (scenario,)
+    own = SCENARIOS[scenario]
+    return tuple(name for name, s in SCENARIOS.items() if name == scenario or (
+        s.disturbances and s.env_id == own.env_id and s.env_kwargs == own.env_kwargs
+        and all(d in own.disturbances for d in s.disturbances)))
+
+
+@functools.cache
+def in_sample_scenarios(entry: str, _seen: frozenset = frozenset()) -> tuple[str, ...]:
+    """Every scenario where ``entry``'s rows are in-sample: :attr:`Entry.in_sample` expanded.
+
+    A declared scenario brings its :func:`components` (an agent trained under a combined distribution has
+    seen each part of it), and an entry that borrows a tuned law's gains (:attr:`Entry.borrows_from`) is
+    in-sample wherever that law is, transitively.
+    """
+    if entry not in ENTRIES or entry in _seen:
+        return ()
+    record = ENTRIES[entry]
+    found = {c for s in record.in_sample for c in components(s)}
+    for other in record.borrows_from:
+        found.update(in_sample_scenarios(other, _seen | {entry}))
+    return tuple(s for s in SCENARIOS if s in found)
+
+
 def in_sample(entry: str, scenario: str) -> bool:
-    """Whether ``entry``'s result in ``scenario`` is in-sample: its conditions selected or trained the entry."""
-    return entry in ENTRIES and scenario in ENTRIES[entry].in_sample
+    """Whether ``entry``'s result in ``scenario`` is in-sample (:func:`in_sample_scenarios`)."""
+    return scenario in in_sample_scenarios(entry)
 
 
 def applies(entry: str, scenario: str) -> bool:

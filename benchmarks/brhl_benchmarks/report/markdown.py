@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import math
 
-from brhl_benchmarks.entries import ENTRIES, in_sample
+from brhl_benchmarks.entries import ENTRIES, in_sample, in_sample_scenarios
 from brhl_benchmarks.metrics import PAPER_TABLE1, THRESHOLD_DEG, THRESHOLDS_DEG
 from brhl_benchmarks.scenarios import SCENARIOS
 
@@ -168,13 +168,15 @@ def in_sample_sentence(protocol) -> str:
     groups: dict[tuple[str, ...], list[str]] = {}
     for name in protocol.entries:
         entry = ENTRIES.get(name)
-        if entry is not None and entry.in_sample and entry.training_seed_of is None:
-            groups.setdefault(entry.in_sample, []).append(name)
+        where = in_sample_scenarios(name)
+        if entry is not None and where and entry.training_seed_of is None:
+            groups.setdefault(where, []).append(name)
     parts = [f"{', '.join(f'`{e}`' for e in names)} on {', '.join(f'`{s}`' for s in where)}"
              for where, names in groups.items()]
     held_out = [f"`{s}`" for s in protocol.scenarios if s in SCENARIOS and SCENARIOS[s].held_out]
     text = ("*In-sample* marks a row whose scenario selected the entry's preset or trained its agent (on other "
-            "seeds where the scenario is random)" + (": " + "; ".join(parts) if parts else "") + ".")
+            "seeds where the scenario is random), from the entry records: a combined distribution's component "
+            "scenarios count, and borrowed gains bring the lending law's scenarios" + (": " + "; ".join(parts) if parts else "") + ".")
     if held_out:
         text += f" Held out, out-of-sample for every entry: {', '.join(held_out)}."
     return text
