@@ -39,6 +39,8 @@ class Disturbance:
     kind: ClassVar[str] = "disturbance"
     levels: ClassVar[tuple[tuple[str, str], ...]] = ()
     """The level fields and their units, validated as finite and non-negative."""
+    draws: ClassVar[bool] = True
+    """Whether :meth:`sample` draws from its generator (False: every seed gives the same realization)."""
     repetitive: bool = False
 
     def __post_init__(self) -> None:
@@ -158,6 +160,7 @@ class ActuatorDelay(Disturbance):
     """
 
     kind: ClassVar[str] = "actuator_delay"
+    draws: ClassVar[bool] = False
     levels: ClassVar[tuple[tuple[str, str], ...]] = (("steps", "control steps"),)
     steps: int = 0
     repetitive: bool = field(default=True, kw_only=True)
@@ -214,6 +217,7 @@ class JointFriction(Disturbance):
     """
 
     kind: ClassVar[str] = "joint_friction"
+    draws: ClassVar[bool] = False
     levels: ClassVar[tuple[tuple[str, str], ...]] = (("coulomb_nm", "N m"), ("viscous_nm_s", "N m s/rad"))
     coulomb_nm: float = 0.0
     viscous_nm_s: float = 0.0
@@ -245,6 +249,7 @@ class Payload(Disturbance):
     """
 
     kind: ClassVar[str] = "payload"
+    draws: ClassVar[bool] = False
     levels: ClassVar[tuple[tuple[str, str], ...]] = (("mass_kg", "kg"),)
     mass_kg: float = 0.0
     position: float = field(default=0.5, kw_only=True)

@@ -305,3 +305,13 @@ def test_delay_is_a_whole_number_of_steps(bad) -> None:
 def test_payload_position_on_the_shank(bad) -> None:
     with pytest.raises(ArgumentError, match="position"):
         Payload(1.0, position=bad)
+
+
+def test_what_draws_from_its_generator_says_so() -> None:
+    """``draws`` is what sample() does: two generators of other seeds give different realizations or the same."""
+    from brhl_gym.noise import ActuatorDelay, InitialStateError, JointFriction, Payload, TorqueBias, TorqueNoise
+
+    for d in (ActuatorDelay(2), JointFriction(1.0, 0.5), Payload(1.0), TorqueBias(3.0), TorqueNoise(5.0),
+              InitialStateError(0.03)):
+        a, b = (d.sample(np.random.default_rng(seed), 160) for seed in (0, 1))
+        assert d.draws == (not np.array_equal(a, b)), type(d).__name__

@@ -80,9 +80,17 @@ class Scenario:
     repetitive: str = "-"
 
     @property
+    def actuator_change(self) -> bool:
+        """Whether the scenario drives the knee by another actuator than the ideal one (the MR damper).
+
+        Its scores measure another plant: they are aggregated apart from the ideal-knee scenarios'.
+        """
+        return self.env_kwargs.get("knee_actuator", "ideal") != "ideal"
+
+    @property
     def random(self) -> bool:
         """Whether anything in the scenario is drawn from the seed (else every seed gives the same run)."""
-        return bool(self.disturbances)
+        return any(d.draws for d in self.disturbances)
 
     def make(self, **kwargs) -> gym.Env:
         """``gym.make`` of the scenario's environment; ``kwargs`` add to (or override) its arguments.
