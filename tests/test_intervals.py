@@ -82,7 +82,10 @@ def test_paired_improvement_uses_the_common_seeds() -> None:
     two = np.hstack([a, b]), np.hstack([b, b])  # scenario 1: A always better; scenario 2: ties
     assert paired_improvement(*two) == pytest.approx(0.75)
     res = probability_of_improvement({"a": a, "b": b}, [("a", "b")], reps=200)[0]
-    assert res["p_a_better"] == 1.0 and res["ci95"] == [1.0, 1.0]
+    # paired: 5 wins of 5, with its exact binomial interval; rliable's unpaired P(A < B) sees the overlap
+    assert res["paired_win_fraction"] == 1.0 and res["ci95_method"] == "clopper-pearson"
+    assert res["ci95"] == pytest.approx([stats.binomtest(5, 5).proportion_ci(method="exact").low, 1.0])
+    assert res["p_a_better"] == pytest.approx(0.6)  # U = 15 of 25 pairs of runs
 
 
 def test_training_seeds_are_runs_of_their_agent_and_pair_by_evaluation_seed() -> None:
@@ -94,4 +97,4 @@ def test_training_seeds_are_runs_of_their_agent_and_pair_by_evaluation_seed() ->
     np.testing.assert_array_equal(merged["ppo"][:, 0], [1, 2, 3, 11, 12, 13, 21, 22, 23])
     # pd beats the seed-0 agent on no seed and the others on every seed: 6 of 9 paired runs
     res = probability_of_improvement(merged, [("pd", "ppo")], reps=100)[0]
-    assert res["p_a_better"] == pytest.approx(6 / 9) and res["runs"] == 9
+    assert res["paired_win_fraction"] == pytest.approx(6 / 9) and res["runs"] == 9

@@ -14,7 +14,7 @@ from brhl_benchmarks.metrics import aggregate
 from brhl_benchmarks.protocol import Protocol
 from brhl_benchmarks.provenance import git_commit, header, utc_now
 from brhl_benchmarks.report.figures import figures
-from brhl_benchmarks.report.intervals import across_scenarios
+from brhl_benchmarks.report.intervals import across_scenarios, scenario_sets
 from brhl_benchmarks.report.markdown import markdown
 from brhl_benchmarks.report.page import write_page
 from brhl_benchmarks.results import parse_rows
@@ -22,7 +22,8 @@ from brhl_benchmarks.scenarios import SCENARIOS
 
 
 def across(rows: list[dict], protocol: Protocol) -> dict:
-    """Aggregates across scenarios (:mod:`brhl_benchmarks.report.intervals`): Track-v0's, and the held-out ones.
+    """Aggregates across scenarios (:mod:`brhl_benchmarks.report.intervals`): Track-v0's ideal-knee scenarios,
+    the held-out ones among them, and those that change the actuator, apart.
 
     None for a run of one Track-v0 scenario (nothing to pool), and none without rliable (a plain ``pip install
     brhl-gym``): a line on stderr says so.
@@ -34,8 +35,7 @@ def across(rows: list[dict], protocol: Protocol) -> dict:
         print("brhl-bench: no aggregates across scenarios: they need rliable (pip install 'brhl-gym[bench]')",
               file=sys.stderr)
         return {}
-    sets = {"track": track, "held_out": [s for s in track if SCENARIOS[s].held_out]}
-    return across_scenarios(rows, {k: v for k, v in sets.items() if v}, protocol.iterations, list(protocol.entries))
+    return across_scenarios(rows, scenario_sets(track, SCENARIOS), protocol.iterations, list(protocol.entries))
 
 
 def write(rows: list[dict], protocol: Protocol, out: Path, head: dict, protocol_record: dict | None = None) -> dict:
@@ -68,8 +68,18 @@ def write_report(rows: list[dict], protocol: Protocol, out: Path, command: str, 
 
 
 def regenerate(out: Path) -> dict:
-    """Rewrite the report of ``out`` from its ``results.csv``, keeping the run's header."""
+    """Rewrite the report of ``out`` from its ``results.csv``, keeping the run's header.
+
+    A board committed without its raw rows keeps its ``leaderboard.md`` and ``leaderboard.json`` (nothing
+    to recompute them from; a line on stderr says so); its page is rewritten from the JSON.
+    """
     old = json.loads((out / "leaderboard.json").read_text())
+    if not (out / "results.csv").is_file():
+        print(f"brhl_benchmarks.report: {out} has no results.csv: its leaderboard.md and leaderboard.json are "
+              "kept as they are (the raw rows are needed to recompute them); the page is rewritten", file=sys.stderr)
+        write_page(out)
+        md = out / "leaderboard.md"
+        return {"markdown": md.read_text() if md.is_file() else "", "data": old, "figures": []}
     protocol = Protocol.from_dict(old["protocol"])
     rows = parse_rows((out / "results.csv").read_text())
     command = f"`python -m brhl_benchmarks.report {out}`"

@@ -1,4 +1,4 @@
-"""Scores aggregated across scenarios, the rliable way: stratified bootstrap intervals, profiles, paired wins.
+"""Scores aggregated across scenarios, the rliable way, with training seeds as the unit of replication.
 
 The score of a run is its E_RMS at iteration K (deg; lower is better). Per entry, the runs of every
 scenario of a set form a matrix of runs x scenarios (run i = seed i of the protocol, the same disturbance
@@ -7,21 +7,29 @@ the edge of the statistical precipice"):
 
 - the IQM over all runs and scenarios and the median of the scenarios' mean scores (rliable's
   ``aggregate_iqm`` and ``aggregate_median``), each with a 95 % stratified bootstrap interval
-  (``rliable.library.get_interval_estimates``: runs resampled within each scenario);
+  (``rliable.library.get_interval_estimates``: runs resampled within each scenario), in degrees and on
+  normalized scores: each run's score divided by PD's (entry ``pd``) on the same scenario and seed, a
+  fraction of PD's error (1 = PD, lower is better);
+- for an RL agent with other training seeds (entries ``<agent>__seed<k>``), the same point estimates over
+  all its runs, but the interval of a two-level bootstrap (:func:`two_level_intervals`): training seeds
+  resampled, then evaluation seeds within each drawn training seed and scenario. A learned agent with
+  fewer than :data:`MIN_TRAINING_SEEDS` training seeds is reported but enters no comparison;
 - the performance profile: the fraction of runs x scenarios with E_RMS@K below tau, over a log grid of tau,
   with its bootstrap band;
-- the paired probability of improvement P(A < B) between the leading entries: for each scenario, the
-  fraction of seeds on which A's E_RMS@K is lower than B's (ties count half), averaged over scenarios,
-  with a 95 % interval from resampling the seeds of each scenario jointly for A and B (paired, so the
-  common random numbers cancel; rliable's own ``probability_of_improvement`` compares unpaired runs).
+- between the leading entries (the best by normalized IQM among those compared, picked on the data they
+  are then compared on): rliable's probability of improvement P(A better than B) (per scenario the
+  Mann-Whitney U of A's runs against B's over n m, averaged over scenarios; its stratified independent
+  bootstrap interval), a one-sided p-value of P > 0.5 from the stratified Mann-Whitney normal
+  approximation, Holm-Bonferroni adjusted over the pairs of the set; beside it the paired win fraction
+  (per scenario the fraction of seeds on which A is lower, ties half, averaged), with a Clopper-Pearson
+  interval when it is a count of wins out of the paired runs, and the paired seeds needed to detect the
+  mean paired difference at 80 % power (:func:`seeds_for_power`).
 
-A scenario enters an entry set's matrix only if every entry of the set ran it on the same seeds; a
-deterministic scenario contributes the same value in every row (one run, repeated: it adds no spread).
-An RL agent's other training seeds (entries ``<agent>__seed<k>``) are more runs of that agent: their rows
-are stacked under its own, so its intervals cover the spread over training runs as well as over
-evaluation seeds; a paired comparison pairs each of its runs with the other entry's run of the same
-evaluation seed.
-Bootstrap draws use a fixed seed, so the report reproduces.
+Scenarios that change the knee's actuator (:attr:`~brhl_benchmarks.scenarios.Scenario.actuator_change`)
+form a set of their own, never pooled with the ideal-knee ones. A scenario enters an entry set's matrix
+only if every entry of the set ran it on the same seeds; a deterministic scenario contributes the same
+value in every row (one run, repeated: it adds no spread). Bootstrap draws use a fixed seed, so the
+report reproduces.
 """
 
 from __future__ import annotations
@@ -29,15 +37,26 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+from scipy import stats
 
-from brhl_benchmarks.entries import base_entry
+from brhl_benchmarks.entries import base_entry, family, in_sample
 
 REPS = 2000
 """Bootstrap replications."""
 TAUS_DEG = np.geomspace(0.01, 100.0, 41)
 """The performance profile's thresholds (deg)."""
 LEADERS = 4
-"""Entries compared pairwise by the probability of improvement (the best by aggregate IQM)."""
+"""Entries compared pairwise by the probability of improvement (the best by normalized aggregate IQM)."""
+MIN_TRAINING_SEEDS = 5
+"""A learned agent with fewer training seeds than this enters no comparison."""
+REFERENCE = "pd"
+"""The entry whose E_RMS@K, per scenario and seed, normalizes every score."""
+LEARNED = ("RL", "RL with memory")
+"""The families whose entries are trained (their replication unit is the training seed)."""
+COMPARED_SETS = ("track", "held_out")
+"""The sets of scenarios on which the leaders are compared (not the actuator change, aggregated apart)."""
+POWER, ALPHA = 0.80, 0.05
+"""The power statement's target power and two-sided level."""
 
 
 def score_matrices(rows: list[dict], scenarios: list[str], iterations: int,
@@ -75,6 +94,12 @@ def _interval_estimates(rly, matrices: dict, func, reps: int, seed: int):
 
 def merge_training_seeds(matrices: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, int]]:
     """Stack each ``<agent>__seed<k>`` matrix under its agent's (seed 0 first); also the training seeds per entry."""
+    stacks, counts = training_seed_stacks(matrices)
+    return {e: st.reshape(-1, st.shape[-1]) for e, st in stacks.items()}, counts
+
+
+def training_seed_stacks(matrices: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, int]]:
+    """Entry -> its (training seeds x evaluation seeds x scenarios) array (seed 0 first); the training seeds."""
     out: dict[str, list[np.ndarray]] = {}
     for name in sorted(matrices, key=lambda n: (base_entry(n), n != base_entry(n), n)):
         base = base_entry(name)
@@ -82,21 +107,79 @@ def merge_training_seeds(matrices: dict[str, np.ndarray]) -> tuple[dict[str, np.
             out[name] = [matrices[name]]  # a seed entry whose agent did not run: its own
         else:
             out.setdefault(base, []).append(matrices[name])
-    return {e: np.vstack(ms) for e, ms in out.items()}, {e: len(ms) for e, ms in out.items()}
+    return {e: np.stack(ms) for e, ms in out.items()}, {e: len(ms) for e, ms in out.items()}
+
+
+def normalize(matrices: dict[str, np.ndarray], reference: str = REFERENCE) -> dict[str, np.ndarray] | None:
+    """Each score over the reference entry's on the same scenario and seed (None without the reference)."""
+    if reference not in matrices:
+        return None
+    ref = matrices[reference]
+    return {e: m / ref for e, m in matrices.items()}
+
+
+def _iqm_median(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """IQM over all runs and median of the scenario means, per leading index of (reps, runs..., scenarios)."""
+    reps, scen = samples.shape[0], samples.shape[-1]
+    flat = samples.reshape(reps, -1)
+    iqm = stats.trim_mean(flat, 0.25, axis=1)
+    means = samples.reshape(reps, -1, scen).mean(axis=1)
+    return iqm, np.median(means, axis=1)
+
+
+def two_level_intervals(stack: np.ndarray, reps: int = REPS, seed: int = 0, level: float = 0.95) -> dict:
+    """IQM and median of a (training seeds x evaluation seeds x scenarios) array, with two-level intervals.
+
+    Each replication draws the training seeds with replacement, then, for each drawn training seed and each
+    scenario, its evaluation seeds with replacement (percentile intervals). With one training seed it is
+    the stratified bootstrap of the evaluation seeds.
+    """
+    t, n, m = stack.shape
+    rng = np.random.default_rng(seed)
+    trained = rng.integers(0, t, size=(reps, t, 1, 1)) if t > 1 else np.zeros((reps, 1, 1, 1), dtype=int)
+    evaluated = rng.integers(0, n, size=(reps, t, n, m))
+    samples = stack[trained, evaluated, np.arange(m)]
+    iqm, med = _iqm_median(samples)
+    q = [50 * (1 - level), 50 * (1 + level)]
+    point_iqm, point_med = _iqm_median(stack[None])
+    return {"iqm": float(point_iqm[0]), "iqm_ci95": np.percentile(iqm, q).tolist(),
+            "median": float(point_med[0]), "median_ci95": np.percentile(med, q).tolist()}
 
 
 def aggregate_intervals(matrices: dict[str, np.ndarray], reps: int = REPS, seed: int = 0) -> dict[str, dict]:
     """Entry -> IQM and median of its matrix with their 95 % stratified bootstrap intervals (rliable)."""
     from rliable import library as rly
-    from rliable import metrics
 
     def both(scores: np.ndarray) -> np.ndarray:
-        return np.array([metrics.aggregate_iqm(scores), metrics.aggregate_median(scores)])
+        # rliable's aggregate_iqm (scipy's trim_mean of all scores, a quarter cut from each end) and
+        # aggregate_median (the median of the scenarios' means), without scipy's per-call overhead
+        x = np.sort(scores, axis=None)
+        cut = int(0.25 * x.size)
+        return np.array([x[cut:x.size - cut].mean(), np.median(scores.mean(axis=0))])
 
     points, cis = _interval_estimates(rly, matrices, both, reps, seed)
     return {e: {"iqm": float(points[e][0]), "iqm_ci95": [float(cis[e][0, 0]), float(cis[e][1, 0])],
                 "median": float(points[e][1]), "median_ci95": [float(cis[e][0, 1]), float(cis[e][1, 1])],
                 "runs": int(m.shape[0]), "scenarios": int(m.shape[1])} for e, m in matrices.items()}
+
+
+def replicated_intervals(stacks: dict[str, np.ndarray], reps: int = REPS, seed: int = 0) -> dict[str, dict]:
+    """Entry -> aggregates: rliable's stratified bootstrap for one training seed, the two-level one for more.
+
+    An entry with several training seeds also keeps the interval of its runs stacked as if independent
+    (``iqm_ci95_stacked``), for comparison.
+    """
+    flat = {e: st.reshape(-1, st.shape[-1]) for e, st in stacks.items()}
+    out = aggregate_intervals(flat, reps, seed)
+    for e, st in stacks.items():
+        out[e]["training_seeds"] = int(st.shape[0])
+        if st.shape[0] > 1:
+            two = two_level_intervals(st, reps, seed)
+            out[e] |= {"iqm_ci95_stacked": out[e]["iqm_ci95"], "median_ci95_stacked": out[e]["median_ci95"],
+                       "iqm_ci95": two["iqm_ci95"], "median_ci95": two["median_ci95"], "interval": "two-level"}
+        else:
+            out[e]["interval"] = "stratified"
+    return out
 
 
 def performance_profiles(matrices: dict[str, np.ndarray], taus=TAUS_DEG, reps: int = REPS,
@@ -107,7 +190,11 @@ def performance_profiles(matrices: dict[str, np.ndarray], taus=TAUS_DEG, reps: i
     taus = np.asarray(taus, dtype=float)
     # rliable counts scores above tau; an error below tau is a negated error above -tau
     negated = {e: -m for e, m in matrices.items()}
-    points, cis = _interval_estimates(rly, negated, lambda s: rly.score_distributions(s, -taus), reps, seed)
+    # rliable's score_distributions (the fraction of runs x scenarios above each threshold), at once for all
+    def above(s: np.ndarray) -> np.ndarray:
+        return (s.reshape(-1, 1) > -taus).mean(axis=0)
+
+    points, cis = _interval_estimates(rly, negated, above, reps, seed)
     return {e: {"tau_deg": taus.tolist(), "fraction": points[e].tolist(), "low": cis[e][0].tolist(),
                 "high": cis[e][1].tolist()} for e in matrices}
 
@@ -118,46 +205,167 @@ def paired_improvement(a: np.ndarray, b: np.ndarray) -> float:
     return float(wins.mean(axis=0).mean())
 
 
+def mann_whitney_improvement(x: np.ndarray, y: np.ndarray) -> float:
+    """rliable's ``probability_of_improvement`` of higher scores x over y, computed at once for all scenarios.
+
+    Per scenario, U / (n m) with U = #(x > y) + #(x = y) / 2 (scipy's Mann-Whitney U), averaged over
+    scenarios; the same value as rliable's function, which loops over scenarios and calls scipy.
+    """
+    gt = (x[:, None, :] > y[None, :, :]).mean(axis=(0, 1))
+    eq = (x[:, None, :] == y[None, :, :]).mean(axis=(0, 1))
+    return float(np.mean(gt + 0.5 * eq))
+
+
+def mann_whitney_p_value(a: np.ndarray, b: np.ndarray) -> float:
+    """One-sided p-value of P(A < B) > 0.5: the scenarios' Mann-Whitney statistics, normal approximation.
+
+    Under the null (A's and B's runs exchangeable within every scenario), each scenario's U / (n m) has
+    mean 1/2 and the tie-corrected variance of scipy's Mann-Whitney test; their average is referred to a
+    normal distribution. A deterministic scenario counts its repeated run as n runs (anti-conservative there).
+    """
+    n, m = a.shape[0], b.shape[0]
+    point = mann_whitney_improvement(-a, -b)
+    var = 0.0
+    for j in range(a.shape[1]):
+        _, counts = np.unique(np.concatenate([a[:, j], b[:, j]]), return_counts=True)
+        ties = float(np.sum(counts ** 3 - counts)) / ((n + m) * (n + m - 1))
+        var += (n + m + 1 - ties) / (12.0 * n * m)
+    sd = np.sqrt(var) / a.shape[1]
+    if sd == 0.0:
+        return 1.0
+    return float(stats.norm.sf((point - 0.5) / sd))
+
+
+def holm(p_values: list[float]) -> list[float]:
+    """Holm-Bonferroni adjusted p-values (step-down, monotone, capped at 1), in the given order."""
+    order = np.argsort(p_values)
+    k = len(p_values)
+    adjusted = np.empty(k)
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (k - rank) * p_values[i]))
+        adjusted[i] = running
+    return adjusted.tolist()
+
+
+def clopper_pearson(wins: int, n: int, level: float = 0.95) -> list[float]:
+    """The exact (Clopper-Pearson) interval of a binomial proportion, scipy's ``binomtest``."""
+    ci = stats.binomtest(wins, n).proportion_ci(confidence_level=level, method="exact")
+    return [float(ci.low), float(ci.high)]
+
+
+def seeds_for_power(differences: np.ndarray, power: float = POWER, alpha: float = ALPHA) -> int | None:
+    """Paired seeds needed to detect the observed mean difference at ``power``, two-sided level ``alpha``.
+
+    The normal approximation n = ((z_{1-alpha/2} + z_power) sd / mean)^2, from the mean and sample std of
+    the per-seed differences; None where the mean difference is 0.
+    """
+    d = np.asarray(differences, dtype=float)
+    delta, sd = float(np.mean(d)), float(np.std(d, ddof=1)) if d.size > 1 else 0.0
+    if delta == 0.0:
+        return None
+    z = stats.norm.ppf(1 - alpha / 2) + stats.norm.ppf(power)
+    return max(2, int(np.ceil((z * sd / delta) ** 2)))
+
+
 def probability_of_improvement(matrices: dict[str, np.ndarray], pairs: list[tuple[str, str]], reps: int = REPS,
                                seed: int = 0) -> list[dict]:
-    """Paired P(A < B) with a 95 % interval from resampling each scenario's seeds jointly for A and B."""
+    """Per pair: rliable's P(A better than B) with its interval and a Holm-adjusted p-value; the paired wins.
+
+    The paired win fraction's interval is Clopper-Pearson where it is a count of wins (no ties) out of the
+    paired runs, else the percentile interval from resampling each scenario's seeds jointly for A and B.
+    Also the mean paired difference (deg, per seed averaged over scenarios), its std and the seeds for power.
+    """
+    from rliable import library as rly
+
     rng = np.random.default_rng(seed)
     out = []
     for x, y in pairs:
         a, b = matrices[x], matrices[y]
+        # rliable's P(X > Y) is for higher scores: a lower error is a higher negated error
+        points, cis = _interval_estimates(rly, {"pair": (-a, -b)}, mann_whitney_improvement, reps, seed)
         if a.shape[0] != b.shape[0]:  # training seeds x evaluation seeds against evaluation seeds: pair by the latter
             rows = np.lcm(a.shape[0], b.shape[0])
             a, b = np.tile(a, (rows // a.shape[0], 1)), np.tile(b, (rows // b.shape[0], 1))
         n, m = a.shape
-        draws = rng.integers(0, n, size=(reps, n, m))  # seeds resampled within each scenario
-        cols = np.arange(m)
-        boot = [paired_improvement(a[d, cols], b[d, cols]) for d in draws]
-        low, high = np.percentile(boot, [2.5, 97.5])
-        out.append({"a": x, "b": y, "p_a_better": paired_improvement(a, b), "ci95": [float(low), float(high)],
+        wins = float(np.sum(a < b) + 0.5 * np.sum(a == b))
+        if not np.any(a == b):
+            ci, method = clopper_pearson(int(wins), n * m), "clopper-pearson"
+        else:
+            draws = rng.integers(0, n, size=(reps, n, m))  # seeds resampled within each scenario
+            cols = np.arange(m)
+            boot = [paired_improvement(a[d, cols], b[d, cols]) for d in draws]
+            ci, method = [float(v) for v in np.percentile(boot, [2.5, 97.5])], "paired bootstrap"
+        diff = (a - b).mean(axis=1)  # per seed, over scenarios (deg)
+        out.append({"a": x, "b": y, "p_a_better": float(points["pair"]),
+                    "p_ci95": [float(v) for v in np.ravel(cis["pair"])],
+                    "p_value": mann_whitney_p_value(matrices[x], matrices[y]),
+                    "paired_win_fraction": paired_improvement(a, b), "paired_wins": wins, "paired_runs": n * m,
+                    "ci95": ci, "ci95_method": method,
+                    "mean_difference_deg": float(diff.mean()),
+                    "sd_difference_deg": float(diff.std(ddof=1)) if n > 1 else 0.0,
+                    "seeds_for_power": seeds_for_power(diff) if n > 1 else None,
                     "runs": n, "scenarios": m})
+    for c, adjusted in zip(out, holm([c["p_value"] for c in out]), strict=True):
+        c["p_holm"] = adjusted
     return out
+
+
+def comparable(entry: str, training_seeds: int) -> bool:
+    """Whether an entry enters comparisons: not a learned agent with fewer than MIN_TRAINING_SEEDS seeds."""
+    return family(entry) not in LEARNED or training_seeds >= MIN_TRAINING_SEEDS
+
+
+def scenario_sets(track: list[str], scenarios: dict) -> dict[str, list[str]]:
+    """Track-v0's ideal-knee scenarios, the held-out ones among them, and those that change the actuator."""
+    ideal = [s for s in track if not scenarios[s].actuator_change]
+    return {"track": ideal, "held_out": [s for s in ideal if scenarios[s].held_out],
+            "actuator_change": [s for s in track if scenarios[s].actuator_change]}
 
 
 def across_scenarios(rows: list[dict], scenario_sets: dict[str, list[str]], iterations: int,
                      entries: list[str]) -> dict[str, dict]:
-    """Set name -> per-entry aggregates, profiles and the leaders' paired probabilities of improvement."""
-    out = {}
+    """Set name -> per-entry aggregates (deg and normalized), profiles and the leaders' comparisons.
+
+    The leaders are picked once, on the first set (by normalized IQM where the reference ran, else in
+    degrees), among the entries compared, and compared on the sets of :data:`COMPARED_SETS`.
+    """
+    out: dict[str, dict] = {}
+    pairs: list[tuple[str, str]] | None = None
     for name, scenarios in scenario_sets.items():
+        if not scenarios:
+            continue
         matrices, common, seeds = score_matrices(rows, scenarios, iterations, entries)
         if not common:
             continue
-        matrices, training_seeds = merge_training_seeds(matrices)
-        agg = aggregate_intervals(matrices)
-        for e in agg:
-            agg[e]["training_seeds"] = training_seeds[e]
-        order = sorted(agg, key=lambda e: agg[e]["iqm"])
-        leaders = order[:LEADERS]
-        pairs = [(x, y) for i, x in enumerate(leaders) for y in leaders[i + 1:]]
+        stacks, training_seeds = training_seed_stacks(matrices)
+        flat = {e: st.reshape(-1, st.shape[-1]) for e, st in stacks.items()}
+        agg = replicated_intervals(stacks)
+        normalized = normalize(matrices)
+        norm_agg = None
+        if normalized is not None:
+            norm_stacks, _ = training_seed_stacks(normalized)
+            norm_agg = replicated_intervals(norm_stacks)
+        key = norm_agg or agg
+        order = sorted(agg, key=lambda e: key[e]["iqm"])
+        compared = [e for e in order if comparable(e, training_seeds[e])]
+        if pairs is None:
+            leaders = compared[:LEADERS]
+            pairs = [(x, y) for i, x in enumerate(leaders) for y in leaders[i + 1:]]
+        here = [(x, y) for x, y in pairs if x in flat and y in flat] if name in COMPARED_SETS else []
+        comparisons = probability_of_improvement(flat, here)
+        for c in comparisons:
+            c["in_sample"] = [s for s in common if in_sample(c["a"], s) or in_sample(c["b"], s)]
         out[name] = {"scenarios": common, "seeds": seeds, "order": order, "aggregates": agg,
-                     "profiles": performance_profiles(matrices),
-                     "probability_of_improvement": probability_of_improvement(matrices, pairs)}
+                     "normalized_by": REFERENCE if norm_agg else None, "normalized": norm_agg,
+                     "training_seeds": training_seeds,
+                     "not_compared": [e for e in order if e not in compared],
+                     "correction": "holm", "profiles": performance_profiles(flat),
+                     "probability_of_improvement": comparisons}
     return out
 
 
-__all__ = ["across_scenarios", "aggregate_intervals", "merge_training_seeds", "paired_improvement",
-           "performance_profiles", "probability_of_improvement", "score_matrices"]
+__all__ = ["across_scenarios", "aggregate_intervals", "clopper_pearson", "comparable", "holm",
+           "mann_whitney_improvement", "mann_whitney_p_value", "merge_training_seeds", "normalize",
+           "paired_improvement", "performance_profiles", "probability_of_improvement", "replicated_intervals",
+           "scenario_sets", "score_matrices", "seeds_for_power", "training_seed_stacks", "two_level_intervals"]

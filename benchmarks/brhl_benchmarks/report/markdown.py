@@ -103,41 +103,98 @@ def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dic
     return "\n".join(lines)
 
 
-ACROSS_TITLES = {"track": "every Track-v0 scenario", "held_out": "the held-out scenarios"}
+ACROSS_TITLES = {"track": "every ideal-knee Track-v0 scenario", "held_out": "the held-out scenarios",
+                 "actuator_change": "the scenarios that change the knee's actuator (apart)"}
 """The titles of the sets of scenarios that the aggregates across scenarios pool."""
+
+
+def _ci(x: dict, key: str, digits: int = 3) -> str:
+    lo, hi = x[f"{key}_ci95"]
+    return f"{x[key]:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def across_intro(result: dict, protocol) -> str:
+    """What the aggregates across scenarios are, and what their intervals cover, from the result itself."""
+    from brhl_benchmarks.report.intervals import LEADERS, MIN_TRAINING_SEEDS, REFERENCE, REPS
+
+    k = protocol.iterations
+    seeds = sorted({len(r["seeds"]) for r in result.values()})
+    n = " or ".join(str(v) for v in seeds)
+    return (f"Scores: E_RMS @{k} (deg) of every run, a matrix of runs (seeds) x scenarios per entry, aggregated "
+            "with rliable: the IQM over all runs and scenarios and the median of the scenarios' means, with 95 % "
+            f"stratified bootstrap intervals (seeds resampled within each scenario, {REPS} draws); a deterministic "
+            "scenario enters as the same value in every row. Normalized: each run's score over "
+            f"`{REFERENCE}`'s on the same scenario and seed (a fraction of PD's error: 1 = PD, lower is better), "
+            "aggregated the same way. Scenarios that change the knee's actuator are aggregated apart, never with "
+            "the ideal-knee ones. An agent with several training seeds has every training seed's runs in its "
+            "point estimates and a two-level bootstrap interval (training seeds resampled, then evaluation seeds "
+            "within each): its interval covers the spread over training runs, not only over evaluation seeds. "
+            f"A learned agent with fewer than {MIN_TRAINING_SEEDS} training seeds is reported but not compared. "
+            f"The {LEADERS} leaders (the lowest normalized IQM on the first set below among the entries compared, "
+            "picked on the same data) are compared pairwise: P(A < B) is rliable's probability of improvement "
+            "(per scenario the Mann-Whitney U of A's runs against B's over n m, unpaired, averaged over "
+            "scenarios; its stratified bootstrap interval); p: the one-sided p-value of P(A < B) > 0.5 from the "
+            "stratified Mann-Whitney normal approximation, Holm-Bonferroni adjusted over the set's pairs (the "
+            "correction for picking the leaders from the data they are compared on). Paired wins: per scenario "
+            "the fraction of seeds on which A ends lower than B (ties half), averaged, with a Clopper-Pearson "
+            "interval when it is a count of wins out of the paired runs (no ties; it treats the runs as "
+            "independent trials), else a paired bootstrap interval. Seeds for 80 % power: the paired seeds "
+            "needed to detect the observed mean paired difference (per seed, averaged over scenarios) at a "
+            "two-sided level of 0.05 from the observed paired std (normal approximation). With "
+            f"{n} seeds per scenario the intervals are wide: a difference whose intervals overlap is not "
+            "established. Performance profiles: `leaderboard.json` and `figures/performance_profile.png`.")
 
 
 def across_markdown(result: dict, protocol) -> list[str]:
     """The section of the aggregates across scenarios."""
+    from brhl_benchmarks.entries import FAMILIES, family
+
     if not result:
         return []
     k = protocol.iterations
-    lines = ["## Across scenarios", "",
-             f"Scores: E_RMS @{k} (deg) of every run, a matrix of runs (seeds) x scenarios per entry, aggregated "
-             "with rliable: the IQM over all runs and scenarios and the median of the scenarios' means, with 95 % "
-             "stratified bootstrap intervals (seeds resampled within each scenario, 2000 draws); a deterministic "
-             "scenario enters as the same value in every row. P(A < B): paired probability of improvement, per "
-             "scenario the fraction of seeds on which A ends lower than B (ties half), averaged over scenarios, "
-             "with a 95 % interval from resampling the seeds jointly. With 5 seeds per scenario the intervals are "
-             "wide: a difference whose intervals overlap is not established. Performance profiles: "
-             "`leaderboard.json` and "
-             "`figures/performance_profile.png`.", ""]
+    lines = ["## Across scenarios", "", across_intro(result, protocol), ""]
     for name, res in result.items():
+        norm = res.get("normalized")
+        training = res.get("training_seeds", {})
         lines += [f"### {ACROSS_TITLES.get(name, name)}: {len(res['seeds'])} seeds x {len(res['scenarios'])} "
-                  f"scenarios ({', '.join(res['scenarios'])})", "",
-                  f"| entry | runs per scenario | IQM @{k} [95 % CI] | median @{k} [95 % CI] | in-sample scenarios "
-                  "among them |", "|---|---|---|---|---|"]
+                  f"scenarios ({', '.join(res['scenarios'])})", ""]
+        if norm is None:
+            lines += [f"No normalized aggregates: `{res.get('normalized_by') or 'pd'}` did not run these "
+                      "scenarios.", ""]
+        head = f"| entry | training seeds | runs per scenario | IQM @{k} (deg) [95 % CI] | median @{k} [95 % CI] |"
+        rule = "|---|---|---|---|---|"
+        if norm is not None:
+            head += " normalized IQM [95 % CI] | normalized median [95 % CI] |"
+            rule += "---|---|"
+        lines += [head + " in-sample scenarios among them |", rule + "---|"]
         for e in res["order"]:
             a = res["aggregates"][e]
+            t = training.get(e, a.get("training_seeds", 1))
+            mark = f" *{t} training seed{'s' if t > 1 else ''}: not compared*" if e in res.get("not_compared", []) \
+                else ""
             own = [s for s in res["scenarios"] if in_sample(e, s)]
-            runs = f"{a['runs']}" + (f" ({a['training_seeds']} training seeds)" if a["training_seeds"] > 1 else "")
-            lines.append(f"| `{e}` | {runs} | {a['iqm']:.3f} [{a['iqm_ci95'][0]:.3f}, {a['iqm_ci95'][1]:.3f}] | "
-                         f"{a['median']:.3f} [{a['median_ci95'][0]:.3f}, {a['median_ci95'][1]:.3f}] | "
-                         f"{', '.join(own) or '-'} |")
-        lines += ["", "| A | B | P(A < B) [95 % CI] |", "|---|---|---|"]
-        for c in res["probability_of_improvement"]:
-            ci = f"[{c['ci95'][0]:.2f}, {c['ci95'][1]:.2f}]"
-            lines.append(f"| `{c['a']}` | `{c['b']}` | {c['p_a_better']:.2f} {ci} |")
+            row = f"| `{e}`{mark} | {t} | {a['runs']} | {_ci(a, 'iqm')} | {_ci(a, 'median')} |"
+            if norm is not None:
+                row += f" {_ci(norm[e], 'iqm')} | {_ci(norm[e], 'median')} |"
+            lines.append(row + f" {', '.join(own) or '-'} |")
+        if norm is not None:
+            best = {}
+            for e in res["order"]:
+                best.setdefault(family(e), e)
+            lines += ["", "Best per family by normalized IQM: " + "; ".join(
+                f"{f} `{best[f]}` {_ci(norm[best[f]], 'iqm')}" for f in FAMILIES if f in best) + "."]
+        comps = res["probability_of_improvement"]
+        if comps:
+            lines += ["", "| A | B | P(A < B) [95 % CI] | p (Holm) | paired wins [95 % CI] | mean A - B (deg) ± "
+                      "sd | seeds for 80 % power | in-sample scenarios of A or B |", "|---|---|---|---|---|---|---|---|"]
+            for c in comps:
+                power = c.get("seeds_for_power")
+                lines.append(
+                    f"| `{c['a']}` | `{c['b']}` | {c['p_a_better']:.2f} [{c['p_ci95'][0]:.2f}, {c['p_ci95'][1]:.2f}] "
+                    f"| {c['p_holm']:.3g} | {c['paired_win_fraction']:.2f} [{c['ci95'][0]:.2f}, {c['ci95'][1]:.2f}]"
+                    f"{'' if c['ci95_method'] == 'clopper-pearson' else ' (bootstrap)'} | "
+                    f"{c['mean_difference_deg']:.3f} ± {c['sd_difference_deg']:.3f} | "
+                    f"{power if power is not None else '-'} | {', '.join(c['in_sample']) or '-'} |")
         lines.append("")
     return lines
 

@@ -161,16 +161,39 @@ def page(data: dict, figures_present: list[str]) -> str:
                   *(f"<th>{html.escape(c)}</th>" for c in columns), "</tr></thead><tbody>", *_rows(recs, k),
                   "</tbody></table></div></section>"]
     for name, res in (data.get("across_scenarios") or {}).items():
+        norm = res.get("normalized")  # absent from boards written before the normalized aggregates
+        not_compared = set(res.get("not_compared", []))
         lines += [f"<h2>Across scenarios: {html.escape(name)} ({len(res['seeds'])} seeds x "
                   f"{len(res['scenarios'])} scenarios)</h2>", '<div class="scroll"><table class="board"><thead><tr>',
-                  "<th>entry</th><th>runs per scenario</th><th>IQM</th><th>95 % CI</th><th>median</th></tr>"
+                  "<th>entry</th><th>training seeds</th><th>runs per scenario</th><th>IQM</th><th>95 % CI</th>"
+                  "<th>median</th>" + ("<th>normalized IQM</th><th>95 % CI</th>" if norm else "") + "</tr>"
                   "</thead><tbody>"]
         for e in res["order"]:
             a = res["aggregates"][e]
-            lines.append(f"<tr><td>{html.escape(e)}</td>{_cell(str(a['runs']), repr(float(a['runs'])))}"
-                         f"{_cell(*_num(a['iqm'], 3))}<td>[{a['iqm_ci95'][0]:.3f}, {a['iqm_ci95'][1]:.3f}]</td>"
-                         f"{_cell(*_num(a['median'], 3))}</tr>")
+            t = res.get("training_seeds", {}).get(e, a.get("training_seeds", 1))
+            label = e + (" (not compared)" if e in not_compared else "")
+            row = (f"<tr><td>{html.escape(label)}</td>{_cell(str(t), repr(float(t)))}"
+                   f"{_cell(str(a['runs']), repr(float(a['runs'])))}"
+                   f"{_cell(*_num(a['iqm'], 3))}<td>[{a['iqm_ci95'][0]:.3f}, {a['iqm_ci95'][1]:.3f}]</td>"
+                   f"{_cell(*_num(a['median'], 3))}")
+            if norm:
+                n = norm[e]
+                row += f"{_cell(*_num(n['iqm'], 3))}<td>[{n['iqm_ci95'][0]:.3f}, {n['iqm_ci95'][1]:.3f}]</td>"
+            lines.append(row + "</tr>")
         lines.append("</tbody></table></div>")
+        comps = res.get("probability_of_improvement") or []
+        if comps:
+            lines += ['<div class="scroll"><table class="board"><thead><tr><th>A</th><th>B</th><th>P(A &lt; B)</th>'
+                      "<th>95 % CI</th><th>p (Holm)</th><th>paired wins</th><th>95 % CI</th></tr></thead><tbody>"]
+            for c in comps:
+                p_ci = c.get("p_ci95", c.get("ci95"))
+                paired = c.get("paired_win_fraction", c["p_a_better"])
+                holm_p = c.get("p_holm")
+                lines.append(f"<tr><td>{html.escape(c['a'])}</td><td>{html.escape(c['b'])}</td>"
+                             f"{_cell(*_num(c['p_a_better']))}<td>[{p_ci[0]:.2f}, {p_ci[1]:.2f}]</td>"
+                             f"{_cell(*_num(holm_p, 4))}{_cell(*_num(paired))}"
+                             f"<td>[{c['ci95'][0]:.2f}, {c['ci95'][1]:.2f}]</td></tr>")
+            lines.append("</tbody></table></div>")
     for name, caption in FIGURES:
         if name in figures_present:
             lines.append(f'<figure><img src="figures/{name}" alt="{html.escape(caption)}" loading="lazy">'
