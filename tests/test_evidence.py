@@ -163,3 +163,30 @@ def test_a_single_training_seed_agent_is_absent_from_comparisons() -> None:
     assert pairs == {("open_closed_ilc", "computed_torque"), ("open_closed_ilc", "pd"), ("computed_torque", "pd")}
     assert res["aggregates"]["ppo"]["interval"] == "two-level"
     assert all("p_holm" in c and c["ci95_method"] == "clopper-pearson" for c in res["probability_of_improvement"])
+
+
+def test_two_level_intervals_cover_the_mean_where_stacked_ones_do_not() -> None:
+    """Training runs scattered more than evaluation seeds: the stacked interval forgets the training spread."""
+    from brhl_benchmarks.report.intervals import two_level_intervals
+
+    rng = np.random.default_rng(11)
+    hits_two = hits_stacked = 0
+    trials = 200
+    for i in range(trials):
+        # one scenario: the median of the scenario means is the mean of all runs; the true mean is 0
+        stack = rng.normal(0.0, 1.0, size=(10, 1, 1)) + rng.normal(0.0, 0.3, size=(10, 5, 1))
+        two = two_level_intervals(stack, reps=400, seed=i)["median_ci95"]
+        stacked = two_level_intervals(stack.reshape(1, 50, 1), reps=400, seed=i)["median_ci95"]
+        hits_two += two[0] <= 0.0 <= two[1]
+        hits_stacked += stacked[0] <= 0.0 <= stacked[1]
+    assert hits_two / trials > 0.85 and hits_stacked / trials < 0.75
+
+
+def test_a_deterministic_scenario_is_one_paired_run() -> None:
+    pytest.importorskip("rliable")
+    from brhl_benchmarks.report.intervals import probability_of_improvement
+
+    a = np.column_stack([np.arange(5.0), np.full(5, 1.0)])  # scenario 2: the same run on every seed
+    b = np.column_stack([np.arange(5.0) + 0.5, np.full(5, 2.0)])
+    res = probability_of_improvement({"a": a, "b": b}, [("a", "b")], reps=100)[0]
+    assert res["paired_runs"] == 6 and res["paired_wins"] == 6 and res["paired_win_fraction"] == 1.0

@@ -8,6 +8,7 @@
   against environment steps with the tuned open-closed ILC's iteration k at k x 160 steps.
 - ``fig2_knee_tracking.png``: the paper's Fig. 2, knee tracking in the first and the last iteration.
 - ``performance_profile.png``: the aggregates across scenarios (:mod:`brhl_benchmarks.report.intervals`).
+- ``normalized_iqm.png``: the normalized IQM across scenarios per entry, hollow where it is not compared.
 
 Without matplotlib (a plain ``pip install brhl-gym``), no figures: a line on stderr says so.
 """
@@ -222,6 +223,41 @@ def profile_figure(result: dict, folder: Path) -> list[Path]:
     return [path]
 
 
+def normalized_figure(result: dict, folder: Path) -> list[Path]:
+    """Normalized IQM (a fraction of PD's error) with its 95 % interval per entry, one panel per scenario set.
+
+    An entry left out of the comparisons (a learned agent with too few training seeds) is drawn hollow.
+    """
+    import matplotlib.pyplot as plt
+
+    sets = {name: res for name, res in result.items() if res.get("normalized")}
+    if not sets:
+        return []
+    n_entries = max(len(res["order"]) for res in sets.values())
+    fig, axes = plt.subplots(1, len(sets), figsize=(6 * len(sets), 0.25 * n_entries + 1.5), squeeze=False)
+    for ax, (name, res) in zip(axes[0], sets.items(), strict=True):
+        order = sorted(res["order"], key=lambda e: res["normalized"][e]["iqm"])
+        out_of = set(res.get("not_compared", []))
+        for y, e in enumerate(order):
+            a = res["normalized"][e]
+            colour = FAMILY_COLOURS[family(e)]
+            ax.plot(a["iqm_ci95"], [y, y], color=colour, lw=4, alpha=0.45, solid_capstyle="butt")
+            ax.plot([a["iqm"]], [y], marker="o", ms=5, color=colour,
+                    markerfacecolor="white" if e in out_of else colour)
+        ax.axvline(1.0, color="0.5", lw=0.8, ls="--")
+        ax.set_yticks(range(len(order)), order, fontsize=7)
+        ax.invert_yaxis()
+        ax.set_xscale("log")
+        ax.set_xlabel(f"IQM of E_RMS over {res.get('normalized_by') or 'pd'}'s (1 = PD; lower is better)")
+        ax.set_title(f"{ACROSS_TITLES.get(name, name)} ({len(res['seeds'])} seeds x {len(res['scenarios'])})",
+                     fontsize=9)
+    fig.tight_layout()
+    path = folder / "normalized_iqm.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
+
+
 def figures(aggregates: list[dict], protocol, out: Path, across_scenarios: dict | None = None) -> list[Path]:
     """Every figure of the module docstring, in ``out/figures``; the paths written."""
     try:
@@ -238,7 +274,9 @@ def figures(aggregates: list[dict], protocol, out: Path, across_scenarios: dict 
         written.append(family_curves(aggregates, protocol, folder, scenario, name, title))
     written.append(knee_tracking(protocol, out, folder))
     written += profile_figure(across_scenarios or {}, folder)
+    written += normalized_figure(across_scenarios or {}, folder)
     return [p for p in written if p is not None]
 
 
-__all__ = ["figures", "family_curves", "heatmap", "interval_figure", "knee_tracking", "profile_figure"]
+__all__ = ["figures", "family_curves", "heatmap", "interval_figure", "knee_tracking", "normalized_figure",
+           "profile_figure"]

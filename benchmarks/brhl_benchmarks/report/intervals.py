@@ -21,7 +21,7 @@ the edge of the statistical precipice"):
   Mann-Whitney U of A's runs against B's over n m, averaged over scenarios; its stratified independent
   bootstrap interval), a one-sided p-value of P > 0.5 from the stratified Mann-Whitney normal
   approximation, Holm-Bonferroni adjusted over the pairs of the set; beside it the paired win fraction
-  (per scenario the fraction of seeds on which A is lower, ties half, averaged), with a Clopper-Pearson
+  (the fraction of paired runs on which A is lower, ties half), with a Clopper-Pearson
   interval when it is a count of wins out of the paired runs, and the paired seeds needed to detect the
   mean paired difference at 80 % power (:func:`seeds_for_power`).
 
@@ -221,16 +221,19 @@ def mann_whitney_p_value(a: np.ndarray, b: np.ndarray) -> float:
 
     Under the null (A's and B's runs exchangeable within every scenario), each scenario's U / (n m) has
     mean 1/2 and the tie-corrected variance of scipy's Mann-Whitney test; their average is referred to a
-    normal distribution. A deterministic scenario counts its repeated run as n runs (anti-conservative there).
+    normal distribution. A scenario where both entries are deterministic counts as one run of each.
     """
-    n, m = a.shape[0], b.shape[0]
-    point = mann_whitney_improvement(-a, -b)
-    var = 0.0
+    point, var = 0.0, 0.0
     for j in range(a.shape[1]):
-        _, counts = np.unique(np.concatenate([a[:, j], b[:, j]]), return_counts=True)
+        x, y = a[:, j], b[:, j]
+        if np.ptp(x) == 0.0 and np.ptp(y) == 0.0:  # a deterministic scenario: one run of each, not n
+            x, y = x[:1], y[:1]
+        n, m = x.size, y.size
+        point += float(np.mean((x[:, None] < y[None, :]) + 0.5 * (x[:, None] == y[None, :])))
+        _, counts = np.unique(np.concatenate([x, y]), return_counts=True)
         ties = float(np.sum(counts ** 3 - counts)) / ((n + m) * (n + m - 1))
         var += (n + m + 1 - ties) / (12.0 * n * m)
-    sd = np.sqrt(var) / a.shape[1]
+    point, sd = point / a.shape[1], np.sqrt(var) / a.shape[1]
     if sd == 0.0:
         return 1.0
     return float(stats.norm.sf((point - 0.5) / sd))
@@ -272,8 +275,9 @@ def probability_of_improvement(matrices: dict[str, np.ndarray], pairs: list[tupl
                                seed: int = 0) -> list[dict]:
     """Per pair: rliable's P(A better than B) with its interval and a Holm-adjusted p-value; the paired wins.
 
-    The paired win fraction's interval is Clopper-Pearson where it is a count of wins (no ties) out of the
-    paired runs, else the percentile interval from resampling each scenario's seeds jointly for A and B.
+    The paired win fraction: A's wins (ties half) over the paired runs, a scenario where both entries are
+    deterministic counting as one run; its interval is Clopper-Pearson where it is a count of wins (no
+    ties), else the percentile interval from resampling each scenario's seeds jointly for A and B.
     Also the mean paired difference (deg, per seed averaged over scenarios), its std and the seeds for power.
     """
     from rliable import library as rly
@@ -288,19 +292,24 @@ def probability_of_improvement(matrices: dict[str, np.ndarray], pairs: list[tupl
             rows = np.lcm(a.shape[0], b.shape[0])
             a, b = np.tile(a, (rows // a.shape[0], 1)), np.tile(b, (rows // b.shape[0], 1))
         n, m = a.shape
-        wins = float(np.sum(a < b) + 0.5 * np.sum(a == b))
+        # a scenario where both are deterministic is one paired run, not n copies of it
+        once = (np.ptp(a, axis=0) == 0.0) & (np.ptp(b, axis=0) == 0.0)
+        weight = np.where(once, 1.0 / n, 1.0)
+        trials = int(round(weight.sum() * n))
+        wins = float((((a < b) + 0.5 * (a == b)) * weight).sum())
         if not np.any(a == b):
-            ci, method = clopper_pearson(int(wins), n * m), "clopper-pearson"
+            ci, method = clopper_pearson(int(round(wins)), trials), "clopper-pearson"
         else:
             draws = rng.integers(0, n, size=(reps, n, m))  # seeds resampled within each scenario
             cols = np.arange(m)
-            boot = [paired_improvement(a[d, cols], b[d, cols]) for d in draws]
+            boot = [float((((a[d, cols] < b[d, cols]) + 0.5 * (a[d, cols] == b[d, cols])) * weight).sum()) / trials
+                    for d in draws]
             ci, method = [float(v) for v in np.percentile(boot, [2.5, 97.5])], "paired bootstrap"
         diff = (a - b).mean(axis=1)  # per seed, over scenarios (deg)
         out.append({"a": x, "b": y, "p_a_better": float(points["pair"]),
                     "p_ci95": [float(v) for v in np.ravel(cis["pair"])],
                     "p_value": mann_whitney_p_value(matrices[x], matrices[y]),
-                    "paired_win_fraction": paired_improvement(a, b), "paired_wins": wins, "paired_runs": n * m,
+                    "paired_win_fraction": wins / trials, "paired_wins": wins, "paired_runs": trials,
                     "ci95": ci, "ci95_method": method,
                     "mean_difference_deg": float(diff.mean()),
                     "sd_difference_deg": float(diff.std(ddof=1)) if n > 1 else 0.0,

@@ -135,10 +135,10 @@ def across_intro(result: dict, protocol) -> str:
             "(per scenario the Mann-Whitney U of A's runs against B's over n m, unpaired, averaged over "
             "scenarios; its stratified bootstrap interval); p: the one-sided p-value of P(A < B) > 0.5 from the "
             "stratified Mann-Whitney normal approximation, Holm-Bonferroni adjusted over the set's pairs (the "
-            "correction for picking the leaders from the data they are compared on). Paired wins: per scenario "
-            "the fraction of seeds on which A ends lower than B (ties half), averaged, with a Clopper-Pearson "
-            "interval when it is a count of wins out of the paired runs (no ties; it treats the runs as "
-            "independent trials), else a paired bootstrap interval. Seeds for 80 % power: the paired seeds "
+            "correction for picking the leaders from the data they are compared on). Paired wins: the fraction of "
+            "paired runs (same scenario and seed; a scenario where both entries are deterministic counts once) "
+            "on which A ends lower than B (ties half), with a Clopper-Pearson interval when it is a count of "
+            "wins (no ties; it treats the paired runs as independent trials), else a paired bootstrap interval. Seeds for 80 % power: the paired seeds "
             "needed to detect the observed mean paired difference (per seed, averaged over scenarios) at a "
             "two-sided level of 0.05 from the observed paired std (normal approximation). With "
             f"{n} seeds per scenario the intervals are wide: a difference whose intervals overlap is not "
@@ -153,6 +153,10 @@ def across_markdown(result: dict, protocol) -> list[str]:
         return []
     k = protocol.iterations
     lines = ["## Across scenarios", "", across_intro(result, protocol), ""]
+    if "held_out" not in result:
+        lines += ["No scenario of the held-out suite ran on this board: there is no held-out aggregate or "
+                  "comparison, and every comparison below is on scenarios that tuning or training may have seen "
+                  "(named per pair).", ""]
     for name, res in result.items():
         norm = res.get("normalized")
         training = res.get("training_seeds", {})

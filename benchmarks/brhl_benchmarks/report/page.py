@@ -24,6 +24,7 @@ from pathlib import Path
 FIGURES = (("fig_intervals.png", "E_RMS at iteration K: IQM and 95 % interval per entry and scenario"),
            ("fig_heatmap.png", "The whole board: entries x scenarios"),
            ("performance_profile.png", "Performance profiles across scenarios"),
+           ("normalized_iqm.png", "Normalized IQM across scenarios (1 = PD), hollow: not compared"),
            ("fig3_rms_nominal.png", "Fig. 3: E_RMS against iteration, nominal"),
            ("fig4_rms_white_noise.png", "Fig. 4: E_RMS against iteration, white noise"),
            ("fig2_knee_tracking.png", "Fig. 2: knee tracking, first and last iteration"))
