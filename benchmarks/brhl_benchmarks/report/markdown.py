@@ -186,7 +186,9 @@ def across_markdown(result: dict, protocol) -> list[str]:
             for e in res["order"]:
                 best.setdefault(family(e), e)
             lines += ["", "Best per family by normalized IQM: " + "; ".join(
-                f"{f} `{best[f]}` {_ci(norm[best[f]], 'iqm')}" for f in FAMILIES if f in best) + "."]
+                f"{f} `{best[f]}` {_ci(norm[best[f]], 'iqm')}"
+                + (" (not compared)" if best[f] in res.get("not_compared", []) else "")
+                for f in FAMILIES if f in best) + "."]
         comps = res["probability_of_improvement"]
         if comps:
             lines += ["", "| A | B | P(A < B) [95 % CI] | p (Holm) | paired wins [95 % CI] | mean A - B (deg) ± "
