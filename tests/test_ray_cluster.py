@@ -30,6 +30,7 @@ def test_a_node_killed_mid_run_leaves_the_rows_of_a_serial_run(tmp_path) -> None
     ray = pytest.importorskip("ray")
     from ray.cluster_utils import Cluster
 
+    ray.shutdown()  # a local Ray that another test started would take the place of the cluster
     cells = PROTOCOL.cells()
     serial = tmp_path / "serial"
     run_cells(cells, serial, workers=1, progress=False)
