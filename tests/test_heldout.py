@@ -23,6 +23,8 @@ CHOOSERS = [*sorted((REPO / "benchmarks" / "studies" / "tuning").glob("*.py")),
 """Everything that chooses something: the tuning and RL studies, the controllers, their presets, training
 settings and the shipped models' records."""
 USED_PERIODS = (0.7, 0.8, 1.0)
+NAMED = re.compile(r"\b(" + "|".join(re.escape(n) for n in HELD_OUT) + r")\b")
+"""A held-out task's name as a whole word."""
 """Gait periods (s) that the default environment, the old period scenario or a generalization run used."""
 
 
@@ -43,16 +45,14 @@ def test_no_task_reuses_a_condition_that_chose_anything() -> None:
 
 def test_no_tuning_training_or_selection_code_names_a_held_out_task() -> None:
     assert len(CHOOSERS) > 20
-    pattern = re.compile(r"\b(" + "|".join(re.escape(n) for n in HELD_OUT) + r")\b")
     registries = re.compile(r"\b(HELD_OUT|HELD_OUT_SUITE|SCENARIOS)\b")
     for path in CHOOSERS:
         text = path.read_text(errors="replace")
-        found = pattern.findall(text)
+        found = NAMED.findall(text)
         assert not found, f"{path.relative_to(REPO)} names held-out tasks {sorted(set(found))}"
         assert not registries.search(text), f"{path.relative_to(REPO)} reaches the scenario registry wholesale"
 
 
-def test_the_check_would_see_a_name(tmp_path) -> None:
-    pattern = re.compile(r"\b(" + "|".join(re.escape(n) for n in HELD_OUT) + r")\b")
-    assert pattern.findall(f'runs = [("{HELD_OUT[0]}", 1000)]') == [HELD_OUT[0]]
-    assert not pattern.findall('runs = [("nominal", 1000)]')
+def test_the_check_would_see_a_name() -> None:
+    assert NAMED.findall(f'runs = [("{HELD_OUT[0]}", 1000)]') == [HELD_OUT[0]]
+    assert not NAMED.findall('runs = [("nominal", 1000)]')

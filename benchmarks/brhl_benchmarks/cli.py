@@ -192,7 +192,8 @@ def run(argv: list[str] | None = None) -> dict:
         p.error(f"--workers must be a positive integer; got {args.workers}")
     if args.out.exists() and not args.out.is_dir():
         p.error(f"--out must be a folder (new or existing); {str(args.out)!r} is a file")
-    _check_env_kwargs(args.env_kwargs, protocol.scenarios)
+    if args.env_kwargs:  # the scenarios' own arguments are the records'; only further ones need checking
+        _check_env_kwargs(args.env_kwargs, protocol.scenarios)
     cells = protocol.cells()
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -216,9 +217,9 @@ def run(argv: list[str] | None = None) -> dict:
     rows = merge(out, cells)
     command = "brhl-bench " + " ".join(shlex.quote(a) for a in argv)
     workers = 1 if args.executor != "ray" and args.workers <= 1 else args.workers
-    physics = physics_overhead(cells_run, costs, cells_wall, workers, out) | {"cells_copied": copied_cells(out, cells),
-                                                                            "start_cost_from": "an earlier run on this "
-                                                                            "machine" if known else "this run"}
+    start_cost_from = "an earlier run on this machine" if known else "this run"
+    physics = physics_overhead(cells_run, costs, cells_wall, workers, out) | {
+        "cells_copied": copied_cells(out, cells), "start_cost_from": start_cost_from}
     report = write_report(rows, protocol, out, command.strip(), time.perf_counter() - start, physics, profile)
     report["failed_cells"] = sorted({f"{r['entry']}__{r['scenario']}__{r['seed']}: {r['status']}"
                                      for r in rows if r["status"].startswith("failed")})

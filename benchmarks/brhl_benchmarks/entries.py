@@ -67,6 +67,8 @@ class Entry:
         track_only: it runs on ``BRHL/Track-v0`` only.
         training_seed_of: for an RL agent's other training seed, the entry it is a seed of.
         borrows_from: the entries whose tuned gains it takes (its rows are in-sample where theirs are).
+        identifies_model: its controller identifies a lifted model of the plant when it is made (kept in the
+            model cache, so the runner identifies each physics kind's once, before the cells that need it).
     """
 
     name: str
@@ -77,6 +79,7 @@ class Entry:
     track_only: bool = False
     training_seed_of: str | None = None
     borrows_from: tuple[str, ...] = ()
+    identifies_model: bool = False
 
     @property
     def base(self) -> str:
@@ -121,7 +124,8 @@ _RECORDS = (
           "the paper's law with gains designed on the identified model of the nominal plant", in_sample=("nominal",)),
     Entry("norm_optimal_ilc", make_norm_optimal, "model-based ILC",
           "norm-optimal ILC: the learning gain computed from the identified lifted model",
-          in_sample=("nominal", "white_noise", "mismatch"), track_only=True, borrows_from=("open_closed_ilc",)),
+          in_sample=("nominal", "white_noise", "mismatch"), track_only=True, borrows_from=("open_closed_ilc",),
+          identifies_model=True),
     Entry("pd", PDController.for_env, "feedback", "PD feedback on every joint"),
     Entry("computed_torque", ComputedTorqueController.for_env, "feedback", "computed-torque feedback"),
     _rl_entry("ppo", "PPO, torque actions"),

@@ -18,7 +18,7 @@ import numpy as np
 
 from brhl_baselines.contract import evaluate
 from brhl_baselines.lifted_cache import lifted_model
-from brhl_benchmarks.entries import resolve
+from brhl_benchmarks.entries import ENTRIES, resolve
 from brhl_benchmarks.overhead import LastTrialPhysics, physics_kind
 from brhl_benchmarks.protocol import Cell, Protocol
 from brhl_benchmarks.results import failed_row, finished_ok, same_cell, write_cell, write_copy
@@ -83,11 +83,17 @@ def progress_bar(total: int, initial: int):
     return tqdm(total=total, initial=initial, unit="trial", desc="brhl-bench", smoothing=0.05)
 
 
+def identifies_model(cell: Cell) -> bool:
+    """Whether ``cell``'s controller identifies a lifted model when it is made (:attr:`Entry.identifies_model`)."""
+    entry = ENTRIES.get(cell.entry)
+    return entry is not None and entry.identifies_model
+
+
 def cache_kinds(cells: list[Cell]) -> list[tuple[str, str]]:
-    """(scenario, env_kwargs) of one cell per physics kind whose norm-optimal ILC needs a lifted model."""
+    """(scenario, env_kwargs) of one cell per physics kind whose controller needs a lifted model."""
     kinds: dict[str, tuple[str, str]] = {}
     for cell in cells:
-        if cell.entry == "norm_optimal_ilc":
+        if identifies_model(cell):
             kinds.setdefault(physics_kind(cell), (cell.scenario, cell.env_kwargs))
     return list(kinds.values())
 
@@ -166,10 +172,10 @@ def run_pool(cells: list[Cell], finished: Finished, workers: int) -> None:
     broken = []
     with ProcessPoolExecutor(workers) as pool:
         # the lifted models first, each identified once by one worker while the others run cells; the
-        # norm-optimal cells that need them last, so that they find them cached
+        # cells that need them last, so that they find them cached
         for scenario, env_kwargs in cache_kinds(cells):
             pool.submit(warm_cache, scenario, env_kwargs)
-        queue = sorted(cells, key=lambda c: c.entry == "norm_optimal_ilc")  # stable: dearest first otherwise
+        queue = sorted(cells, key=identifies_model)  # stable: dearest first otherwise
         pending = {pool.submit(run_cell, c): c for c in queue}
         try:
             while pending:

@@ -22,8 +22,9 @@ from brhl_benchmarks.scenarios import SCENARIOS
 
 
 def across(rows: list[dict], protocol: Protocol) -> dict:
-    """Aggregates across scenarios (:mod:`brhl_benchmarks.report.intervals`): Track-v0's ideal-knee scenarios,
-    the held-out ones among them, and those that change the actuator, apart.
+    """Aggregates across scenarios (:mod:`brhl_benchmarks.report.intervals`), in three sets.
+
+    Track-v0's ideal-knee scenarios, the held-out ones among them, and those that change the actuator, apart.
 
     None for a run of one Track-v0 scenario (nothing to pool), and none without rliable (a plain ``pip install
     brhl-gym``): a line on stderr says so.

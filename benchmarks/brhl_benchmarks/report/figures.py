@@ -25,7 +25,6 @@ from brhl_benchmarks.entries import FAMILIES, family, rl_training_curve
 from brhl_benchmarks.metrics import THRESHOLD_DEG
 from brhl_benchmarks.report.markdown import ACROSS_TITLES
 
-FAMILY_COLOURS = FAMILIES
 PAPER_SCHEMES = ("open_closed_ilc", "open_loop_ilc", "closed_loop_ilc")
 
 
@@ -56,7 +55,7 @@ def interval_figure(aggregates: list[dict], protocol, folder: Path) -> Path:
         recs.sort(key=lambda r: _final(r, k)[0] if not math.isnan(_final(r, k)[0]) else math.inf)
         for y, r in enumerate(recs):
             mid, low, high = _final(r, k)
-            colour = FAMILY_COLOURS[family(r["entry"])]
+            colour = FAMILIES[family(r["entry"])]
             ax.plot([low, high], [y, y], color=colour, lw=4, alpha=0.45, solid_capstyle="butt")
             ax.plot([mid], [y], marker="|", color=colour, ms=10, mew=2)
         ax.set_yticks(range(len(recs)), [r["entry"] for r in recs], fontsize=6)
@@ -68,7 +67,7 @@ def interval_figure(aggregates: list[dict], protocol, folder: Path) -> Path:
         ax.set_xlabel(f"IQM E_RMS @{k} (deg)", fontsize=7)
     for ax in list(axes.flat)[len(scenarios):]:
         ax.axis("off")
-    handles = [Line2D([], [], color=c, lw=4, alpha=0.6, label=f) for f, c in FAMILY_COLOURS.items() if f != "other"]
+    handles = [Line2D([], [], color=c, lw=4, alpha=0.6, label=f) for f, c in FAMILIES.items() if f != "other"]
     fig.legend(handles=handles, loc="lower right", fontsize=8, ncol=len(handles))
     fig.suptitle(f"E_RMS at iteration {k}: IQM over seeds {list(protocol.seeds)} with 95 % bootstrap intervals "
                  "(a deterministic cell: one run, no interval); dotted: 2 deg", fontsize=10)
@@ -125,7 +124,7 @@ def family_curves(aggregates: list[dict], protocol, folder: Path, scenario: str,
         return None
     paper = [e for e in PAPER_SCHEMES if e in recs]
     panels = [("the paper's schemes (tuned)", paper)] if paper else []
-    for fam in FAMILY_COLOURS:
+    for fam in FAMILIES:
         members = [e for e in recs if family(e) == fam and "__seed" not in e]
         if members:
             panels.append((fam, members))
@@ -240,7 +239,7 @@ def normalized_figure(result: dict, folder: Path) -> list[Path]:
         out_of = set(res.get("not_compared", []))
         for y, e in enumerate(order):
             a = res["normalized"][e]
-            colour = FAMILY_COLOURS[family(e)]
+            colour = FAMILIES[family(e)]
             ax.plot(a["iqm_ci95"], [y, y], color=colour, lw=4, alpha=0.45, solid_capstyle="butt")
             ax.plot([a["iqm"]], [y], marker="o", ms=5, color=colour,
                     markerfacecolor="white" if e in out_of else colour)

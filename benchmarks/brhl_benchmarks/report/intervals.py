@@ -206,7 +206,7 @@ def paired_improvement(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def mann_whitney_improvement(x: np.ndarray, y: np.ndarray) -> float:
-    """rliable's ``probability_of_improvement`` of higher scores x over y, computed at once for all scenarios.
+    """The probability of improvement of rliable (higher scores x over y), computed at once for all scenarios.
 
     Per scenario, U / (n m) with U = #(x > y) + #(x = y) / 2 (scipy's Mann-Whitney U), averaged over
     scenarios; the same value as rliable's function, which loops over scenarios and calls scipy.

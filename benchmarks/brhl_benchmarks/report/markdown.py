@@ -138,7 +138,8 @@ def across_intro(result: dict, protocol) -> str:
             "correction for picking the leaders from the data they are compared on). Paired wins: the fraction of "
             "paired runs (same scenario and seed; a scenario where both entries are deterministic counts once) "
             "on which A ends lower than B (ties half), with a Clopper-Pearson interval when it is a count of "
-            "wins (no ties; it treats the paired runs as independent trials), else a paired bootstrap interval. Seeds for 80 % power: the paired seeds "
+            "wins (no ties; it treats the paired runs as independent trials), else a paired bootstrap interval. "
+            "Seeds for 80 % power: the paired seeds "
             "needed to detect the observed mean paired difference (per seed, averaged over scenarios) at a "
             "two-sided level of 0.05 from the observed paired std (normal approximation). With "
             f"{n} seeds per scenario the intervals are wide: a difference whose intervals overlap is not "
@@ -192,7 +193,8 @@ def across_markdown(result: dict, protocol) -> list[str]:
         comps = res["probability_of_improvement"]
         if comps:
             lines += ["", "| A | B | P(A < B) [95 % CI] | p (Holm) | paired wins [95 % CI] | mean A - B (deg) ± "
-                      "sd | seeds for 80 % power | in-sample scenarios of A or B |", "|---|---|---|---|---|---|---|---|"]
+                      "sd | seeds for 80 % power | in-sample scenarios of A or B |",
+                      "|---|---|---|---|---|---|---|---|"]
             for c in comps:
                 power = c.get("seeds_for_power")
                 lines.append(
@@ -239,7 +241,8 @@ def in_sample_sentence(protocol) -> str:
     held_out = [f"`{s}`" for s in protocol.scenarios if s in SCENARIOS and SCENARIOS[s].held_out]
     text = ("*In-sample* marks a row whose scenario selected the entry's preset or trained its agent (on other "
             "seeds where the scenario is random), from the entry records: a combined distribution's component "
-            "scenarios count, and borrowed gains bring the lending law's scenarios" + (": " + "; ".join(parts) if parts else "") + ".")
+            "scenarios count, and borrowed gains bring the lending law's scenarios"
+            + (": " + "; ".join(parts) if parts else "") + ".")
     if held_out:
         text += f" Held out, out-of-sample for every entry: {', '.join(held_out)}."
     return text
