@@ -14,6 +14,8 @@ the edge of the statistical precipice"):
   all its runs, but the interval of a two-level bootstrap (:func:`two_level_intervals`): training seeds
   resampled, then evaluation seeds within each drawn training seed and scenario. A learned agent with
   fewer than :data:`MIN_TRAINING_SEEDS` training seeds is reported but enters no comparison;
+- beside either, the task-level interval (:func:`task_level_intervals`): the scenarios resampled as well,
+  then the runs within each drawn scenario, so that it speaks of tasks like these, not only of these;
 - the performance profile: the fraction of runs x scenarios with E_RMS@K below tau, over a log grid of tau,
   with its bootstrap band;
 - between the leading entries (the best by normalized IQM among those compared, picked on the data they
@@ -22,8 +24,10 @@ the edge of the statistical precipice"):
   bootstrap interval), a one-sided p-value of P > 0.5 from the stratified Mann-Whitney normal
   approximation, Holm-Bonferroni adjusted over the pairs of the set; beside it the paired win fraction
   (the fraction of paired runs on which A is lower, ties half), with a Clopper-Pearson
-  interval when it is a count of wins out of the paired runs, and the paired seeds needed to detect the
-  mean paired difference at 80 % power (:func:`seeds_for_power`).
+  interval when it is a count of wins out of the paired runs; and the power statement
+  (:mod:`brhl_benchmarks.report.power`): the paired seeds needed to detect the mean paired difference at
+  80 % power with the number of tasks whose seeds vary at all, and the tasks needed with the task as the
+  unit.
 
 Scenarios that change the knee's actuator (:attr:`~brhl_benchmarks.scenarios.Scenario.actuator_change`)
 form a set of their own, never pooled with the ideal-knee ones. A scenario enters an entry set's matrix
@@ -40,6 +44,7 @@ import numpy as np
 from scipy import stats
 
 from brhl_benchmarks.entries import base_entry, family, in_sample
+from brhl_benchmarks.report.power import power_statement, seeds_for_power
 
 REPS = 2000
 """Bootstrap replications."""
@@ -55,8 +60,6 @@ LEARNED = ("RL", "RL with memory")
 """The families whose entries are trained (their replication unit is the training seed)."""
 COMPARED_SETS = ("track", "held_out")
 """The sets of scenarios on which the leaders are compared (not the actuator change, aggregated apart)."""
-POWER, ALPHA = 0.80, 0.05
-"""The power statement's target power and two-sided level."""
 
 
 def score_matrices(rows: list[dict], scenarios: list[str], iterations: int,
@@ -127,6 +130,30 @@ def _iqm_median(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return iqm, np.median(means, axis=1)
 
 
+def _resampled(stack: np.ndarray, reps: int, seed: int, tasks: bool) -> np.ndarray:
+    """Bootstrap samples (reps x training seeds x evaluation seeds x scenarios) of a (t x n x m) stack.
+
+    Drawn in this order from one generator: the training seeds (when there are several), the evaluation
+    seeds of each drawn training seed and scenario slot, then, with ``tasks``, the scenario of each slot.
+    The evaluation draws are the same with or without ``tasks``: on a stack whose scenarios are identical,
+    the task-level samples are the two-level ones.
+    """
+    t, n, m = stack.shape
+    rng = np.random.default_rng(seed)
+    trained = rng.integers(0, t, size=(reps, t, 1, 1)) if t > 1 else np.zeros((reps, 1, 1, 1), dtype=int)
+    evaluated = rng.integers(0, n, size=(reps, t, n, m))
+    columns = rng.integers(0, m, size=(reps, 1, 1, m)) if tasks else np.arange(m)
+    return stack[trained, evaluated, columns]
+
+
+def _intervals(stack: np.ndarray, samples: np.ndarray, level: float) -> dict:
+    iqm, med = _iqm_median(samples)
+    q = [50 * (1 - level), 50 * (1 + level)]
+    point_iqm, point_med = _iqm_median(stack[None])
+    return {"iqm": float(point_iqm[0]), "iqm_ci95": np.percentile(iqm, q).tolist(),
+            "median": float(point_med[0]), "median_ci95": np.percentile(med, q).tolist()}
+
+
 def two_level_intervals(stack: np.ndarray, reps: int = REPS, seed: int = 0, level: float = 0.95) -> dict:
     """IQM and median of a (training seeds x evaluation seeds x scenarios) array, with two-level intervals.
 
@@ -134,16 +161,21 @@ def two_level_intervals(stack: np.ndarray, reps: int = REPS, seed: int = 0, leve
     scenario, its evaluation seeds with replacement (percentile intervals). With one training seed it is
     the stratified bootstrap of the evaluation seeds.
     """
-    t, n, m = stack.shape
-    rng = np.random.default_rng(seed)
-    trained = rng.integers(0, t, size=(reps, t, 1, 1)) if t > 1 else np.zeros((reps, 1, 1, 1), dtype=int)
-    evaluated = rng.integers(0, n, size=(reps, t, n, m))
-    samples = stack[trained, evaluated, np.arange(m)]
-    iqm, med = _iqm_median(samples)
-    q = [50 * (1 - level), 50 * (1 + level)]
-    point_iqm, point_med = _iqm_median(stack[None])
-    return {"iqm": float(point_iqm[0]), "iqm_ci95": np.percentile(iqm, q).tolist(),
-            "median": float(point_med[0]), "median_ci95": np.percentile(med, q).tolist()}
+    return _intervals(stack, _resampled(stack, reps, seed, tasks=False), level)
+
+
+def task_level_intervals(stack: np.ndarray, reps: int = REPS, seed: int = 0, level: float = 0.95) -> dict:
+    """IQM and median of a (training seeds x evaluation seeds x scenarios) array, with task-level intervals.
+
+    Each replication draws the scenarios (tasks) with replacement, as many as there are, and within the
+    drawn set resamples as :func:`two_level_intervals` does: the training seeds, then each drawn training
+    seed's evaluation seeds in each drawn task (a task drawn twice is resampled twice). The scenarios are
+    treated as a sample of tasks like them, so the interval holds for such tasks, not only for these
+    (the hierarchical bootstrap of Davison & Hinkley 1997, sec. 3.8, with the task as the top level).
+    With one run per task it is the plain bootstrap of the task scores; with identical tasks, the
+    two-level interval.
+    """
+    return _intervals(stack, _resampled(stack, reps, seed, tasks=True), level)
 
 
 def aggregate_intervals(matrices: dict[str, np.ndarray], reps: int = REPS, seed: int = 0) -> dict[str, dict]:
@@ -167,12 +199,15 @@ def replicated_intervals(stacks: dict[str, np.ndarray], reps: int = REPS, seed: 
     """Entry -> aggregates: rliable's stratified bootstrap for one training seed, the two-level one for more.
 
     An entry with several training seeds also keeps the interval of its runs stacked as if independent
-    (``iqm_ci95_stacked``), for comparison.
+    (``iqm_ci95_stacked``), for comparison. Every entry also has the task-level intervals
+    (``iqm_ci95_tasks``, ``median_ci95_tasks``, :func:`task_level_intervals`): scenarios resampled too.
     """
     flat = {e: st.reshape(-1, st.shape[-1]) for e, st in stacks.items()}
     out = aggregate_intervals(flat, reps, seed)
     for e, st in stacks.items():
         out[e]["training_seeds"] = int(st.shape[0])
+        tasks = task_level_intervals(st, reps, seed)
+        out[e] |= {"iqm_ci95_tasks": tasks["iqm_ci95"], "median_ci95_tasks": tasks["median_ci95"]}
         if st.shape[0] > 1:
             two = two_level_intervals(st, reps, seed)
             out[e] |= {"iqm_ci95_stacked": out[e]["iqm_ci95"], "median_ci95_stacked": out[e]["median_ci95"],
@@ -257,28 +292,18 @@ def clopper_pearson(wins: int, n: int, level: float = 0.95) -> list[float]:
     return [float(ci.low), float(ci.high)]
 
 
-def seeds_for_power(differences: np.ndarray, power: float = POWER, alpha: float = ALPHA) -> int | None:
-    """Paired seeds needed to detect the observed mean difference at ``power``, two-sided level ``alpha``.
-
-    The normal approximation n = ((z_{1-alpha/2} + z_power) sd / mean)^2, from the mean and sample std of
-    the per-seed differences; None where the mean difference is 0.
-    """
-    d = np.asarray(differences, dtype=float)
-    delta, sd = float(np.mean(d)), float(np.std(d, ddof=1)) if d.size > 1 else 0.0
-    if delta == 0.0:
-        return None
-    z = stats.norm.ppf(1 - alpha / 2) + stats.norm.ppf(power)
-    return max(2, int(np.ceil((z * sd / delta) ** 2)))
-
-
 def probability_of_improvement(matrices: dict[str, np.ndarray], pairs: list[tuple[str, str]], reps: int = REPS,
-                               seed: int = 0) -> list[dict]:
+                               seed: int = 0, normalized: dict[str, np.ndarray] | None = None,
+                               tasks: list[str] | None = None) -> list[dict]:
     """Per pair: rliable's P(A better than B) with its interval and a Holm-adjusted p-value; the paired wins.
 
     The paired win fraction: A's wins (ties half) over the paired runs, a scenario where both entries are
     deterministic counting as one run; its interval is Clopper-Pearson where it is a count of wins (no
     ties), else the percentile interval from resampling each scenario's seeds jointly for A and B.
-    Also the mean paired difference (deg, per seed averaged over scenarios), its std and the seeds for power.
+    Also the power statement of :func:`~brhl_benchmarks.report.power.power_statement`: the mean paired
+    difference (deg, per seed averaged over scenarios), its std, the seeds for power and the tasks whose
+    seeds vary; the per-task differences (on ``normalized`` scores where given) and the tasks for power.
+    ``tasks``: the scenarios' names, the columns of the matrices.
     """
     from rliable import library as rly
 
@@ -286,11 +311,14 @@ def probability_of_improvement(matrices: dict[str, np.ndarray], pairs: list[tupl
     out = []
     for x, y in pairs:
         a, b = matrices[x], matrices[y]
+        na, nb = (normalized[x], normalized[y]) if normalized is not None else (None, None)
         # rliable's P(X > Y) is for higher scores: a lower error is a higher negated error
         points, cis = _interval_estimates(rly, {"pair": (-a, -b)}, mann_whitney_improvement, reps, seed)
         if a.shape[0] != b.shape[0]:  # training seeds x evaluation seeds against evaluation seeds: pair by the latter
             rows = np.lcm(a.shape[0], b.shape[0])
             a, b = np.tile(a, (rows // a.shape[0], 1)), np.tile(b, (rows // b.shape[0], 1))
+            if na is not None:
+                na, nb = np.tile(na, (rows // na.shape[0], 1)), np.tile(nb, (rows // nb.shape[0], 1))
         n, m = a.shape
         # a scenario where both are deterministic is one paired run, not n copies of it
         once = (np.ptp(a, axis=0) == 0.0) & (np.ptp(b, axis=0) == 0.0)
@@ -305,15 +333,12 @@ def probability_of_improvement(matrices: dict[str, np.ndarray], pairs: list[tupl
             boot = [float((((a[d, cols] < b[d, cols]) + 0.5 * (a[d, cols] == b[d, cols])) * weight).sum()) / trials
                     for d in draws]
             ci, method = [float(v) for v in np.percentile(boot, [2.5, 97.5])], "paired bootstrap"
-        diff = (a - b).mean(axis=1)  # per seed, over scenarios (deg)
         out.append({"a": x, "b": y, "p_a_better": float(points["pair"]),
                     "p_ci95": [float(v) for v in np.ravel(cis["pair"])],
                     "p_value": mann_whitney_p_value(matrices[x], matrices[y]),
                     "paired_win_fraction": wins / trials, "paired_wins": wins, "paired_runs": trials,
-                    "ci95": ci, "ci95_method": method,
-                    "mean_difference_deg": float(diff.mean()),
-                    "sd_difference_deg": float(diff.std(ddof=1)) if n > 1 else 0.0,
-                    "seeds_for_power": seeds_for_power(diff) if n > 1 else None,
+                    "ci95": ci, "ci95_method": method}
+                   | power_statement(a, b, tasks, na, nb) | {
                     "runs": n, "scenarios": m})
     for c, adjusted in zip(out, holm([c["p_value"] for c in out]), strict=True):
         c["p_holm"] = adjusted
@@ -351,10 +376,11 @@ def across_scenarios(rows: list[dict], scenario_sets: dict[str, list[str]], iter
         flat = {e: st.reshape(-1, st.shape[-1]) for e, st in stacks.items()}
         agg = replicated_intervals(stacks)
         normalized = normalize(matrices)
-        norm_agg = None
+        norm_agg = norm_flat = None
         if normalized is not None:
             norm_stacks, _ = training_seed_stacks(normalized)
             norm_agg = replicated_intervals(norm_stacks)
+            norm_flat = {e: st.reshape(-1, st.shape[-1]) for e, st in norm_stacks.items()}
         key = norm_agg or agg
         order = sorted(agg, key=lambda e: key[e]["iqm"])
         compared = [e for e in order if comparable(e, training_seeds[e])]
@@ -362,7 +388,7 @@ def across_scenarios(rows: list[dict], scenario_sets: dict[str, list[str]], iter
             leaders = compared[:LEADERS]
             pairs = [(x, y) for i, x in enumerate(leaders) for y in leaders[i + 1:]]
         here = [(x, y) for x, y in pairs if x in flat and y in flat] if name in COMPARED_SETS else []
-        comparisons = probability_of_improvement(flat, here)
+        comparisons = probability_of_improvement(flat, here, normalized=norm_flat, tasks=common)
         for c in comparisons:
             c["in_sample"] = [s for s in common if in_sample(c["a"], s) or in_sample(c["b"], s)]
         out[name] = {"scenarios": common, "seeds": seeds, "order": order, "aggregates": agg,
@@ -377,4 +403,5 @@ def across_scenarios(rows: list[dict], scenario_sets: dict[str, list[str]], iter
 __all__ = ["across_scenarios", "aggregate_intervals", "clopper_pearson", "comparable", "holm",
            "mann_whitney_improvement", "mann_whitney_p_value", "merge_training_seeds", "normalize",
            "paired_improvement", "performance_profiles", "probability_of_improvement", "replicated_intervals",
-           "scenario_sets", "score_matrices", "seeds_for_power", "training_seed_stacks", "two_level_intervals"]
+           "scenario_sets", "score_matrices", "seeds_for_power", "task_level_intervals", "training_seed_stacks",
+           "two_level_intervals"]
