@@ -265,7 +265,7 @@ def test_a_lucky_dip_is_not_settling():
     assert settled_at([1.0, 1.0]) == 1 and settled_at([]) is None
     (rec,) = aggregate(_curve_rows({0: dip, 1: [5.0, 1.9, 2.5, 1.5, 1.2], 2: [3.0, 2.0, 2.1, 2.2, 2.3]}), 5)
     st = rec["settling"]["2"]
-    assert st == {"settled": 1, "of": 3, "median": 4.0}
+    assert st == {"settled": 1, "of": 3, "median": 4.0, "median_censored": None, "censored_at": 5}
     assert rec["reached"] == 2  # first touch, kept and labelled as such
 
 

@@ -109,3 +109,30 @@ def test_the_task_unit_is_the_normalized_difference() -> None:
     assert st["mean_task_difference"] == pytest.approx(-0.15) and st["tasks_a_lower"] == 2
     # mean -0.15, sd 0.1414: ((2.8016 * 0.1414) / 0.15)^2 = 6.98 -> 7 tasks
     assert st["tasks_for_power"] == 7
+
+
+def test_the_board_names_both_intervals_and_both_power_units() -> None:
+    pytest.importorskip("rliable")
+    from brhl_benchmarks.protocol import Protocol
+    from brhl_benchmarks.report.intervals import across_scenarios
+    from brhl_benchmarks.report.markdown import across_markdown
+
+    scen = ["nominal", "white_noise", "mismatch"]
+    rng = np.random.default_rng(1)
+    values = {"pd": np.tile([5.0, 6.0, 7.0], (5, 1)), "open_closed_ilc": np.tile([0.3, 1.0, 0.2], (5, 1)),
+              "computed_torque": np.tile([1.0, 1.2, 0.9], (5, 1))}
+    values["computed_torque"][:, 1] += rng.normal(0.0, 0.1, size=5)  # only white_noise varies over seeds
+    rows = [{"entry": e, "scenario": s, "seed": seed, "iteration": 2, "status": "ok", "rms_deg": float(m[seed, j])}
+            for e, m in values.items() for j, s in enumerate(scen) for seed in range(5)]
+    res = across_scenarios(rows, {"track": scen}, 2, list(values))
+    rec = res["track"]["normalized"]["open_closed_ilc"]
+    assert rec["iqm_ci95"][1] - rec["iqm_ci95"][0] < rec["iqm_ci95_tasks"][1] - rec["iqm_ci95_tasks"][0]
+    pair = next(c for c in res["track"]["probability_of_improvement"]
+                if (c["a"], c["b"]) == ("open_closed_ilc", "computed_torque"))
+    assert pair["tasks_with_seed_variance"] == 1 and pair["largest_seed_variance_task"] == "white_noise"
+    assert pair["task_difference_unit"] == "fraction of the reference" and pair["tasks_a_lower"] == 3
+    text = "\n".join(across_markdown(res, Protocol(tuple(values), tuple(scen), tuple(range(5)), 2)))
+    assert "normalized IQM [runs 95 % CI] [tasks 95 % CI]" in text
+    low, high = rec["iqm_ci95_tasks"]
+    assert f"{rec['iqm']:.3f} [{rec['iqm_ci95'][0]:.3f}, {rec['iqm_ci95'][1]:.3f}] [{low:.3f}, {high:.3f}]" in text
+    assert f"| {pair['seeds_for_power']} (1 of 3) |" in text and "| 3 of 3 |" in text

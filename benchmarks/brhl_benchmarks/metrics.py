@@ -1,7 +1,9 @@
 """Metrics of a leaderboard from its raw per-iteration rows, aggregated over seeds per entry and scenario.
 
 Per entry and scenario, over seeds: iterations to E_RMS < 2 deg (the paper's stopping rule; a seed that
-never gets there counts as K + 1 and the count of seeds that did is reported), E_RMS after iterations 1,
+never gets there counts as K + 1 and the count of seeds that did is reported), the iteration from which
+E_RMS stays below each threshold (its median over all runs, a run that never settles censored at K:
+:func:`censored_median`), E_RMS after iterations 1,
 10 and K, peak knee error and effort at K, the largest rise of E_RMS from one iteration to the next
 (monotonicity), and wall time per iteration. Each as mean +- std and as IQM (the mean of the middle 50 %,
 ``scipy.stats.trim_mean``) with a 95 % percentile bootstrap interval (``scipy.stats.bootstrap``).
@@ -41,6 +43,22 @@ def settled_at(curve, threshold: float = THRESHOLD_DEG) -> int | None:
         else:
             k = None
     return k
+
+
+def censored_median(values, censored_at: int) -> int | None:
+    """The median of settling iterations where a run that never settles (None) is only known to exceed K.
+
+    The Kaplan-Meier median (the smallest t at which at least half the runs have settled), which with
+    every censoring at ``censored_at`` = K is the ceil(n/2)-th smallest value: for 5 runs the 3rd, for 10
+    the 5th. None when more than half never settle (the median is then only known to be > K). Unlike the
+    median over the runs that settle, a run that stops settling moves it by at most one order statistic.
+    """
+    n = len(values)
+    if n == 0:
+        return None
+    ranked = sorted(v if v is not None else censored_at + 1 for v in values)
+    k = ranked[(n + 1) // 2 - 1]
+    return int(k) if k <= censored_at else None
 
 
 def max_rise(curve) -> float:
@@ -105,9 +123,12 @@ def aggregate(rows: list[dict], iterations: int) -> list[dict]:
             "entry": entry, "scenario": scenario, "in_sample": in_sample(entry, scenario),
             "seeds": sorted(seeds), "failed_seeds": sorted(failed),
             "deterministic": deterministic, "runs": len(ok),
+            # "median": over the runs that settle (one seed can flip it); "median_censored": over all runs
             "settling": {t: {"settled": sum(v is not None for v in d.values()), "of": len(d),
                              "median": float(np.median([v for v in d.values() if v is not None]))
-                             if any(v is not None for v in d.values()) else None} for t, d in settled.items()},
+                             if any(v is not None for v in d.values()) else None,
+                             "median_censored": censored_median(list(d.values()), iterations),
+                             "censored_at": iterations} for t, d in settled.items()},
             "failures": {s: next(r["status"] for r in seeds[s] if r["status"].startswith("failed")) for s in failed},
             "terminated_trials": sum(r["status"].startswith("terminated") for rs in ok.values() for r in rs),
             "iterations_to_2deg": summary([reached[s] or iterations + 1 for s in ok]),

@@ -23,11 +23,17 @@ def _fmt(s: dict, digits: int = 2) -> str:
 
 
 def _settles(rec: dict, threshold: float = THRESHOLD_DEG) -> str:
-    """Median settling iteration among the runs that settle, and how many of how many did."""
+    """The censored median settling iteration over all runs ('> K' if most never settle), and how many did.
+
+    A record without the censored median (an older ``leaderboard.json``) shows its median over the runs
+    that settle, as it was written.
+    """
     st = rec["settling"][f"{threshold:g}"]
     if st["settled"] == 0:
         return f"not settled (0/{st['of']})"
-    median = f"{st['median']:g}"
+    if "median_censored" not in st:
+        return f"{st['median']:g} ({st['settled']}/{st['of']})"
+    median = f"> {st['censored_at']}" if st["median_censored"] is None else f"{st['median_censored']}"
     return f"{median} ({st['settled']}/{st['of']})"
 
 
@@ -52,9 +58,11 @@ def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dic
     lines += [f"Seeds {list(protocol.seeds)}, K = {k} iterations. E_RMS: the bionic knee's RMS error on the 0.02 s "
               "grid (deg). Values: mean ± sample std over the seeds' runs. A cell whose runs are identical for "
               "every seed (nothing random in the scenario or the controller) is one run: its values stand alone "
-              "and its interval reads 'deterministic'. 'Settles < 2°': the median, over the runs that settle, "
-              f"of the first iteration from which E_RMS stays below {THRESHOLD_DEG:g}° to iteration K, and how many "
-              "runs settle (first touch, the first iteration below, is in leaderboard.json). A trial that blew up "
+              "and its interval reads 'deterministic'. 'Settles < 2°': the first iteration from which E_RMS stays "
+              f"below {THRESHOLD_DEG:g}° to iteration K, its median over all runs with a run that never settles "
+              "counted as later than K (censored at K; the Kaplan-Meier median, here the ceil(n/2)-th smallest; '> K' "
+              "when more than half never settle), and how many runs settle (first touch, the first iteration "
+              "below, and the median over the settling runs alone are in leaderboard.json). A trial that blew up "
               "(terminated by the environment) is scored over the whole trial with its last error held. IQM: the "
               f"mean of the runs with a quarter cut from each end (rliable's; the middle {trim} of "
               f"{len(protocol.seeds)}), with a 95 % percentile bootstrap interval over the runs: with "
@@ -87,8 +95,8 @@ def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dic
         present = [s for s in ("nominal", "white_noise") if any(r["scenario"] == s for r in table1)]
         columns = [f"{s} < {t:g}°" for s in present for t in THRESHOLDS_DEG]
         lines += ["## The paper's Table 1 from these runs", "",
-                  f"Iterations to settle below {', '.join(f'{t:g}°' for t in THRESHOLDS_DEG)} (median over the "
-                  "runs that settle, and how many do; the paper's Table 1 is for "
+                  f"Iterations to settle below {', '.join(f'{t:g}°' for t in THRESHOLDS_DEG)} (median over all "
+                  "runs censored at K, '> K' when most never settle, and how many do; the paper's Table 1 is for "
                   f"{THRESHOLD_DEG:g}°, the stricter thresholds show where the schemes separate). The tuned "
                   "presets were selected on this environment (nominal and white noise, tuning seeds 1000-1002), so "
                   "these rows are in-sample for the tuning.", "",
@@ -108,9 +116,14 @@ ACROSS_TITLES = {"track": "every ideal-knee Track-v0 scenario", "held_out": "the
 """The titles of the sets of scenarios that the aggregates across scenarios pool."""
 
 
-def _ci(x: dict, key: str, digits: int = 3) -> str:
+def _ci(x: dict, key: str, digits: int = 3, tasks: bool = False) -> str:
+    """``value [low, high]``; with ``tasks``, the task-level interval after it, where the record has one."""
     lo, hi = x[f"{key}_ci95"]
-    return f"{x[key]:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+    text = f"{x[key]:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+    if tasks and f"{key}_ci95_tasks" in x:
+        lo, hi = x[f"{key}_ci95_tasks"]
+        text += f" [{lo:.{digits}f}, {hi:.{digits}f}]"
+    return text
 
 
 def across_intro(result: dict, protocol) -> str:
@@ -121,8 +134,11 @@ def across_intro(result: dict, protocol) -> str:
     seeds = sorted({len(r["seeds"]) for r in result.values()})
     n = " or ".join(str(v) for v in seeds)
     return (f"Scores: E_RMS @{k} (deg) of every run, a matrix of runs (seeds) x scenarios per entry, aggregated "
-            "with rliable: the IQM over all runs and scenarios and the median of the scenarios' means, with 95 % "
-            f"stratified bootstrap intervals (seeds resampled within each scenario, {REPS} draws); a deterministic "
+            "with rliable: the IQM over all runs and scenarios and the median of the scenarios' means, each with "
+            "two 95 % intervals. [runs]: rliable's stratified bootstrap (seeds resampled within each scenario, "
+            f"{REPS} draws): it holds for these scenarios. [tasks]: the task-level bootstrap (the scenarios "
+            "resampled too, as many as there are, then the runs within each drawn one): it speaks of tasks like "
+            "these, not only of these, and with a few tasks it is wide and itself rough. A deterministic "
             "scenario enters as the same value in every row. Normalized: each run's score over "
             f"`{REFERENCE}`'s on the same scenario and seed (a fraction of PD's error: 1 = PD, lower is better), "
             "aggregated the same way. Scenarios that change the knee's actuator are aggregated apart, never with "
@@ -139,9 +155,13 @@ def across_intro(result: dict, protocol) -> str:
             "paired runs (same scenario and seed; a scenario where both entries are deterministic counts once) "
             "on which A ends lower than B (ties half), with a Clopper-Pearson interval when it is a count of "
             "wins (no ties; it treats the paired runs as independent trials), else a paired bootstrap interval. "
-            "Seeds for 80 % power: the paired seeds "
-            "needed to detect the observed mean paired difference (per seed, averaged over scenarios) at a "
-            "two-sided level of 0.05 from the observed paired std (normal approximation). With "
+            "Seeds for 80 % power: the paired seeds needed to detect the observed mean paired difference (per "
+            "seed, averaged over scenarios; deg) at a two-sided level of 0.05 from the observed paired std (normal "
+            "approximation), and how many scenarios' paired differences vary over seeds at all: a deterministic "
+            "scenario adds no seed spread, so the count speaks of the scenarios that vary, and is '-' where none "
+            "does. Tasks for 80 % power: the same with the task as the unit, from each scenario's mean paired "
+            "difference as a fraction of PD's error (normalized; deg without PD) and their spread over "
+            "scenarios, beside the scenarios where A is lower: the tasks a difference of that size needs. With "
             f"{n} seeds per scenario the intervals are wide: a difference whose intervals overlap is not "
             "established. Performance profiles: `leaderboard.json` and `figures/performance_profile.png`.")
 
@@ -166,10 +186,11 @@ def across_markdown(result: dict, protocol) -> list[str]:
         if norm is None:
             lines += [f"No normalized aggregates: `{res.get('normalized_by') or 'pd'}` did not run these "
                       "scenarios.", ""]
-        head = f"| entry | training seeds | runs per scenario | IQM @{k} (deg) [95 % CI] | median @{k} [95 % CI] |"
+        cis = "[runs 95 % CI] [tasks 95 % CI]"
+        head = f"| entry | training seeds | runs per scenario | IQM @{k} (deg) {cis} | median @{k} {cis} |"
         rule = "|---|---|---|---|---|"
         if norm is not None:
-            head += " normalized IQM [95 % CI] | normalized median [95 % CI] |"
+            head += f" normalized IQM {cis} | normalized median {cis} |"
             rule += "---|---|"
         lines += [head + " in-sample scenarios among them |", rule + "---|"]
         for e in res["order"]:
@@ -178,9 +199,9 @@ def across_markdown(result: dict, protocol) -> list[str]:
             mark = f" *{t} training seed{'s' if t > 1 else ''}: not compared*" if e in res.get("not_compared", []) \
                 else ""
             own = [s for s in res["scenarios"] if in_sample(e, s)]
-            row = f"| `{e}`{mark} | {t} | {a['runs']} | {_ci(a, 'iqm')} | {_ci(a, 'median')} |"
+            row = f"| `{e}`{mark} | {t} | {a['runs']} | {_ci(a, 'iqm', tasks=True)} | {_ci(a, 'median', tasks=True)} |"
             if norm is not None:
-                row += f" {_ci(norm[e], 'iqm')} | {_ci(norm[e], 'median')} |"
+                row += f" {_ci(norm[e], 'iqm', tasks=True)} | {_ci(norm[e], 'median', tasks=True)} |"
             lines.append(row + f" {', '.join(own) or '-'} |")
         if norm is not None:
             best = {}
@@ -193,18 +214,37 @@ def across_markdown(result: dict, protocol) -> list[str]:
         comps = res["probability_of_improvement"]
         if comps:
             lines += ["", "| A | B | P(A < B) [95 % CI] | p (Holm) | paired wins [95 % CI] | mean A - B (deg) ± "
-                      "sd | seeds for 80 % power | in-sample scenarios of A or B |",
-                      "|---|---|---|---|---|---|---|---|"]
+                      "sd over seeds | seeds for 80 % power (scenarios whose seeds vary) | mean A - B per task ± sd "
+                      "over tasks | tasks A lower | tasks for 80 % power | in-sample scenarios of A or B |",
+                      "|---|---|---|---|---|---|---|---|---|---|---|"]
             for c in comps:
-                power = c.get("seeds_for_power")
                 lines.append(
                     f"| `{c['a']}` | `{c['b']}` | {c['p_a_better']:.2f} [{c['p_ci95'][0]:.2f}, {c['p_ci95'][1]:.2f}] "
                     f"| {c['p_holm']:.3g} | {c['paired_win_fraction']:.2f} [{c['ci95'][0]:.2f}, {c['ci95'][1]:.2f}]"
                     f"{'' if c['ci95_method'] == 'clopper-pearson' else ' (bootstrap)'} | "
-                    f"{c['mean_difference_deg']:.3f} ± {c['sd_difference_deg']:.3f} | "
-                    f"{power if power is not None else '-'} | {', '.join(c['in_sample']) or '-'} |")
+                    f"{c['mean_difference_deg']:.3f} ± {c['sd_difference_deg']:.3f} | {_power(c)} | "
+                    f"{_task_power(c)} | {', '.join(c['in_sample']) or '-'} |")
         lines.append("")
     return lines
+
+
+def _power(c: dict) -> str:
+    """Seeds for power and how many of the scenarios vary over seeds (older records: the count alone)."""
+    seeds = c.get("seeds_for_power")
+    text = "-" if seeds is None else str(seeds)
+    if "tasks_with_seed_variance" not in c:
+        return text
+    return f"{text} ({c['tasks_with_seed_variance']} of {c['scenarios']})"
+
+
+def _task_power(c: dict) -> str:
+    """The per-task difference (normalized or deg) ± its sd over tasks | tasks A lower | tasks for power."""
+    if "mean_task_difference" not in c:
+        return "- | - | -"
+    unit = "" if c["task_difference_unit"] == "deg" else " of PD"
+    tasks = c["tasks_for_power"]
+    return (f"{c['mean_task_difference']:.3f} ± {c['sd_task_difference']:.3f}{unit} | "
+            f"{c['tasks_a_lower']} of {c['scenarios']} | {'-' if tasks is None else tasks}")
 
 
 def physics_paragraph(ph: dict) -> str:
