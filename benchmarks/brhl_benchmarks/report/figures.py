@@ -1,7 +1,10 @@
 """The leaderboard's figures, drawn from its aggregates (so they regenerate from ``results.csv`` alone).
 
-- ``fig_intervals.png``: per scenario, each entry's IQM of E_RMS at iteration K with its 95 % bootstrap
-  interval, sorted, coloured by family, the 2 deg threshold marked (rliable's interval-estimate plot).
+- ``fig_headline.png`` and the curves and distributions (:mod:`brhl_benchmarks.report.aggregate_figures`):
+  normalized aggregates of the best entry of each family, IQM and the fraction settled against the
+  iteration, rank distributions, paired differences;
+- ``fig_intervals.png``: per scenario, the IQM of E_RMS at iteration K with its 95 % bootstrap interval of
+  the best entry of each family and of PD, sorted, coloured by family, the 2 deg threshold marked.
 - ``fig_heatmap.png``: entries x scenarios, the IQM at K on a log colour scale, the value in each cell.
 - ``fig3_rms_nominal.png``, ``fig4_rms_white_noise.png``: the paper's Fig. 3 and 4 (the three tuned ILC
   schemes, as the paper draws them), then a panel per family, and the RL agents' training curves
@@ -23,7 +26,11 @@ import numpy as np
 
 from brhl_benchmarks.entries import FAMILIES, family, rl_training_curve
 from brhl_benchmarks.metrics import THRESHOLD_DEG
+from brhl_benchmarks.report.intervals import REFERENCE
 from brhl_benchmarks.report.markdown import ACROSS_TITLES
+from brhl_benchmarks.report.ticks import finite_range, log_axis
+from brhl_benchmarks.results import parse_rows
+from brhl_benchmarks.scenarios import SCENARIOS
 
 PAPER_SCHEMES = ("open_closed_ilc", "open_loop_ilc", "closed_loop_ilc")
 
@@ -38,42 +45,69 @@ def _final(rec: dict, k: int) -> tuple[float, float, float]:
     return q["iqm"], q["ci95"][0], q["ci95"][1]
 
 
+def _panel_entries(recs: list[dict], k: int) -> list[dict]:
+    """The best record of each family by IQM @k (training-seed entries aside), and PD's, best first."""
+    best: dict[str, dict] = {}
+    ranked = sorted((r for r in recs if "__seed" not in r["entry"] and not math.isnan(_final(r, k)[0])),
+                    key=lambda r: _final(r, k)[0])
+    for r in ranked:
+        best.setdefault(family(r["entry"]), r)
+    chosen = list(best.values()) + [r for r in ranked if r["entry"] == REFERENCE and r not in best.values()]
+    return sorted(chosen, key=lambda r: _final(r, k)[0])
+
+
 def interval_figure(aggregates: list[dict], protocol, folder: Path) -> Path:
-    """One panel per scenario: IQM @K with its 95 % interval per entry, sorted, coloured by family."""
+    """One panel per scenario: IQM @K with its 95 % interval of the best entry of each family and PD.
+
+    Three panels a row, 8-point labels, log axes labelled at a few values (:func:`~.ticks.log_axis`); the
+    whole board is in the heatmap and the tables.
+    """
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
 
-
     k = protocol.iterations
     scenarios = [s for s in protocol.scenarios if any(r["scenario"] == s for r in aggregates)]
-    cols = min(4, len(scenarios))
+    cols = min(3, len(scenarios))
     rows = math.ceil(len(scenarios) / cols)
-    n_entries = max(sum(r["scenario"] == s for r in aggregates) for s in scenarios)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 0.22 * n_entries * rows + 1.2 * rows), squeeze=False)
+    panels = {s: _panel_entries([r for r in aggregates if r["scenario"] == s], k) for s in scenarios}
+    n_rows = max((len(p) for p in panels.values()), default=1)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.0 * cols, (0.24 * n_rows + 1.0) * rows), squeeze=False)
     for ax, scenario in zip(axes.flat, scenarios, strict=False):
-        recs = [r for r in aggregates if r["scenario"] == scenario]
-        recs.sort(key=lambda r: _final(r, k)[0] if not math.isnan(_final(r, k)[0]) else math.inf)
+        recs = panels[scenario]
+        values = []
         for y, r in enumerate(recs):
             mid, low, high = _final(r, k)
-            colour = FAMILIES[family(r["entry"])]
-            ax.plot([low, high], [y, y], color=colour, lw=4, alpha=0.45, solid_capstyle="butt")
-            ax.plot([mid], [y], marker="|", color=colour, ms=10, mew=2)
-        ax.set_yticks(range(len(recs)), [r["entry"] for r in recs], fontsize=6)
-        ax.invert_yaxis()
-        ax.set_xscale("log")
+            colour = "black" if r["entry"] == REFERENCE else FAMILIES[family(r["entry"])]
+            ax.plot([low, high], [y, y], color=colour, lw=5, alpha=0.45, solid_capstyle="butt")
+            ax.plot([mid], [y], marker="|", color=colour, ms=11, mew=2)
+            values += [mid, low, high]
+        ax.set_yticks(range(len(recs)), [r["entry"] for r in recs], fontsize=8)
+        ax.set_ylim(len(recs) - 0.5, -0.5)
+        bounds = finite_range(values, [THRESHOLD_DEG])
+        if bounds:
+            ax.set_xlim(bounds[0] / 1.4, bounds[1] * 1.4)
+        log_axis(ax, "x", most=4)
         ax.axvline(THRESHOLD_DEG, color="grey", lw=0.8, ls=":")
-        ax.set_title(scenario, fontsize=9)
-        ax.tick_params(axis="x", labelsize=7)
-        ax.set_xlabel(f"IQM E_RMS @{k} (deg)", fontsize=7)
+        held = " (held out)" if scenario in SCENARIOS and SCENARIOS[scenario].held_out else ""
+        ax.set_title(scenario + held, fontsize=9)
+        ax.tick_params(axis="x", labelsize=8)
+        ax.grid(True, axis="x", alpha=0.25)
     for ax in list(axes.flat)[len(scenarios):]:
         ax.axis("off")
-    handles = [Line2D([], [], color=c, lw=4, alpha=0.6, label=f) for f, c in FAMILIES.items() if f != "other"]
-    fig.legend(handles=handles, loc="lower right", fontsize=8, ncol=len(handles))
-    fig.suptitle(f"E_RMS at iteration {k}: IQM over seeds {list(protocol.seeds)} with 95 % bootstrap intervals "
-                 "(a deterministic cell: one run, no interval); dotted: 2 deg", fontsize=10)
-    fig.tight_layout(rect=(0, 0.03, 1, 0.97))
+    for ax in axes[-1]:
+        if ax.has_data():
+            ax.set_xlabel(f"IQM E_RMS @{k} (deg)", fontsize=8)
+    fig.tight_layout()
+    handles = [Line2D([], [], color=c, lw=5, alpha=0.6, label=f) for f, c in FAMILIES.items() if f != "other"]
+    handles.append(Line2D([], [], color="black", lw=5, alpha=0.6, label=REFERENCE))
+    fig.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0), fontsize=9, ncol=len(handles),
+               frameon=False)
+    fig.suptitle(f"E_RMS at iteration {k}: the best entry of each family and {REFERENCE} per scenario, IQM over "
+                 f"seeds {list(protocol.seeds)} with 95 % bootstrap intervals\n(a deterministic cell: one run, "
+                 "no interval; dotted: 2 deg; every entry: the heatmap and the tables)", fontsize=10, y=1.0,
+                 va="bottom")
     path = folder / "fig_intervals.png"
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=100, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -257,23 +291,35 @@ def normalized_figure(result: dict, folder: Path) -> list[Path]:
     return [path]
 
 
-def figures(aggregates: list[dict], protocol, out: Path, across_scenarios: dict | None = None) -> list[Path]:
-    """Every figure of the module docstring, in ``out/figures``; the paths written."""
+def figures(aggregates: list[dict], protocol, out: Path, across_scenarios: dict | None = None,
+            rows: list[dict] | None = None) -> list[Path]:
+    """Every figure of the module docstring, in ``out/figures``; the paths written.
+
+    ``rows``: the raw rows, for the curves over iterations (read from ``out/results.csv`` when not given).
+    """
     try:
         import matplotlib
     except ImportError:
         print("brhl-bench: no figures: they need matplotlib (pip install 'brhl-gym[bench]')", file=sys.stderr)
         return []
     matplotlib.use("Agg")
+    from brhl_benchmarks.report.aggregate_figures import curve_figures, headline_figure
+
     folder = out / "figures"
     folder.mkdir(parents=True, exist_ok=True)
-    written = [interval_figure(aggregates, protocol, folder), heatmap(aggregates, protocol, folder)]
+    across = across_scenarios or {}
+    written = [headline_figure(across, folder, protocol.iterations) if across else None,
+               interval_figure(aggregates, protocol, folder), heatmap(aggregates, protocol, folder)]
     for scenario, name, title in (("nominal", "fig3_rms_nominal.png", "Fig. 3: E_RMS, nominal"),
                                   ("white_noise", "fig4_rms_white_noise.png", "Fig. 4: E_RMS, white noise")):
         written.append(family_curves(aggregates, protocol, folder, scenario, name, title))
     written.append(knee_tracking(protocol, out, folder))
-    written += profile_figure(across_scenarios or {}, folder)
-    written += normalized_figure(across_scenarios or {}, folder)
+    written += profile_figure(across, folder)
+    written += normalized_figure(across, folder)
+    if across:
+        if rows is None and (out / "results.csv").is_file():
+            rows = parse_rows((out / "results.csv").read_text())
+        written += curve_figures(rows or [], protocol, across, folder)
     return [p for p in written if p is not None]
 
 

@@ -21,7 +21,14 @@ import sys
 import tempfile
 from pathlib import Path
 
-FIGURES = (("fig_intervals.png", "E_RMS at iteration K: IQM and 95 % interval per entry and scenario"),
+FIGURES = (("fig_headline.png", "Headline: normalized IQM and median (1 = PD) of the best entry of each family, "
+                                 "held-out and all Track scenarios"),
+           ("fig_intervals.png", "E_RMS at iteration K per scenario: the best entry of each family and PD"),
+           ("fig_iqm_iterations.png", "Normalized IQM against the iteration, per scenario set, with bootstrap bands"),
+           ("fig_iqm_iterations_scenarios.png", "IQM of E_RMS (deg) against the iteration, per scenario"),
+           ("fig_settled.png", "Fraction of runs settled below 2° by iteration (censored at K)"),
+           ("fig_ranks.png", "Rank distributions of the best entry of each family"),
+           ("fig_paired_differences.png", "Paired differences A − B (deg) per scenario for the board's comparisons"),
            ("fig_heatmap.png", "The whole board: entries x scenarios"),
            ("performance_profile.png", "Performance profiles across scenarios"),
            ("normalized_iqm.png", "Normalized IQM across scenarios (1 = PD), hollow: not compared"),
