@@ -317,6 +317,26 @@ def test_cells_run_dearest_first_and_the_header_has_the_overhead_factor(tiny_run
     assert physics["overhead_factor_replayed"] == pytest.approx(
         physics["cells_wall_s"] / physics["physics_replayed_s"], abs=0.02)
     assert f"overhead factor {physics['overhead_factor_replayed']}." in report["markdown"]
+    # where the wall time went: the trials (the rows' wall times) within the cells within the run
+    rows = [r for p in sorted((out / "cells").glob("*.csv")) for r in csv.DictReader(p.open())]
+    assert physics["trials_s"] == pytest.approx(sum(float(r["wall_s"]) for r in rows), abs=2e-3)
+    assert physics["trials_s"] < physics["cells_s"] == pytest.approx(sum(r["cell_s"] for r in replays), abs=2e-3)
+    assert physics["cells_s"] <= physics["cells_wall_s"] * physics["workers"]
+    assert physics["design_s"] == 0.0  # no entry of this run identifies a model
+
+
+def test_design_identifies_each_missing_model_once_before_the_cells(monkeypatch):
+    """One identification per physics kind of the cells whose entry identifies a model, none for the others."""
+    from brhl_benchmarks import execute
+
+    made = []
+    monkeypatch.setattr(execute, "warm_cache", lambda scenario, env_kwargs: made.append((scenario, env_kwargs)))
+    cells = [Cell("norm_optimal_ilc", "nominal", 0, 3), Cell("norm_optimal_ilc", "white_noise", 1, 3),
+             Cell("norm_optimal_ilc", "walk_nominal", 0, 3), Cell("pd", "mr_damper", 0, 3)]
+    assert execute.design(cells, workers=1) >= 0.0
+    assert made == [("nominal", ""), ("walk_nominal", "")]  # white noise shares nominal's physics kind
+    made.clear()
+    assert execute.design([Cell("pd", "nominal", 0, 3)], workers=2) >= 0.0 and made == []
 
 
 def test_a_scenario_without_randomness_runs_once_only_after_two_seeds_agree(tmp_path, monkeypatch):

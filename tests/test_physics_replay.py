@@ -10,11 +10,11 @@ import pytest
 import brhl_gym  # noqa: F401
 from brhl_baselines.contract import evaluate
 from brhl_baselines.feedback import PDController
-from brhl_benchmarks.overhead import COMMANDS, LastTrialPhysics, joint_states, recording
+from brhl_benchmarks.overhead import RECORDED, LastTrialPhysics, joint_states, recording
 
 pytestmark = pytest.mark.integration
 
-ORIGINALS = {name: getattr(pb, name) for name in COMMANDS}
+ORIGINALS = {name: getattr(pb, name) for name in RECORDED}
 
 
 def _probe(env_id: str, iterations: int = 2, **kwargs):
@@ -24,18 +24,19 @@ def _probe(env_id: str, iterations: int = 2, **kwargs):
     return env, probe, records
 
 
-@pytest.mark.parametrize("env_id, kwargs", [
-    ("BRHL/Track-v0", {}),
-    ("BRHL/Track-v0", {"knee_actuator": "mr_damper"}),
-    ("BRHL/Walk-v0", {}),
+@pytest.mark.parametrize("env_id, kwargs, link_reads", [
+    ("BRHL/Track-v0", {}, 1),
+    ("BRHL/Track-v0", {"knee_actuator": "mr_damper"}, 1),
+    ("BRHL/Walk-v0", {}, 2),  # the robot's state and the rig's feet
 ])
-def test_the_last_trial_replayed_ends_in_its_state_bit_for_bit(env_id, kwargs):
+def test_the_last_trial_replayed_ends_in_its_state_bit_for_bit(env_id, kwargs, link_reads):
     env, probe, records = _probe(env_id, **kwargs)
     try:
         assert all(getattr(pb, name) is f for name, f in ORIGINALS.items())  # restored after the trial
         steps = records[-1].trial["steps"]
         calls = probe._calls
         assert sum(f is pb.stepSimulation for f, *_ in calls) == steps * env.unwrapped.sim.substeps
+        assert sum(f is pb.getLinkStates for f, *_ in calls) == link_reads * steps  # the queries too
         result = probe.replay()
         assert result["physics_identical"] is True
         assert 0.0 < result["physics_step_s"] < 0.1

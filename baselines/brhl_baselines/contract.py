@@ -155,10 +155,10 @@ def evaluate(controller: Controller, env: gym.Env, iterations: int, seed: int | 
         if begin is not None:
             begin()
         start = time.perf_counter()
-        state, episode_start = None, np.ones(1, dtype=bool)
+        state, episode_start, going_on = None, np.ones(1, dtype=bool), np.zeros(1, dtype=bool)
         while True:
             action, state = controller.predict(obs, state=state, episode_start=episode_start, deterministic=True)
-            episode_start = np.zeros(1, dtype=bool)
+            episode_start = going_on
             obs, _, terminated, truncated, info = env.step(action)
             if terminated or truncated:
                 break

@@ -37,7 +37,7 @@ from pathlib import Path
 from brhl_baselines.lifted_cache import cache_dir
 from brhl_benchmarks.compare import compare, read_board, summary_lines
 from brhl_benchmarks.entries import ENTRIES, ENTRY_POINT_GROUP, entry_names, resolve
-from brhl_benchmarks.execute import copy_proved, run_cells
+from brhl_benchmarks.execute import copy_proved, design, run_cells
 from brhl_benchmarks.overhead import cached_costs, longest_first, lower_of, physics_overhead, raw_costs, save_costs
 from brhl_benchmarks.protocol import (
     DEFAULT_ITERATIONS,
@@ -197,6 +197,10 @@ def run(argv: list[str] | None = None) -> dict:
     cells = protocol.cells()
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
+    begun = time.perf_counter()
+    # the controllers' design first (lifted models not yet cached), off the cells' clock; on Ray each
+    # node's cells identify what its cache lacks
+    design_s = design(cells, args.workers) if args.executor != "ray" else 0.0
     start = time.perf_counter()
     # the raw cost at the start: an earlier run's on this machine where there is one (off the critical path),
     # else measured now; measured again after the cells in every run, and kept for the next
@@ -219,13 +223,14 @@ def run(argv: list[str] | None = None) -> dict:
     workers = 1 if args.executor != "ray" and args.workers <= 1 else args.workers
     start_cost_from = "an earlier run on this machine" if known else "this run"
     physics = physics_overhead(cells_run, costs, cells_wall, workers, out) | {
-        "cells_copied": copied_cells(out, cells), "start_cost_from": start_cost_from}
-    report = write_report(rows, protocol, out, command.strip(), time.perf_counter() - start, physics, profile)
+        "cells_copied": copied_cells(out, cells), "start_cost_from": start_cost_from,
+        "design_s": round(design_s, 3)}
+    report = write_report(rows, protocol, out, command.strip(), time.perf_counter() - begun, physics, profile)
     report["failed_cells"] = sorted({f"{r['entry']}__{r['scenario']}__{r['seed']}: {r['status']}"
                                      for r in rows if r["status"].startswith("failed")})
     print(f"brhl-bench: {len(cells)} cells ({skipped} resumed, {len(cells_run)} run, "
           f"{len(copied)} copied after a proof of determinism) in "
-          f"{time.perf_counter() - start:.0f} s; results in {out}", file=sys.stderr)
+          f"{time.perf_counter() - begun:.0f} s; results in {out}", file=sys.stderr)
     return report
 
 

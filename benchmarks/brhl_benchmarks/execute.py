@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -36,8 +37,12 @@ def run_cell(cell: Cell) -> tuple[list[dict], dict, dict]:
     step, and ``physics_identical``; :class:`brhl_benchmarks.overhead.LastTrialPhysics`), for the run's
     overhead factor.
 
+    The physics also has ``cell_s``: the whole cell's wall time (s), its environment and controller made
+    and its replay included, against which the rows' ``wall_s`` (the trials) show what a cell adds.
+
     Never raises: an error becomes one row with ``status = "failed: <type>: <message>"``.
     """
+    start = time.perf_counter()
     try:
         env = SCENARIOS[cell.scenario].make(**json.loads(cell.env_kwargs or "{}"))
         try:
@@ -61,7 +66,7 @@ def run_cell(cell: Cell) -> tuple[list[dict], dict, dict]:
         arrays[f"{which}_time"] = (np.arange(r.trial["steps"]) + 1) * env.unwrapped.control_dt
         arrays[f"{which}_knee"] = r.trial["q"][:, 4]
         arrays[f"{which}_reference"] = r.trial["reference"][:, 1]
-    return rows, arrays, physics
+    return rows, arrays, {**physics, "cell_s": time.perf_counter() - start}
 
 
 def progress_bar(total: int, initial: int):
@@ -108,6 +113,24 @@ def warm_cache(scenario: str, env_kwargs: str) -> None:
             env.close()
     except Exception:  # noqa: BLE001  the cell itself will fail and record why
         return
+
+
+def design(cells: list[Cell], workers: int) -> float:
+    """Identify the lifted models that ``cells``' controllers need (:func:`cache_kinds`) before any cell runs.
+
+    A controller's design (a tuned preset, a trained policy, an identified model) is made before the
+    board; a model missing from the cache is identified here, ``workers`` kinds at a time, so that no cell
+    waits for it and no cell's time includes it. Returns the seconds it took (0 where all were cached).
+    """
+    kinds = cache_kinds(cells)
+    start = time.perf_counter()
+    if workers <= 1 or len(kinds) <= 1:
+        for kind in kinds:
+            warm_cache(*kind)
+    else:
+        with ProcessPoolExecutor(min(workers, len(kinds))) as pool:
+            list(pool.map(warm_cache, *zip(*kinds, strict=True)))
+    return time.perf_counter() - start
 
 
 def run_cells(cells: list[Cell], out, workers: int, executor: str = "process", ray_address: str | None = None,
@@ -171,12 +194,7 @@ def run_pool(cells: list[Cell], finished: Finished, workers: int) -> None:
     """
     broken = []
     with ProcessPoolExecutor(workers) as pool:
-        # the lifted models first, each identified once by one worker while the others run cells; the
-        # cells that need them last, so that they find them cached
-        for scenario, env_kwargs in cache_kinds(cells):
-            pool.submit(warm_cache, scenario, env_kwargs)
-        queue = sorted(cells, key=identifies_model)  # stable: dearest first otherwise
-        pending = {pool.submit(run_cell, c): c for c in queue}
+        pending = {pool.submit(run_cell, c): c for c in cells}
         try:
             while pending:
                 complete, _ = wait(pending, return_when=FIRST_COMPLETED)

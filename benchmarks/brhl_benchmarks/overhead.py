@@ -5,11 +5,14 @@ Two raw costs per physics kind (environment and actuator options):
 - the cost of a trial of small random actions replayed raw (:func:`raw_step_seconds`: the torque commands
   and ``stepSimulation`` of every substep and one state read per control step, nothing else), measured
   at a run's start and end; and
-- each cell's own physics: while the cell's last trial runs, every PyBullet call that changes the
-  simulation (:data:`COMMANDS`) is recorded with its arguments (:class:`LastTrialPhysics`, a wrapper of
-  the cell's environment, beside the controller, not inside it); afterwards the state saved at the
-  trial's start is restored and the calls are issued again in a tight loop (:func:`replay`). PyBullet is
-  deterministic, so the replay ends in the trial's final state bit for bit, which is checked.
+- each cell's own physics: while the cell's last trial runs, every PyBullet call it makes on the
+  simulation, the commands that change it (:data:`COMMANDS`) and the queries that read it
+  (:data:`QUERIES`: the state read of each control step, the knee stop's and the damper's reads within
+  it, the walking rig's contacts), is recorded with its arguments (:class:`LastTrialPhysics`, a wrapper
+  of the cell's environment, beside the controller, not inside it); afterwards the state saved at the
+  trial's start is restored and the calls are issued again in a tight loop (:func:`replay`): what
+  PyBullet itself spent on the trial, without the Python around it. PyBullet is deterministic, so the
+  replay ends in the trial's final state bit for bit, which is checked.
 
 The overhead factor is wall time x workers / the physics of the cells run (:func:`physics_overhead`).
 """
@@ -17,6 +20,7 @@ The overhead factor is wall time x workers / the physics of the cells run (:func
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 from contextlib import contextmanager
@@ -29,23 +33,26 @@ import pybullet as pb
 
 from brhl_benchmarks.protocol import Cell, canonical_env_kwargs
 from brhl_benchmarks.provenance import cpu_name
-from brhl_benchmarks.results import atomic_write, read_physics
+from brhl_benchmarks.results import atomic_write, read_cell, read_physics
 from brhl_benchmarks.scenarios import SCENARIOS
 
 COMMANDS = ("setJointMotorControlArray", "setJointMotorControl2", "stepSimulation", "resetJointState",
             "applyExternalForce")
 """The PyBullet calls that change the simulation, which a replay issues again."""
+QUERIES = ("getJointState", "getJointStates", "getLinkState", "getLinkStates", "getContactPoints")
+"""The PyBullet calls that read the simulation during a step, which a replay issues again too."""
+RECORDED = COMMANDS + QUERIES
 
 
 @contextmanager
 def recording():
-    """Record the :data:`COMMANDS` that any module makes through ``pybullet`` while the block runs.
+    """Record the :data:`COMMANDS` and :data:`QUERIES` that any module makes through ``pybullet`` in the block.
 
     Yields the list that fills with ``(function, args, kwargs)``; list arguments are copied, so that a
     caller that reuses its list cannot change the record. The module's functions are restored on exit.
     """
     calls: list[tuple] = []
-    originals = {name: getattr(pb, name) for name in COMMANDS}
+    originals = {name: getattr(pb, name) for name in RECORDED}
 
     def logged(function):
         def call(*args, **kwargs):
@@ -64,22 +71,16 @@ def recording():
 
 
 def replay(sim, calls: list[tuple]) -> tuple[float, int]:
-    """Issue ``calls`` again on ``sim``'s client, with the raw state read after each control step.
+    """Issue ``calls`` again on ``sim``'s client, in their order, queries included.
 
     Returns the seconds it took and the control steps it covered (``stepSimulation`` calls / substeps).
     """
-    cid, body, reads, links, substeps = sim.client, sim.body, sim.read_joints, sim.read_links, sim.substeps
-    step, joint_states, link_states = pb.stepSimulation, pb.getJointStates, pb.getLinkStates
-    physics_steps = 0
+    step = pb.stepSimulation
+    physics_steps = sum(function is step for function, _, _ in calls)
     start = time.perf_counter()
     for function, args, kwargs in calls:
         function(*args, **kwargs)
-        if function is step:
-            physics_steps += 1
-            if physics_steps % substeps == 0:
-                joint_states(body, reads, physicsClientId=cid)
-                link_states(body, links, computeLinkVelocity=1, computeForwardKinematics=1, physicsClientId=cid)
-    return time.perf_counter() - start, physics_steps // substeps
+    return time.perf_counter() - start, physics_steps // sim.substeps
 
 
 def joint_states(sim) -> np.ndarray:
@@ -287,8 +288,12 @@ def physics_overhead(cells_run: list[Cell], costs: dict[str, dict], wall_s: floa
       raw and standing for all its trials; a cell without a replay (failed) counts at the random-action
       cost. ``raw_step_us_replayed``: per kind, the mean of the cells' replays; ``replays_identical``: how
       many replays ended in their trial's state bit for bit.
+    - where the rest went: ``trials_s``, the trials' own wall time (the rows' ``wall_s``: steps, resets and
+      the controllers' updates between trials), and ``cells_s``, the cells' whole time (their environments
+      and controllers made, their replays); wall time x workers beyond ``cells_s`` is the runner's
+      (starting workers, scheduling, writing, idle workers at the end).
     """
-    physics = replayed = 0.0
+    physics = replayed = cells_s = 0.0
     per_kind: dict[str, list[float]] = {}
     identical = replays = 0
     for c in cells_run:
@@ -297,6 +302,7 @@ def physics_overhead(cells_run: list[Cell], costs: dict[str, dict], wall_s: floa
         steps = c.iterations * cost["steps_per_trial"]
         physics += steps * cost["step_s"]
         replay_ = read_physics(out, c)
+        cells_s += replay_.get("cell_s", 0.0)
         if "physics_step_s" in replay_:
             per_kind.setdefault(kind, []).append(replay_["physics_step_s"])
             replays += 1
@@ -304,11 +310,14 @@ def physics_overhead(cells_run: list[Cell], costs: dict[str, dict], wall_s: floa
             replayed += steps * replay_["physics_step_s"]
         else:
             replayed += steps * cost["step_s"]
+    trials_s = sum(r["wall_s"] for c in cells_run for r in (read_cell(out, c) or ())
+                   if isinstance(r.get("wall_s"), float) and math.isfinite(r["wall_s"]))
     measured = {f"raw_step_us_{when}": {k: round(v[f"step_s_{when}"] * 1e6, 1) for k, v in costs.items()}
                 for when in ("start", "end")}
     return {"raw_step_us": {k: round(v["step_s"] * 1e6, 1) for k, v in costs.items()}, **measured,
             "raw_step_us_replayed": {k: round(float(np.mean(v)) * 1e6, 1) for k, v in per_kind.items()},
             "workers": workers, "cells_run": len(cells_run), "replays": replays, "replays_identical": identical,
-            "physics_s": round(physics, 3), "physics_replayed_s": round(replayed, 3), "cells_wall_s": round(wall_s, 3),
+            "trials_s": round(trials_s, 3), "cells_s": round(cells_s, 3), "physics_s": round(physics, 3),
+            "physics_replayed_s": round(replayed, 3), "cells_wall_s": round(wall_s, 3),
             "overhead_factor": round(wall_s * workers / physics, 2) if physics > 0 else None,
             "overhead_factor_replayed": round(wall_s * workers / replayed, 2) if replayed > 0 else None}
