@@ -11,7 +11,9 @@ E_RMS stays below each threshold (its median over all runs, a run that never set
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 from scipy import stats
@@ -24,6 +26,13 @@ THRESHOLDS_DEG = (2.0, 1.0, 0.5)
 """The thresholds of the Table 1 section: the paper's and two stricter ones, where the schemes separate."""
 PAPER_TABLE1 = {"open_loop_ilc": 15, "closed_loop_ilc": 17, "open_closed_ilc": 9}
 """The paper's Table 1: iterations to E_RMS < 2."""
+CELL_COVERAGE_PATH = Path(__file__).resolve().parents[1] / "results" / "cell_coverage.json"
+"""The measured coverage of a cell's interval, from ``python benchmarks/studies/stats/cell_coverage.py``.
+
+In a checkout, ``benchmarks/results/cell_coverage.json``; absent from an installed package.
+"""
+COVERAGE_COMMAND = "python benchmarks/studies/stats/cell_coverage.py"
+"""The command that measures the actual coverage of :func:`summary`'s interval (by simulation)."""
 
 
 def iterations_to(curve, threshold: float = THRESHOLD_DEG) -> int | None:
@@ -93,6 +102,26 @@ def summary(values, seed: int = 0) -> dict:
                               random_state=np.random.default_rng(seed), vectorized=True)
         out["ci95"] = [float(res.confidence_interval.low), float(res.confidence_interval.high)]
     return out
+
+
+def cell_coverage(runs: int, path: Path = CELL_COVERAGE_PATH) -> dict | None:
+    """The measured actual coverage of :func:`summary`'s nominal 95 % interval with ``runs`` runs, or None.
+
+    From :data:`CELL_COVERAGE_PATH` (written by :data:`COVERAGE_COMMAND`): the lowest and highest over its
+    populations (``low``, ``high``), each population's (``populations``) and the board cells' mean
+    (``board_cells``); None where the file is absent or did not measure ``runs``.
+    """
+    if not path.is_file():
+        return None
+    data = json.loads(path.read_text())
+    key = str(runs)
+    if key not in data.get("summary", {}):
+        return None
+    method = "percentile_95"
+    return {"low": data["summary"][key][method]["low"], "high": data["summary"][key][method]["high"],
+            "populations": {name: pop[key][method] for name, pop in data["populations"].items()},
+            "board_cells": data["board_cells"][key][method]["mean"], "cells": data["board_cells"]["cells"],
+            "trials": data["trials"], "board": data["board"]}
 
 
 def aggregate(rows: list[dict], iterations: int) -> list[dict]:

@@ -10,7 +10,7 @@ import json
 import math
 
 from brhl_benchmarks.entries import ENTRIES, in_sample, in_sample_scenarios
-from brhl_benchmarks.metrics import PAPER_TABLE1, THRESHOLD_DEG, THRESHOLDS_DEG
+from brhl_benchmarks.metrics import COVERAGE_COMMAND, PAPER_TABLE1, THRESHOLD_DEG, THRESHOLDS_DEG, cell_coverage
 from brhl_benchmarks.scenarios import SCENARIOS
 
 
@@ -65,8 +65,9 @@ def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dic
               "below, and the median over the settling runs alone are in leaderboard.json). A trial that blew up "
               "(terminated by the environment) is scored over the whole trial with its last error held. IQM: the "
               f"mean of the runs with a quarter cut from each end (rliable's; the middle {trim} of "
-              f"{len(protocol.seeds)}), with a 95 % percentile bootstrap interval over the runs: with "
-              f"{len(protocol.seeds)} runs it cannot reach beyond their range. " + in_sample_sentence(protocol), ""]
+              f"{len(protocol.seeds)}), with a nominal 95 % percentile bootstrap interval over the runs: with "
+              f"{len(protocol.seeds)} runs it cannot reach beyond their range. "
+              + coverage_sentence(len(protocol.seeds)) + " " + in_sample_sentence(protocol), ""]
     for scenario in protocol.scenarios:
         recs = [r for r in aggregates if r["scenario"] == scenario]
         recs.sort(key=lambda r: (r["rms_deg_at"][k]["iqm"] if r["rms_deg_at"][k]["n"] else math.inf))
@@ -266,6 +267,21 @@ def physics_paragraph(ph: dict) -> str:
                  "entry there, the first two seeds gave bit-identical rows and arrays, and the other "
                  "seeds' cells are copies of the first's (`cells/*.copy.json`, no wall time).")
     return text
+
+
+def coverage_sentence(runs: int) -> str:
+    """What a cell's nominal 95 % interval actually covers with ``runs`` runs, as the coverage study measured."""
+    cov = cell_coverage(runs)
+    if cov is None:
+        return (f"Its actual coverage with {runs} runs is not measured here (`{COVERAGE_COMMAND} --sizes {runs}` "
+                "measures it).")
+    labels = {"normal": "normal", "lognormal_0.5": "lognormal σ 0.5", "lognormal_1": "lognormal σ 1",
+              "board_shapes": "the cells' pooled shapes"}
+    pops = ", ".join(f"{labels.get(name, name)} {v:.0%}" for name, v in cov["populations"].items())
+    return (f"Its actual coverage of the population IQM with {runs} runs, simulated: {cov['low']:.0%}-"
+            f"{cov['high']:.0%} ({pops}, each of the {cov['cells']} random cells of `{cov['board']}` as a "
+            f"population {cov['board_cells']:.0%} on average; "
+            f"`{COVERAGE_COMMAND}`, `benchmarks/results/cell_coverage.json`).")
 
 
 def in_sample_sentence(protocol) -> str:
