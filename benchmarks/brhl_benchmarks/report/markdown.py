@@ -258,10 +258,21 @@ def physics_paragraph(ph: dict) -> str:
             f"of raw physics: overhead factor {ph['overhead_factor']} (wall x workers / physics).")
     if ph.get("overhead_factor_replayed") is not None and ph.get("replays"):
         kinds = ", ".join(f"{k} {v:g} µs" for k, v in ph["raw_step_us_replayed"].items())
-        text += (f" Against the cells' own physics, each cell's last trial replayed raw ({kinds} per step, "
-                 f"means over the cells; {ph['replays_identical']} of {ph['replays']} replays ended in their "
+        calls = "its PyBullet calls, commands and queries," if "trials_s" in ph else "its commands"
+        text += (f" Against the cells' own physics, each cell's last trial replayed raw ({calls} {kinds} per "
+                 f"step, means over the cells; {ph['replays_identical']} of {ph['replays']} replays ended in their "
                  f"trial's state bit for bit): {ph['physics_replayed_s']:g} s, overhead factor "
                  f"{ph['overhead_factor_replayed']}.")
+    if ph.get("trials_s"):
+        busy = ph["cells_wall_s"] * ph["workers"]
+        text += (f" Of the {busy:g} s of wall time x workers, the trials took {ph['trials_s']:g} s (their steps "
+                 f"and the controllers' updates: {ph['trials_s'] / ph['physics_replayed_s']:.2f} x their "
+                 f"physics), the cells around them {ph['cells_s'] - ph['trials_s']:.1f} s (environments and "
+                 f"controllers made, resets, the replays) and the runner {busy - ph['cells_s']:.1f} s.")
+    if ph.get("design_s"):
+        text += (f" Before the cells, {ph['design_s']:g} s went into identifying the lifted models that "
+                 "norm-optimal ILC learns through (its design, like a preset's tuning or an agent's training, "
+                 "outside the factor; 0 s where they were cached).")
     if ph.get("cells_copied"):
         text += (f" {ph['cells_copied']} cells of scenarios without randomness were not run: for each "
                  "entry there, the first two seeds gave bit-identical rows and arrays, and the other "
