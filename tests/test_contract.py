@@ -93,6 +93,24 @@ def test_a_predict_only_controller_runs() -> None:
                                rtol=1e-6)
 
 
+def test_a_recurrent_state_can_live_on_across_the_trials_of_an_experiment() -> None:
+    """With ``carry_state`` the state threads through all trials, ``episode_start`` true only at the first step."""
+    ctrl = PredictOnly()
+    evaluate(ctrl, ToyLiftedEnv(), 3, seed=0, carry_state=True, deterministic=False)
+    assert [c[0] for c in ctrl.calls] == [None] + list(range(3 * N_STEPS - 1))
+    assert [c[1] for c in ctrl.calls] == [True] + [False] * (3 * N_STEPS - 1)
+    assert not any(c[2] for c in ctrl.calls)  # a stochastic evaluation asks for sampled actions
+    again = PredictOnly()
+    evaluate(again, ToyLiftedEnv(), 2, seed=0, carry_state=True)  # a new experiment starts afresh
+    assert again.calls[0][:2] == (None, True)
+
+
+@pytest.mark.parametrize("name, value", [("carry_state", 1), ("deterministic", "yes")])
+def test_evaluate_names_a_bad_flag(name, value) -> None:
+    with pytest.raises(ArgumentError, match=name):
+        evaluate(PredictOnly(), ToyLiftedEnv(), 1, **{name: value})
+
+
 def test_evaluate_needs_the_trial_record() -> None:
     class NoRecord(ToyLiftedEnv):
         def step(self, action):

@@ -129,7 +129,8 @@ def record_of(iteration: int, trial: dict, wall_s: float, n_steps: int | None = 
     )
 
 
-def evaluate(controller: Controller, env: gym.Env, iterations: int, seed: int | None = None) -> list[IterationRecord]:
+def evaluate(controller: Controller, env: gym.Env, iterations: int, seed: int | None = None, *,
+             carry_state: bool = False, deterministic: bool = True) -> list[IterationRecord]:
     """Run ``controller`` for ``iterations`` trials of one experiment and return one record per trial.
 
     ``reset(seed=seed)`` starts the experiment; each further trial follows a plain ``reset()``, so the
@@ -137,8 +138,20 @@ def evaluate(controller: Controller, env: gym.Env, iterations: int, seed: int | 
     ``forget()``, where it has one, is called first. ``begin_trial`` / ``end_trial`` are called where the
     controller has them. A trial that terminates early is recorded with its status, scored with its last
     error held to the trial's end, and the evaluation goes on.
+
+    Args:
+        controller: what acts (:class:`Controller`).
+        env: a ``BRHL`` environment (wrapped or not).
+        iterations: trials K, at least 1.
+        seed: the experiment's seed (None: a new experiment from the environment's generator).
+        carry_state: a recurrent controller's state (``predict``'s second value) lives on from one trial
+            to the next of the experiment, ``episode_start`` true only at its first step; by default each
+            trial starts afresh, as SB3's evaluation does per episode.
+        deterministic: passed to ``predict``; False evaluates a stochastic policy as it was trained.
     """
     expect(isinstance(iterations, int) and iterations >= 1, "iterations", iterations, "a positive integer")
+    expect(isinstance(carry_state, bool), "carry_state", carry_state, "True or False")
+    expect(isinstance(deterministic, bool), "deterministic", deterministic, "True or False")
     begin = getattr(controller, "begin_trial", None)
     end = getattr(controller, "end_trial", None)
     forget = getattr(controller, "forget", None)
@@ -155,9 +168,12 @@ def evaluate(controller: Controller, env: gym.Env, iterations: int, seed: int | 
         if begin is not None:
             begin()
         start = time.perf_counter()
-        state, episode_start, going_on = None, np.ones(1, dtype=bool), np.zeros(1, dtype=bool)
+        if k == 1 or not carry_state:
+            state, episode_start = None, np.ones(1, dtype=bool)
+        going_on = np.zeros(1, dtype=bool)
         while True:
-            action, state = controller.predict(obs, state=state, episode_start=episode_start, deterministic=True)
+            action, state = controller.predict(obs, state=state, episode_start=episode_start,
+                                               deterministic=deterministic)
             episode_start = going_on
             obs, _, terminated, truncated, info = env.step(action)
             if terminated or truncated:
