@@ -37,11 +37,15 @@ def test_the_headline_table_is_the_boards() -> None:
     for row in rows:
         cells = [c.strip() for c in row.strip("|").split("|")]
         entry = cells[0].strip("`").split("`")[0]
-        for shown, where in zip(cells[2:4], ("held_out", "track"), strict=True):
+        for shown, where in zip((cells[2], cells[4]), ("held_out", "track"), strict=True):
             iqm, low, high = re.fullmatch(rf"{NUMBER} \[{NUMBER}, {NUMBER}\]", shown).groups()
             rec = board[where]["normalized"][entry]
             assert _close(iqm, rec["iqm"]) and _close(low, rec["iqm_ci95"][0]) and _close(high, rec["iqm_ci95"][1]), \
                 (entry, where, shown, rec)
+        # the held-out IQM's task-level interval: the tasks resampled too
+        low, high = re.fullmatch(rf"\[{NUMBER}, {NUMBER}\]", cells[3]).groups()
+        rec = board["held_out"]["normalized"][entry]
+        assert _close(low, rec["iqm_ci95_tasks"][0]) and _close(high, rec["iqm_ci95_tasks"][1]), (entry, cells[3])
 
 
 def test_the_headline_comparisons_are_the_boards() -> None:
@@ -49,7 +53,7 @@ def test_the_headline_comparisons_are_the_boards() -> None:
     board = json.loads(path.read_text())["across_scenarios"]
     assert rows
     for row in rows:
-        a, b, where, p, p_holm, wins, seeds = [c.strip() for c in row.strip("|").split("|")]
+        a, b, where, p, p_holm, wins, seeds, varying, lower, tasks = [c.strip() for c in row.strip("|").split("|")]
         pair = next(c for c in board[where]["probability_of_improvement"]
                     if (c["a"], c["b"]) == (a.strip("`"), b.strip("`")))
         value, low, high = re.fullmatch(rf"{NUMBER} \[{NUMBER}, {NUMBER}\]", p).groups()
@@ -57,7 +61,10 @@ def test_the_headline_comparisons_are_the_boards() -> None:
         assert _close(p_holm, pair["p_holm"])
         value, low, high = re.fullmatch(rf"{NUMBER} \[{NUMBER}, {NUMBER}\]", wins).groups()
         assert _close(value, pair["paired_win_fraction"]) and _close(low, pair["ci95"][0])
-        assert int(seeds) == pair["seeds_for_power"]
+        assert (None if seeds == "-" else int(seeds)) == pair["seeds_for_power"]
+        assert varying == f"{pair['tasks_with_seed_variance']} of {pair['scenarios']}"
+        assert lower == f"{pair['tasks_a_lower']} of {pair['scenarios']}"
+        assert (None if tasks == "-" else int(tasks)) == pair["tasks_for_power"]
 
 
 def test_the_check_would_see_a_wrong_number() -> None:
