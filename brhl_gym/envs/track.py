@@ -187,7 +187,7 @@ class BRHLTrackEnv(gym.Env):
 
     | argument | default | meaning |
     |----------|---------|---------|
-    | ``gait`` | ``"winter"`` | ``"winter"`` or a path to a gait CSV (see :mod:`brhl_gym.gait`) |
+    | ``gait`` | ``"winter"`` | ``"winter"``, a gait CSV path (:mod:`brhl_gym.gait`) or a ``GaitReference`` |
     | ``period`` | 0.8 | trial length T (s), a multiple of ``control_dt`` and of 0.02 s |
     | ``control_dt`` | 0.005 | control period (s) |
     | ``physics_dt`` | 0.001 | physics step (s), at most 1 ms, dividing ``control_dt`` |
@@ -217,8 +217,8 @@ class BRHLTrackEnv(gym.Env):
 
     ## Version History
 
-    - v0: first release; ``knee_actuator`` and ``damper_model`` added with the ideal torque as default
-      (results of existing arguments unchanged).
+    - v0: first release; ``knee_actuator`` and ``damper_model`` added with the ideal torque as default;
+      ``gait`` accepts a ``GaitReference`` (results of existing arguments unchanged).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -226,7 +226,7 @@ class BRHLTrackEnv(gym.Env):
     def __init__(
         self,
         *,
-        gait: str = "winter",
+        gait: str | os.PathLike | GaitReference = "winter",
         period: float = DEFAULT_PERIOD,
         control_dt: float = DEFAULT_CONTROL_DT,
         physics_dt: float = 0.001,
@@ -287,7 +287,12 @@ class BRHLTrackEnv(gym.Env):
         self.tracking_weight, self.effort_weight = float(tracking_weight), float(effort_weight)
         self.render_mode = render_mode
         self.disturbances = tuple(d for d in disturbances if d.active)
-        self.gait = GaitReference.from_name_or_path(gait, period)
+        if isinstance(gait, GaitReference):  # a gait built in Python, e.g. a brhl_gym.gait_variant.VariantGait
+            expect(abs(gait.period - period) <= 1e-9 * period, "gait", gait,
+                   f"a GaitReference of the environment's period ({period} s); its period is {gait.period} s")
+            self.gait = gait
+        else:
+            self.gait = GaitReference.from_name_or_path(gait, period)
         """The gait that the ``gait`` argument names, time-scaled to the period."""
         planned, bionic = self._planned_gaits()
         self.planned_gait = planned
