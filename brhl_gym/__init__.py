@@ -1,6 +1,7 @@
 """brhl-gym: a Gymnasium benchmark for the biped robot with heterogeneous legs (BRHL) in PyBullet.
 
-Importing the package registers ``BRHL/Track-v0`` (the fixed rig) and ``BRHL/Walk-v0`` (on the ground)::
+Importing the package registers ``BRHL/Track-v0`` (the fixed rig), ``BRHL/Walk-v0`` (on the ground) and
+``BRHL/Experiment-v0`` (one episode is an experiment of K Track-v0 trials, for meta-RL)::
 
     import gymnasium as gym
     import brhl_gym  # noqa: F401
@@ -33,6 +34,12 @@ if "BRHL/Walk-v0" not in registry:
         id="BRHL/Walk-v0",
         entry_point="brhl_gym.envs.walk:BRHLWalkEnv",
         max_episode_steps=STEPS_PER_TRIAL,
+    )
+
+if "BRHL/Experiment-v0" not in registry:
+    register(  # one episode is one experiment of K trials; it ends by termination, no TimeLimit
+        id="BRHL/Experiment-v0",
+        entry_point="brhl_gym.envs.experiment:BRHLExperimentEnv",
     )
 
 __all__ = ["__version__", "STEPS_PER_TRIAL"]
