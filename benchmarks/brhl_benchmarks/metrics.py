@@ -173,3 +173,18 @@ def aggregate(rows: list[dict], iterations: int) -> list[dict]:
         }
         out.append(rec)
     return out
+
+
+def settling_text(st: dict) -> str:
+    """A settling record as a table cell: the censored median settling iteration and how many runs settle.
+
+    The median is over all runs, those that never settle counted as later than K ('> K' if most never
+    settle). A record without the censored median (an older ``leaderboard.json``) shows its median over the runs
+    that settle, as it was written.
+    """
+    if st["settled"] == 0:
+        return f"not settled (0/{st['of']})"
+    if "median_censored" not in st:
+        return f"{st['median']:g} ({st['settled']}/{st['of']})"
+    median = f"> {st['censored_at']}" if st["median_censored"] is None else f"{st['median_censored']}"
+    return f"{median} ({st['settled']}/{st['of']})"

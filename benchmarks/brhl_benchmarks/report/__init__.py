@@ -48,7 +48,7 @@ def write(rows: list[dict], protocol: Protocol, out: Path, head: dict, protocol_
     data = {"header": head, "protocol": protocol_record or protocol.as_dict(), "aggregates": aggregates,
             "across_scenarios": across_scenarios}
     (out / "leaderboard.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
-    figs = figures(aggregates, protocol, out, across_scenarios)
+    figs = figures(aggregates, protocol, out, across_scenarios, rows=rows)
     write_page(out)
     return {"markdown": md, "data": data, "figures": [str(f) for f in figs]}
 

@@ -10,7 +10,14 @@ import json
 import math
 
 from brhl_benchmarks.entries import ENTRIES, in_sample, in_sample_scenarios
-from brhl_benchmarks.metrics import COVERAGE_COMMAND, PAPER_TABLE1, THRESHOLD_DEG, THRESHOLDS_DEG, cell_coverage
+from brhl_benchmarks.metrics import (
+    COVERAGE_COMMAND,
+    PAPER_TABLE1,
+    THRESHOLD_DEG,
+    THRESHOLDS_DEG,
+    cell_coverage,
+    settling_text,
+)
 from brhl_benchmarks.scenarios import SCENARIOS
 
 
@@ -23,18 +30,8 @@ def _fmt(s: dict, digits: int = 2) -> str:
 
 
 def _settles(rec: dict, threshold: float = THRESHOLD_DEG) -> str:
-    """The censored median settling iteration over all runs ('> K' if most never settle), and how many did.
-
-    A record without the censored median (an older ``leaderboard.json``) shows its median over the runs
-    that settle, as it was written.
-    """
-    st = rec["settling"][f"{threshold:g}"]
-    if st["settled"] == 0:
-        return f"not settled (0/{st['of']})"
-    if "median_censored" not in st:
-        return f"{st['median']:g} ({st['settled']}/{st['of']})"
-    median = f"> {st['censored_at']}" if st["median_censored"] is None else f"{st['median_censored']}"
-    return f"{median} ({st['settled']}/{st['of']})"
+    """The settling cell of ``rec`` below ``threshold`` (:func:`~brhl_benchmarks.metrics.settling_text`)."""
+    return settling_text(rec["settling"][f"{threshold:g}"])
 
 
 def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dict | None = None) -> str:

@@ -21,6 +21,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from brhl_benchmarks.metrics import settling_text
+
 FIGURES = (("fig_headline.png", "Headline: normalized IQM and median (1 = PD) of the best entry of each family, "
                                  "held-out and all Track scenarios"),
            ("fig_intervals.png", "E_RMS at iteration K per scenario: the best entry of each family and PD"),
@@ -108,8 +110,8 @@ def _rows(recs: list[dict], k: int) -> list[str]:
     out = []
     for r in recs:
         st = r["settling"]["2"]
-        settle = (f"{st['median']:g} ({st['settled']}/{st['of']})" if st["settled"]
-                  else f"not settled (0/{st['of']})")
+        settle = settling_text(st)
+        censored = st.get("median_censored", st["median"]) if st["settled"] else None
         q = r["rms_deg_at"][str(k)]  # page() keys the iterations as strings, as the JSON file does
         ci = ("deterministic" if r.get("deterministic") else
               f"{q['iqm']:.2f} [{q['ci95'][0]:.2f}, {q['ci95'][1]:.2f}]" if q["n"] else "-")
@@ -120,7 +122,7 @@ def _rows(recs: list[dict], k: int) -> list[str]:
             label += ' <span class="in-sample">in-sample</span>'
         at = r["rms_deg_at"]
         cells = [f"<td>{label}</td>",
-                 _cell(settle, repr(float(st["median"])) if st["settled"] else ""),
+                 _cell(settle, repr(float(censored)) if censored is not None else ""),
                  *(_cell(*_num(at[str(i)]["mean"] if at[str(i)]["n"] else None)) for i in sorted({1, ten, k})),
                  _cell(ci, repr(float(q["iqm"])) if q["n"] else ""),
                  _cell(*_num(r["peak_err_deg"]["mean"] if r["peak_err_deg"]["n"] else None)),
