@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import pickle
+import re
 
 import gymnasium as gym
 import numpy as np
@@ -242,10 +243,41 @@ def test_copies_continue_the_experiment_bit_for_bit(make) -> None:
         twin.close()
 
 
+def _table_rows(title: str) -> list[list[str]]:
+    doc = BRHLExperimentEnv.__doc__
+    start = doc.index(f"## {title}")
+    section = doc[start:doc.find("\n    ## ", start + 3)]
+    rows = [[c.strip() for c in line.strip().strip("|").split("|")] for line in section.splitlines()
+            if line.strip().startswith("|") and not set(line.strip()) <= set("|- ")]
+    return rows[1:]
+
+
+def test_the_docstring_tables_are_the_signature_and_the_space(make) -> None:
+    import inspect
+
+    sig = inspect.signature(BRHLExperimentEnv.__init__).parameters
+    rows = _table_rows("Arguments")
+    assert [r[0].strip("`") for r in rows] == [p for p in sig if p != "self"]
+    numeric = {r[0].strip("`"): float(r[1]) for r in rows if re.fullmatch(r"[\d.]+", r[1])}
+    assert set(numeric) == {"trials", "period", "control_dt", "tracking_weight", "effort_weight"}
+    assert all(sig[name].default == value for name, value in numeric.items())
+    assert sig["leads"].default == (0, 3) and sig["distribution"].default is TRAINING_DISTRIBUTION
+    env = make(trials=2, leads=(0, 3, 5))
+    obs_rows = _table_rows("Observation Space")
+    size = 32 + 6 * 3 + 2
+    assert env.observation_space.shape == (size,) and obs_rows[-1][0] == "33 + 6 L" and obs_rows[-2][0] == "32 + 6 L"
+    for i, (_index, _what, bounds, _unit) in zip((size - 2, size - 1), obs_rows[-2:], strict=True):
+        assert bounds == "[0, 1]" and env.observation_space.low[i] == 0 and env.observation_space.high[i] == 1
+    np.testing.assert_array_equal(env.observation_space.high[:32], env.track.observation_space.high)
+    np.testing.assert_array_equal(env.observation_space.high[32:size - 2], np.tile(
+        np.float32([2 * np.pi] * 3 + [1.0] * 3), 3))
+
+
 @pytest.mark.parametrize(("kwargs", "name"), [
     ({"trials": 0}, "trials"), ({"trials": True}, "trials"), ({"trials": 2.0}, "trials"),
     ({"distribution": "train-v0"}, "distribution"), ({"params": "nominal"}, "params"),
-    ({"leads": (-1,)}, "leads"), ({"period": -0.8}, "period"), ({"reference": "bogus"}, "reference"),
+    ({"leads": (-1,)}, "leads"), ({"leads": 3}, "leads"), ({"period": -0.8}, "period"),
+    ({"reference": "bogus"}, "reference"),
     ({"distribution": dataclasses.replace(TRAINING_DISTRIBUTION, gaits=(
         GaitFamily("deep_knee", offset_deg=((0, 0), (-5, 0), (0, 0))),))}, "deep_knee"),
 ])

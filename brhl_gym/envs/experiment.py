@@ -153,6 +153,7 @@ class BRHLExperimentEnv(gym.Env):
                "a positive integer (trials per experiment, K)")
         expect(isinstance(distribution, ExperimentDistribution), "distribution", distribution,
                "a brhl_gym.experiment_distribution.ExperimentDistribution")
+        expect(isinstance(leads, tuple | list), "leads", leads, "a tuple of integer leads >= 0 (control steps)")
         params = params if params is not None else BRHLParams()
         expect(isinstance(params, BRHLParams), "params", params, "a BRHLParams or None")
         self.trials, self.distribution, self.params = trials, distribution, params
@@ -162,8 +163,12 @@ class BRHLExperimentEnv(gym.Env):
         self.track: BRHLTrackEnv = BRHLTrackEnv(**self._track_kwargs)
         """The current experiment's ``BRHL/Track-v0`` environment (unwrapped)."""
         self.period, self.n_steps = self.track.period, self.track.n_steps
-        distribution.check(params, self.period)
-        self.memory = TrialMemory(self.n_steps, tuple(leads))
+        try:  # a refused argument leaves no PyBullet client behind
+            distribution.check(params, self.period)
+            self.memory = TrialMemory(self.n_steps, tuple(leads))
+        except ArgumentError:
+            self.track.close()
+            raise
         """The previous trial's error and action, as :class:`~brhl_gym.wrappers.PreviousTrial` keeps them."""
         self._memory_space = memory_observation_space(self.track.observation_space, self.memory.leads)
         low = np.append(self._memory_space.low, np.float32(0.0))
