@@ -18,6 +18,9 @@ from brhl_gym.errors import ArgumentError
 pytestmark = pytest.mark.integration
 
 SHIPPED = sorted(MODELS.glob("*.zip"))
+GOLDEN = Path(__file__).parent / "data" / "shipped_policy_actions.npz"
+"""Each shipped export's actions on 64 fixed observations, written by numpy_policy before exports could carry
+observation statistics (commit b7ebfdf's code)."""
 
 
 def trial_observations(n_steps: int = 160) -> np.ndarray:
@@ -63,6 +66,43 @@ def test_the_numpy_policy_acts_as_sb3_predict(zip_path: Path) -> None:
     assert one.shape == (3,) and one.dtype == np.float32 and state is None
 
 
+def test_every_shipped_export_acts_bit_for_bit_as_before_normalization_existed() -> None:
+    golden = np.load(GOLDEN)
+    exports = sorted(MODELS.rglob("*.npz"))
+    assert {str(p.relative_to(MODELS).with_suffix("")) + "/action" for p in exports} == set(golden.files)
+    for path in exports:
+        policy = NumpyPolicy(path)
+        assert policy.normalization is None, path
+        obs = np.random.default_rng(2026).normal(0.0, 0.5, (64, policy.obs_dim)).astype(np.float32)
+        expected = golden[str(path.relative_to(MODELS).with_suffix("")) + "/action"]
+        np.testing.assert_array_equal(policy.predict(obs)[0], expected, err_msg=str(path))
+        np.testing.assert_array_equal(policy.normalize(obs), obs)
+
+
+def test_sac_with_gsde_clips_its_mean_in_numpy_as_in_torch(tmp_path: Path) -> None:
+    """rl-zoo3's SAC (use_sde) ends its actor's mean with Hardtanh(-2, 2): exported, and applied."""
+    pytest.importorskip("stable_baselines3")
+    from brhl_baselines.numpy_policy import export
+    from brhl_baselines.rl import hyperparameters, make_training_env
+    from brhl_baselines.rl_options import make_model
+
+    env = make_training_env("torque")
+    params = hyperparameters("sac", "torque", preset="zoo") | {"policy_kwargs": {"net_arch": [16, 16],
+                                                                                  "log_std_init": -3}}
+    model = make_model("sac", params, env, 0)
+    assert type(model.actor.mu).__name__ == "Sequential"  # Linear, Hardtanh
+    policy = NumpyPolicy(export(model, tmp_path / "sac_torque.npz"))
+    assert [k for k, *_ in policy.layers][-2:] == ["linear", "Hardtanh"]
+    obs = trial_observations(40)
+    obs = np.concatenate([obs, 30.0 * obs])  # large inputs: the mean reaches the clip
+    latent = model.actor.latent_pi(model.policy.obs_to_tensor(obs)[0])
+    mean = model.actor.mu[0](latent).detach().numpy()
+    assert np.abs(mean).max() > 2.0  # the clip is in play
+    expected = np.array([model.predict(o, deterministic=True)[0] for o in obs])
+    np.testing.assert_allclose(policy.predict(obs)[0], expected, atol=1e-5)
+    env.close()
+
+
 def test_bad_inputs_are_refused(tmp_path: Path) -> None:
     policy = NumpyPolicy(MODELS / "ppo_torque.npz")
     with pytest.raises(ArgumentError, match="observation must have 32"):
@@ -73,6 +113,11 @@ def test_bad_inputs_are_refused(tmp_path: Path) -> None:
     np.savez(bad, kinds=np.array(["linear", "Sigmoid"]), w0=np.zeros((1, 1)), b0=np.zeros(1), low=-np.ones(1),
              high=np.ones(1), squash=np.array("clip"), algo=np.array("ppo"), obs_dim=np.array(1))
     with pytest.raises(ArgumentError, match="not a policy exported"):
+        NumpyPolicy(bad)
+    with np.load(MODELS / "ppo_torque.npz") as data:
+        partial = dict(data) | {"obs_mean": np.zeros(32)}  # statistics without their variance
+    np.savez(bad, **partial)
+    with pytest.raises(ArgumentError, match="obs_var"):
         NumpyPolicy(bad)
 
 

@@ -11,7 +11,16 @@
 | TD3 | ``unscale(mu(obs))`` (``mu`` ends with ``tanh``) |
 
 with ``unscale(a) = low + (a + 1) (high - low) / 2``. Only flat ``Box`` observations and the
-``MlpPolicy`` layers (``Linear``, ``Tanh``, ``ReLU``) are supported; anything else is refused.
+``MlpPolicy`` layers (``Linear``, ``Tanh``, ``ReLU``, and the ``Hardtanh`` that clips SAC's mean under
+gSDE) are supported; anything else is refused.
+
+A model trained on a ``VecNormalize`` environment acts on normalized observations. Its export carries the
+statistics (``obs_mean``, ``obs_var``, ``obs_epsilon``, ``clip_obs``), and :class:`NumpyPolicy` first
+applies what ``VecNormalize.normalize_obs`` does, in float64 and then rounded to float32:
+
+    obs' = clip((obs - mean) / sqrt(var + epsilon), -clip_obs, clip_obs)
+
+An export without them (every model trained before this option) acts on the raw observation as before.
 """
 
 from __future__ import annotations
@@ -25,6 +34,10 @@ from brhl_gym.errors import ArgumentError
 
 ACTIVATIONS = {"Tanh": np.tanh, "ReLU": lambda x: np.maximum(x, 0.0)}
 """The activations an exported policy may hold, by their torch class name."""
+CLIPS = ("Hardtanh",)
+"""Layers that clip to bounds stored beside them (``lo<i>``, ``hi<i>``): SAC's ``clip_mean`` under gSDE."""
+NORMALIZATION = ("obs_mean", "obs_var", "obs_epsilon", "clip_obs")
+"""The arrays of an export trained on normalized observations (``VecNormalize``'s statistics)."""
 SQUASH = ("clip", "tanh_unscale", "unscale")
 """How the last layer's output becomes the action: PPO's clip, SAC's tanh then unscale, TD3's unscale."""
 
@@ -42,13 +55,33 @@ def _layers(module) -> list[tuple]:
                         layer.bias.detach().cpu().numpy().astype(np.float64)))
         elif name in ACTIVATIONS:
             out.append((name,))
+        elif name in CLIPS:
+            out.append((name, float(layer.min_val), float(layer.max_val)))
         else:
             raise ArgumentError(f"cannot export a {name} layer: only Linear, {', '.join(ACTIVATIONS)} are supported")
     return out
 
 
-def export(model, path: str | Path) -> Path:
-    """Write ``model``'s (PPO, SAC or TD3, MlpPolicy) deterministic actor to ``path`` (``.npz``); returns it."""
+def normalization_arrays(normalizer) -> dict[str, np.ndarray]:
+    """The observation statistics of a ``VecNormalize`` (none if it does not normalize observations)."""
+    if normalizer is None or not normalizer.norm_obs:
+        return {}
+    rms = normalizer.obs_rms
+    if isinstance(rms, dict):
+        raise ArgumentError("only flat Box observations can be exported; got a dict of observation statistics")
+    return {"obs_mean": np.asarray(rms.mean, dtype=np.float64), "obs_var": np.asarray(rms.var, dtype=np.float64),
+            "obs_epsilon": np.array(float(normalizer.epsilon)), "clip_obs": np.array(float(normalizer.clip_obs))}
+
+
+def export(model, path: str | Path, normalizer=None) -> Path:
+    """Write ``model``'s (PPO, SAC or TD3, MlpPolicy) deterministic actor to ``path`` (``.npz``); returns it.
+
+    Args:
+        model: the SB3 model.
+        path: the ``.npz`` to write.
+        normalizer: the ``VecNormalize`` whose observation statistics the policy acts on; by default the
+            model's own (``model.get_vec_normalize_env()``), none for a model trained without one.
+    """
     from stable_baselines3 import PPO, SAC, TD3
 
     policy = model.policy
@@ -67,6 +100,9 @@ def export(model, path: str | Path) -> Path:
     for i, layer in enumerate(layers):
         if layer[0] == "linear":
             arrays[f"w{i}"], arrays[f"b{i}"] = layer[1], layer[2]
+        elif layer[0] in CLIPS:
+            arrays[f"lo{i}"], arrays[f"hi{i}"] = np.array(layer[1]), np.array(layer[2])
+    arrays |= normalization_arrays(normalizer if normalizer is not None else model.get_vec_normalize_env())
     path = Path(path)
     np.savez(path, **arrays)
     return path
@@ -77,21 +113,42 @@ class NumpyPolicy:
 
     Args:
         path: the ``.npz`` written by :func:`export`.
+
+    Attributes:
+        normalization: (mean, var, epsilon, clip_obs) of the observations the policy was trained on, or
+            None: it acts on the raw observation.
     """
 
     def __init__(self, path: str | Path) -> None:
         with np.load(Path(path), allow_pickle=False) as data:
             kinds = [str(k) for k in data["kinds"]]
-            self.layers = [(k, data[f"w{i}"], data[f"b{i}"]) if k == "linear" else (k,) for i, k in enumerate(kinds)]
+            if any(k != "linear" and k not in ACTIVATIONS and k not in CLIPS for k in kinds):
+                raise ArgumentError(f"{path} is not a policy exported by brhl_baselines.numpy_policy.export")
+            self.layers = [(k, data[f"w{i}"], data[f"b{i}"]) if k == "linear"
+                           else (k, float(data[f"lo{i}"]), float(data[f"hi{i}"])) if k in CLIPS else (k,)
+                           for i, k in enumerate(kinds)]
             self.low, self.high = data["low"], data["high"]
             self.squash, self.algo = str(data["squash"]), str(data["algo"])
             self.obs_dim = int(data["obs_dim"])
-        if self.squash not in SQUASH or any(k != "linear" and k not in ACTIVATIONS for k in kinds):
+            stats = [data[k] for k in NORMALIZATION if k in data]
+        if self.squash not in SQUASH:
             raise ArgumentError(f"{path} is not a policy exported by brhl_baselines.numpy_policy.export")
+        if stats and len(stats) != len(NORMALIZATION):
+            raise ArgumentError(f"{path} must hold all of {list(NORMALIZATION)} or none; got {len(stats)} of them")
+        self.normalization = (stats[0], stats[1], float(stats[2]), float(stats[3])) if stats else None
         # per layer, what predict applies: (W^T, b) of a linear layer (a view: the same product as W.T), or the
         # activation's function
-        self._ops = [(layer[1].T, layer[2]) if layer[0] == "linear" else ACTIVATIONS[layer[0]]
+        self._ops = [(layer[1].T, layer[2]) if layer[0] == "linear"
+                     else _clip(layer[1], layer[2]) if layer[0] in CLIPS else ACTIVATIONS[layer[0]]
                      for layer in self.layers]
+
+    def normalize(self, observation: np.ndarray) -> np.ndarray:
+        """The observation as the policy sees it: ``VecNormalize.normalize_obs`` with the exported statistics."""
+        x = np.asarray(observation)
+        if self.normalization is None:
+            return x
+        mean, var, epsilon, clip_obs = self.normalization
+        return np.clip((x - mean) / np.sqrt(var + epsilon), -clip_obs, clip_obs).astype(np.float32)
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
@@ -101,6 +158,8 @@ class NumpyPolicy:
         x = np.asarray(observation, dtype=np.float64)
         if x.shape[-1] != self.obs_dim:
             raise ArgumentError(f"observation must have {self.obs_dim} values; got shape {x.shape}")
+        if self.normalization is not None:
+            x = self.normalize(observation).astype(np.float64)
         for op in self._ops:
             x = x @ op[0] + op[1] if type(op) is tuple else op(x)
         if self.squash == "tanh_unscale":
@@ -110,6 +169,11 @@ class NumpyPolicy:
         else:
             x = self.low + 0.5 * (x + 1.0) * (self.high - self.low)
         return x.astype(np.float32), None
+
+
+def _clip(low: float, high: float):
+    """A ``Hardtanh(low, high)`` layer."""
+    return lambda x: x.clip(low, high)
 
 
 __all__ = ["NumpyPolicy", "export"]

@@ -28,6 +28,7 @@ applied one, in training and in evaluation alike. Needs the ``[rl]`` extra.
 from __future__ import annotations
 
 import math
+import pickle
 from pathlib import Path
 from typing import Any
 
@@ -60,6 +61,18 @@ MEMORY_TRAINING_DISTURBANCES = (TorqueNoise(5.0), SensorNoise(math.radians(0.5))
 per experiment, new noise per iteration)."""
 MEMORY_TRAINING_SEED = 10_000
 """Training experiments of seed s use env seeds 10 000 + 1000 s, ... (apart from the benchmark's seeds)."""
+TUNING_CONDITIONS = {
+    "nominal": (),
+    "white_noise": (TorqueNoise(5.0),),
+    "mismatch": (ParameterMismatch(0.10, 0.03),),
+    "combined": MEMORY_TRAINING_DISTURBANCES,
+}
+"""The conditions an RL checkpoint may be chosen on, by the benchmark scenario whose levels they are. Only
+scenarios that already chose something are here; the held-out tasks never are."""
+TUNING_SEEDS = (1000, 1001, 1002)
+"""Seeds to choose on (the ILC presets were tuned on these); never the leaderboard's."""
+LEADERBOARD_SEEDS = tuple(range(20))
+"""The seeds the leaderboard reports: no checkpoint may be chosen on them."""
 HYPERPARAMETERS = Path(__file__).with_name("rl_hyperparameters.yaml")
 MODELS = Path(__file__).with_name("models")
 """Where the shipped models live (``<algo>_<variant>.zip``, with a ``.json`` record beside each)."""
@@ -79,14 +92,24 @@ def algorithm_class(algo: str):
     return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
 
 
-def hyperparameters(algo: str, variant: str, path: Path = HYPERPARAMETERS) -> dict[str, Any]:
-    """The constructor arguments of ``algo`` / ``variant`` from the YAML table (plain values, not evaluated)."""
+def hyperparameters(algo: str, variant: str, path: Path = HYPERPARAMETERS, preset: str | None = None
+                    ) -> dict[str, Any]:
+    """The settings of ``algo`` / ``variant`` from the YAML table (plain values, not evaluated).
+
+    Without ``preset``, the table's entry for ``algo`` / ``variant`` (the shipped models'); with it, the
+    entry ``presets.<preset>.<algo>`` of the same file, which is the same for every variant.
+    """
     import yaml
 
     check_choice("algo", algo, ALGORITHMS)
     check_choice("variant", variant, VARIANTS)
     table = yaml.safe_load(Path(path).read_text())
-    return dict(table[algo][variant])
+    if preset is None:
+        return dict(table[algo][variant])
+    presets = table.get("presets", {})
+    check_choice("preset", preset, tuple(presets))
+    check_choice(f"algo of preset {preset!r}", algo, tuple(presets[preset]))
+    return dict(presets[preset][algo])
 
 
 class ResidualPD:
@@ -198,11 +221,61 @@ def is_residual(variant: str) -> bool:
     return variant.startswith("residual")
 
 
-def make_training_env(variant: str, **env_kwargs) -> gym.Env:
+class EarlyEndPenalty(gym.Wrapper):
+    """A blow-up must not pay: at a termination, the worst per-step reward for each step the trial had left.
+
+    Every reward of ``BRHL/Track-v0`` is negative, so a trial that blows up early collects fewer of them
+    than one that finishes. This wrapper adds, at the terminating step n of a trial of N steps,
+
+        penalty = r_worst (N - n),
+
+    r_worst being ``worst_reward`` if given, else the lowest finite reward this wrapper has seen so far,
+    the terminating step's included (0 before any). With r_worst a lower bound of the per-step reward,
+    the terminated trial's return is at most that of the same n steps followed by any N - n more: ending
+    early never beats finishing. A non-finite reward at the terminating step is replaced by r_worst. A
+    truncation (the trial's end) is left alone: SB3 bootstraps it as a time limit. ``info`` gets
+    ``reward_early_end`` (the penalty) at a termination.
+
+    Args:
+        env: the training environment (one trial per episode).
+        worst_reward: a lower bound of the per-step reward, or None to use the lowest one seen.
+    """
+
+    def __init__(self, env: gym.Env, worst_reward: float | None = None) -> None:
+        super().__init__(env)
+        if worst_reward is not None and not (isinstance(worst_reward, int | float) and math.isfinite(worst_reward)):
+            raise ArgumentError(f"worst_reward must be a finite number or None; got {worst_reward!r}")
+        self.worst_reward = worst_reward
+        self.lowest_seen = 0.0
+        self.n_steps = env.unwrapped.n_steps
+        self._n = 0
+
+    def reset(self, **kwargs):
+        """Reset, counting the trial's steps from zero."""
+        self._n = 0
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        """Step; at a termination, add the penalty for the steps left."""
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._n += 1
+        if math.isfinite(reward):
+            self.lowest_seen = min(self.lowest_seen, float(reward))
+        if terminated:
+            worst = self.lowest_seen if self.worst_reward is None else float(self.worst_reward)
+            penalty = worst * max(self.n_steps - self._n, 0)
+            reward = (reward if math.isfinite(reward) else worst) + penalty
+            info["reward_early_end"] = penalty
+        return obs, reward, terminated, truncated, info
+
+
+def make_training_env(variant: str, *, early_end_penalty: float | str | None = None, **env_kwargs) -> gym.Env:
     """``BRHL/Track-v0`` as the agent of ``variant`` sees it.
 
     The memory variants train under :data:`MEMORY_TRAINING_DISTURBANCES` unless ``disturbances`` is
-    given, in experiments of :data:`MEMORY_ITERATIONS` iterations.
+    given, in experiments of :data:`MEMORY_ITERATIONS` iterations. ``early_end_penalty``, a number (the
+    lower bound r_worst) or ``"observed"`` (the lowest reward seen), adds :class:`EarlyEndPenalty`
+    outermost; None (the default) leaves terminations unpenalized, as the shipped models trained.
     """
     check_choice("variant", variant, VARIANTS)
     if uses_memory(variant):
@@ -210,7 +283,48 @@ def make_training_env(variant: str, **env_kwargs) -> gym.Env:
     env = gym.make("BRHL/Track-v0", **env_kwargs)
     if uses_memory(variant):
         env = PreviousTrial(ExperimentCycle(env, MEMORY_ITERATIONS), MEMORY_LEADS)
-    return AgentActionWrapper(env, variant) if variant not in ("torque", "memory") else env
+    if variant not in ("torque", "memory"):
+        env = AgentActionWrapper(env, variant)
+    if early_end_penalty is None:
+        return env
+    if early_end_penalty == "observed":
+        return EarlyEndPenalty(env)
+    if isinstance(early_end_penalty, str):
+        raise ArgumentError(f"early_end_penalty must be a number, 'observed' or None; got {early_end_penalty!r}")
+    return EarlyEndPenalty(env, early_end_penalty)
+
+
+class NormalizedPolicy:
+    """A model trained on ``VecNormalize``d observations, acting on raw ones (SB3's ``predict`` contract).
+
+    Args:
+        model: the SB3 model.
+        normalizer: the ``VecNormalize`` (or the object unpickled from its file) whose ``normalize_obs``
+            the observation goes through; its statistics are not updated here.
+    """
+
+    def __init__(self, model, normalizer) -> None:
+        self.model, self.normalizer = model, normalizer
+
+    @classmethod
+    def load(cls, model, path: str | Path) -> NormalizedPolicy:
+        """``model`` with the statistics that ``VecNormalize.save`` wrote to ``path`` (frozen)."""
+        with Path(path).open("rb") as f:
+            normalizer = pickle.load(f)  # what VecNormalize.load reads; a file this project wrote
+        normalizer.training = False
+        return cls(model, normalizer)
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """The model's action on the normalized observation."""
+        return self.model.predict(self.normalizer.normalize_obs(observation), state=state,
+                                  episode_start=episode_start, deterministic=deterministic)
+
+
+def normalizer_path(model_path: str | Path) -> Path:
+    """Where the ``VecNormalize`` statistics of a model are saved: ``<stem>_vecnormalize.pkl`` beside its zip."""
+    path = Path(model_path)
+    return path.with_name(f"{path.stem}_vecnormalize.pkl")
 
 
 class RLController:
@@ -238,14 +352,18 @@ class RLController:
     def load(cls, path: str | Path, variant: str, env: gym.Env | None = None) -> RLController:
         """Load a saved model, from its numpy export where there is one (needs no torch).
 
-        The export is the ``.npz`` beside the ``.zip``; without it, the SB3 ``.zip`` itself is loaded (the
-        algorithm read from the file name's prefix).
+        The export is the ``.npz`` beside the ``.zip`` (with the observation statistics, if the model was
+        trained on normalized observations); without it, the SB3 ``.zip`` itself is loaded (the algorithm
+        read from the file name's prefix), behind :class:`NormalizedPolicy` where :func:`normalizer_path`
+        holds statistics.
         """
         path = Path(path)
         if path.with_suffix(".npz").is_file():
             model = NumpyPolicy(path.with_suffix(".npz"))
         else:
             model = algorithm_class(path.stem.split("_")[0]).load(path, device="cpu")
+            if normalizer_path(path).is_file():
+                model = NormalizedPolicy.load(model, normalizer_path(path))
         limits = env.unwrapped.params.bionic.torque_limits if env is not None else None
         return cls(model, variant, limits, env.unwrapped.n_steps if env is not None else 160)
 

@@ -7,6 +7,15 @@
 # observation), `residual_memory` (the residual, with that observation), `increment` (that
 # observation; the PD action plus a feedforward the action changes from trial to trial) and
 # `learned_gain` (the same feedforward, the action its learning gain); see baselines/brhl_baselines/rl.py.
+#
+# Training options, all off unless a key is present (read by brhl_baselines.train_rl, not passed to SB3):
+# - `normalize`: true, or {norm_obs, norm_reward, clip_obs, clip_reward, epsilon}: train on VecNormalize
+#   (observations, and rewards if norm_reward); the statistics are saved beside the model and exported.
+# - `learning_rate` / `clip_range` as "lin_<value>": rl-zoo3's linear schedule, from <value> to 0.
+# - `early_end_penalty`: a number (a lower bound of the per-step reward) or "observed" (the lowest reward
+#   seen): at a blow-up, that reward times the steps left (brhl_baselines.rl.EarlyEndPenalty).
+# - `policy_kwargs.log_std_init` (PPO): the initial log-std of the Gaussian policy (SB3's own key).
+# The entries under `presets` are used with `train_rl --preset NAME`, the same for every variant.
 ppo:
   torque:
     learning_rate: 0.0003
@@ -198,3 +207,30 @@ td3:
     gradient_steps: 1
     action_noise_std: 0.1
     policy_kwargs: {net_arch: [64, 64]}
+presets:
+  # rl-zoo3's settings for the PyBullet locomotion tasks (hyperparams/sac.yml and td3.yml of rl-zoo3 2.9:
+  # HalfCheetahBulletEnv-v0's defaults, with Walker2DBulletEnv-v0's linear learning rate for SAC); rl-zoo3
+  # trains them for 1 M steps. Not what the shipped models used.
+  zoo:
+    sac:
+      learning_rate: lin_7.3e-4
+      buffer_size: 300000
+      learning_starts: 10000
+      batch_size: 256
+      ent_coef: auto
+      gamma: 0.98
+      tau: 0.02
+      train_freq: 8
+      gradient_steps: 8
+      use_sde: true
+      policy_kwargs: {log_std_init: -3, net_arch: [400, 300], use_expln: true}
+    td3:
+      learning_rate: 0.0007
+      buffer_size: 200000
+      learning_starts: 10000
+      batch_size: 256
+      gamma: 0.98
+      train_freq: 1
+      gradient_steps: 1
+      action_noise_std: 0.1
+      policy_kwargs: {net_arch: [400, 300]}
