@@ -25,6 +25,7 @@ drawn from it.
 from __future__ import annotations
 
 import math
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -145,7 +146,8 @@ class VariantGait(GaitReference):
     Args:
         base: the gait it varies (its period is the variant's).
         variant: the time warp and the reshaping.
-        name: what :attr:`source` starts with (default: the base's source).
+        name: a name for the variant, in :attr:`source` after the base's source (which stays unique per
+            base and variant).
     """
 
     def __init__(self, base: GaitReference, variant: GaitVariant, name: str | None = None) -> None:
@@ -158,7 +160,8 @@ class VariantGait(GaitReference):
         expect(isinstance(variant, GaitVariant), "variant", variant, "a GaitVariant")
         self.base, self.variant = base, variant
         self._period = base.period
-        self._source = f"{name or base.source} ({variant.describe()})"
+        digest = zlib.crc32(repr(variant).encode())  # the exact numbers, which describe() rounds
+        self._source = f"{base.source} ({'' if name is None else f'{name}: '}{variant.describe()}; #{digest:08x})"
         self._anchor = anchors(base)
         self._amplitude = np.array(variant.amplitude)
         self._offset = np.array(variant.offset_rad)

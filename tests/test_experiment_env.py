@@ -73,6 +73,9 @@ def test_it_passes_the_checkers_and_its_space_is_the_tables(make) -> None:
     assert env.observation_space.shape == (32 + 2 * 6 + 1 + 1,)
     assert env.observation_space.low[-1] == 0 and env.observation_space.high[-1] == 1
     assert make(trials=2, leads=(0,)).observation_space.shape == (32 + 6 + 2,)
+    image = make(trials=1, render_mode="rgb_array")
+    image.reset(seed=0)
+    assert image.render().shape == (240, 320, 3)
     sb3_check_env = pytest.importorskip("stable_baselines3.common.env_checker").check_env
     sb3_check_env(make(trials=2), warn=True)
 
@@ -277,7 +280,7 @@ def test_the_docstring_tables_are_the_signature_and_the_space(make) -> None:
     ({"trials": 0}, "trials"), ({"trials": True}, "trials"), ({"trials": 2.0}, "trials"),
     ({"distribution": "train-v0"}, "distribution"), ({"params": "nominal"}, "params"),
     ({"leads": (-1,)}, "leads"), ({"leads": 3}, "leads"), ({"period": -0.8}, "period"),
-    ({"reference": "bogus"}, "reference"),
+    ({"reference": "bogus"}, "reference"), ({"render_mode": "human"}, "render_mode"),
     ({"distribution": dataclasses.replace(TRAINING_DISTRIBUTION, gaits=(
         GaitFamily("deep_knee", offset_deg=((0, 0), (-5, 0), (0, 0))),))}, "deep_knee"),
 ])
@@ -310,3 +313,36 @@ def test_eight_experiments_side_by_side(mode: str) -> None:
         np.testing.assert_allclose(obs[:, -1], 0.5)
     finally:
         vec.close()
+
+
+def test_stable_baselines3_vectorizes_it_across_a_trial_end() -> None:
+    env_util = pytest.importorskip("stable_baselines3.common.env_util")
+    vec = env_util.make_vec_env("BRHL/Experiment-v0", n_envs=2, seed=0, env_kwargs={"trials": 1})
+    try:
+        assert vec.reset().shape == (2, 46)
+        for _ in range(N):
+            obs, reward, done, infos = vec.step(np.zeros((2, 3), np.float32))
+        assert done.all() and all("terminal_observation" in i and i["trial_rms_deg"] > 0 for i in infos)
+        np.testing.assert_allclose(obs[:, -1], 1.0)  # the next experiments' first trial (K = 1)
+    finally:
+        vec.close()
+
+
+def test_a_gait_family_on_another_data_set(tmp_path, make) -> None:
+    from brhl_gym.gait import winter_gait_path
+
+    lines = [line for line in winter_gait_path().read_text().splitlines() if not line.startswith("#")]
+    header, rows = lines[0].split(","), [list(map(float, line.split(","))) for line in lines[1:]]
+    hip = header.index("hip_flex_deg")
+    for row in rows:
+        row[hip] += 3.0
+    path = tmp_path / "other_gait.csv"
+    path.write_text("\n".join([",".join(header)] + [",".join(map(str, r)) for r in rows]) + "\n")
+    other = ExperimentDistribution("other", plants=(PlantFamily("nominal"),),
+                                   gaits=(GaitFamily("other_warped", gait=str(path), warp=0.1),))
+    env = make(trials=1, distribution=other)
+    obs, info = env.reset(seed=0)
+    assert info["task"]["gait"] == "other_warped" and str(path) in env.track.gait.source
+    winter = gym.make("BRHL/Track-v0")
+    np.testing.assert_allclose(obs[27], winter.reset(seed=0)[0][27] + np.radians(3.0), atol=1e-6)  # planned hip
+    winter.close()

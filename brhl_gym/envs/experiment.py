@@ -123,6 +123,7 @@ class BRHLExperimentEnv(gym.Env):
     | ``tracking_weight`` | 10.0 | weight of the squared tracking error (1/rad^2) |
     | ``effort_weight`` | 0.01 | weight of the squared normalized action |
     | ``params`` | ``BRHLParams()`` | the nominal robot; every gait variant must stay 1 deg inside its joint limits |
+    | ``render_mode`` | ``None`` | ``"rgb_array"`` (``BRHL/Track-v0``'s headless image), or None |
 
     ## Copies
 
@@ -134,7 +135,7 @@ class BRHLExperimentEnv(gym.Env):
     - v0: first release.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     def __init__(
         self,
@@ -148,17 +149,21 @@ class BRHLExperimentEnv(gym.Env):
         tracking_weight: float = 10.0,
         effort_weight: float = 0.01,
         params: BRHLParams | None = None,
+        render_mode: str | None = None,
     ) -> None:
         expect(isinstance(trials, int) and not isinstance(trials, bool) and trials >= 1, "trials", trials,
                "a positive integer (trials per experiment, K)")
         expect(isinstance(distribution, ExperimentDistribution), "distribution", distribution,
                "a brhl_gym.experiment_distribution.ExperimentDistribution")
+        expect(render_mode is None or render_mode in self.metadata["render_modes"], "render_mode", render_mode,
+               f"None or one of {self.metadata['render_modes']} (a GUI would reopen with every experiment)")
         expect(isinstance(leads, tuple | list), "leads", leads, "a tuple of integer leads >= 0 (control steps)")
         params = params if params is not None else BRHLParams()
         expect(isinstance(params, BRHLParams), "params", params, "a BRHLParams or None")
-        self.trials, self.distribution, self.params = trials, distribution, params
+        self.trials, self.distribution, self.params, self.render_mode = trials, distribution, params, render_mode
         self._track_kwargs = {"period": period, "control_dt": control_dt, "reference": reference,
-                              "tracking_weight": tracking_weight, "effort_weight": effort_weight, "params": params}
+                              "tracking_weight": tracking_weight, "effort_weight": effort_weight, "params": params,
+                              "render_mode": render_mode}
         # a first track environment on the bundled gait checks the arguments and gives the spaces
         self.track: BRHLTrackEnv = BRHLTrackEnv(**self._track_kwargs)
         """The current experiment's ``BRHL/Track-v0`` environment (unwrapped)."""
@@ -241,6 +246,10 @@ class BRHLExperimentEnv(gym.Env):
         self.memory.record_error(bionic_error(obs))
         self.trial_index, self._trial_return = k + 1, 0.0
         return self._observe(obs), reward, False, False, info
+
+    def render(self):
+        """The current trial as ``BRHL/Track-v0`` renders it (``"rgb_array"``: an (H, W, 3) uint8 image), or None."""
+        return self.track.render()
 
     def close(self):
         """Close the current track environment."""
