@@ -349,6 +349,47 @@ def test_reward_is_tracking_plus_effort(make_env) -> None:
         assert info["reward_tracking"] <= 0 and info["reward_effort"] <= 0
 
 
+def test_effort_beyond_a_reference_and_the_input_change(make_env) -> None:
+    """The two effort options against numpy's sums; neither moves the physics or the tracking term."""
+    actions = random_actions(seed=2) * 1.5
+    reference = random_actions(seed=3, scale=0.5).astype(np.float64)
+    runs = {}
+    for name, kwargs in (("action", {}), ("reference", {"effort_reference": reference}),
+                         ("change", {"effort_penalty": "change"})):
+        env = make_env(effort_weight=0.5, **kwargs)
+        env.reset(seed=0)
+        runs[name] = rollout(env, actions)
+    clipped = np.clip(actions.astype(np.float64), -1, 1)
+    beyond = np.array([i["reward_effort"] for i in runs["reference"]["info"]])
+    np.testing.assert_allclose(beyond, -0.5 * np.sum((clipped - reference) ** 2, axis=1), rtol=1e-12)
+    change = np.array([i["reward_effort"] for i in runs["change"]["info"]])
+    previous = np.vstack([clipped[:1], clipped[:-1]])  # the first step costs nothing
+    np.testing.assert_allclose(change, -0.5 * np.sum((clipped - previous) ** 2, axis=1), rtol=1e-12, atol=0)
+    assert change[0] == 0.0 and np.all(change[1:] < 0)
+    for name in ("reference", "change"):
+        assert_identical(trial_of(runs[name]), trial_of(runs["action"]), name)
+        assert [i["reward_tracking"] for i in runs[name]["info"]] == \
+            [i["reward_tracking"] for i in runs["action"]["info"]]
+    # the previous action of "change" restarts with each trial
+    env = make_env(effort_penalty="change")
+    env.reset(seed=0)
+    rollout(env, actions)
+    env.reset()
+    assert env.step(actions[0])[4]["reward_effort"] == 0.0
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"effort_penalty": "torque"}, "effort_penalty"),
+    ({"effort_reference": np.zeros((10, 3))}, "effort_reference"),
+    ({"effort_reference": np.full((N_STEPS, 3), np.nan)}, "effort_reference"),
+    ({"effort_reference": "zeros"}, "effort_reference"),
+    ({"effort_reference": np.zeros((N_STEPS, 3)), "effort_penalty": "change"}, "effort_reference"),
+])
+def test_effort_options_name_a_bad_argument(kwargs, match) -> None:
+    with pytest.raises(ArgumentError, match=match):
+        BRHLTrackEnv(**kwargs)
+
+
 def test_reward_weights(make_env) -> None:
     env = make_env(tracking_weight=2.5, effort_weight=0.5)
     env.reset(seed=0)

@@ -40,6 +40,8 @@ from brhl_gym.trial import TrialRecorder
 
 ACTUATION_MODES = ("bionic", "all")
 """Allowed values of the ``actuated`` argument."""
+EFFORT_PENALTIES = ("action", "change")
+"""Allowed values of the ``effort_penalty`` argument: what the effort term squares (see the class docstring)."""
 PREVIEW_STEPS = (2, 5, 10)
 """Steps ahead at which the observation previews the bionic reference."""
 OBS_INDEX = {
@@ -139,7 +141,16 @@ class BRHLTrackEnv(gym.Env):
 
     - ``reward_tracking = -tracking_weight * sum(e**2)``, e the bionic leg's true tracking error (rad)
       after the step;
-    - ``reward_effort = -effort_weight * sum(a**2)``, a the clipped action.
+    - ``reward_effort = -effort_weight * sum(a**2)``, a the clipped action (``effort_penalty="action"``,
+      the default). The whole torque costs, the part that holds the leg against gravity included; two
+      options penalize only effort beyond it:
+
+      - ``effort_reference``, an array (``period / control_dt``, actions) of normalized actions a_ref:
+        ``reward_effort = -effort_weight * sum((a - a_ref[n])**2)`` at step n (from 0), e.g. a nominal
+        model's feed-forward along the reference, so that the torque the model already asks for is free;
+      - ``effort_penalty="change"``: ``reward_effort = -effort_weight * sum((a - a_prev)**2)``, a_prev the
+        clipped action of the step before (at a trial's first step, a itself: no cost), a penalty on the
+        input's rate rather than on its size.
 
     ## Starting State
 
@@ -197,6 +208,8 @@ class BRHLTrackEnv(gym.Env):
     | ``disturbances`` | ``()`` | :mod:`brhl_gym.noise` disturbances |
     | ``tracking_weight`` | 10.0 | weight of the squared tracking error (1/rad^2) |
     | ``effort_weight`` | 0.01 | weight of the squared normalized action |
+    | ``effort_penalty`` | ``"action"`` | ``"action"`` (the action's size) or ``"change"`` (its change per step) |
+    | ``effort_reference`` | None | with ``"action"``: normalized actions (steps, actions) whose excess costs |
     | ``params`` | ``BRHLParams()`` | the nominal robot |
     | ``master_gains`` | ``MasterGains()`` | the master controller's error dynamics |
     | ``solver_iterations`` | 200 | PyBullet constraint-solver iterations per physics step, at most |
@@ -218,7 +231,8 @@ class BRHLTrackEnv(gym.Env):
     ## Version History
 
     - v0: first release; ``knee_actuator`` and ``damper_model`` added with the ideal torque as default;
-      ``gait`` accepts a ``GaitReference`` (results of existing arguments unchanged).
+      ``gait`` accepts a ``GaitReference``; ``effort_penalty`` and ``effort_reference`` added with the
+      action's size as default (results and rewards of existing arguments unchanged).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -236,6 +250,8 @@ class BRHLTrackEnv(gym.Env):
         disturbances: tuple[Disturbance, ...] | list[Disturbance] = (),
         tracking_weight: float = 10.0,
         effort_weight: float = 0.01,
+        effort_penalty: str = "action",
+        effort_reference: np.ndarray | None = None,
         params: BRHLParams | None = None,
         master_gains: MasterGains | None = None,
         solver_iterations: int = 200,
@@ -267,6 +283,7 @@ class BRHLTrackEnv(gym.Env):
         expect(isinstance(solver_residual, int | float) and not isinstance(solver_residual, bool)
                and math.isfinite(solver_residual) and solver_residual > 0, "solver_residual", solver_residual,
                "a positive, finite velocity error in m/s (PyBullet's default 1e-7)")
+        expect(effort_penalty in EFFORT_PENALTIES, "effort_penalty", effort_penalty, f"one of {EFFORT_PENALTIES}")
         expect(knee_actuator in KNEE_ACTUATORS, "knee_actuator", knee_actuator, f"one of {KNEE_ACTUATORS}")
         expect(damper_model in DAMPER_MODELS, "damper_model", damper_model, f"one of {tuple(DAMPER_MODELS)}")
         if render_mode == "human" and not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
@@ -315,6 +332,19 @@ class BRHLTrackEnv(gym.Env):
         n_act = 3 if actuated == "bionic" else 6
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         self._action_shape = (n_act,)
+        self.effort_penalty = effort_penalty
+        self._effort_reference = None
+        if effort_reference is not None:
+            expect(effort_penalty == "action", "effort_reference", "an array",
+                   'None with effort_penalty="change" (a reference is for the action\'s size)')
+            try:
+                ref = np.asarray(effort_reference, dtype=float)
+            except (TypeError, ValueError):
+                ref = np.full(0, np.nan)
+            expect(ref.shape == (self.n_steps, n_act) and bool(np.isfinite(ref).all()), "effort_reference",
+                   f"shape {ref.shape}", f"finite normalized actions of shape ({self.n_steps}, {n_act})")
+            self._effort_reference = ref.tolist()
+        self._previous_action: list[float] | None = None
         bounds = np.concatenate([OBS_BOUNDS, self._rig_obs_bounds()]).astype(np.float32)
         self.observation_space = gym.spaces.Box(-bounds, bounds, dtype=np.float32)
 
@@ -408,7 +438,15 @@ class BRHLTrackEnv(gym.Env):
         error = [ref[0] - q[3], ref[1] - q[4], ref[2] - q[5]]
         e0, e1, e2 = error
         reward_tracking = -self.tracking_weight * (e0 * e0 + e1 * e1 + e2 * e2)
-        reward_effort = -self.effort_weight * sum([c * c for c in clipped])
+        if self._effort_reference is not None:
+            reward_effort = -self.effort_weight * sum([(c - r) ** 2 for c, r in
+                                                        zip(clipped, self._effort_reference[n - 1], strict=True)])
+        elif self.effort_penalty == "change":
+            previous = clipped if n == 1 else self._previous_action
+            reward_effort = -self.effort_weight * sum([(c - p) ** 2 for c, p in zip(clipped, previous, strict=True)])
+            self._previous_action = clipped
+        else:
+            reward_effort = -self.effort_weight * sum([c * c for c in clipped])
         d_icr = self._damper_lever(icr)
         damper_force = (equivalent_damper_force(tau_b[1], self._drive_ratio(q[4]), d_icr) if knee is None
                         else knee.mean_force)
