@@ -10,26 +10,41 @@ import pytest
 
 pytest.importorskip("yaml")
 
-from brhl_baselines.rl import ALGORITHMS  # noqa: E402
-from brhl_baselines.zoo import ZOO_DIR, ZOO_VARIANTS, render  # noqa: E402
+from brhl_baselines.zoo import ZOO_DIR, file_name, files, render, zoo_hyperparameters  # noqa: E402
 
 pytestmark = pytest.mark.e2e
 
 
 def test_the_shipped_files_are_written_from_the_table() -> None:
-    for algo in ALGORITHMS:
-        for variant in ZOO_VARIANTS:
-            path = ZOO_DIR / f"{algo}_{variant}.yml"
-            assert path.read_text() == render(algo, variant), f"{path} is stale: run `python -m brhl_baselines.zoo`"
+    assert len(files()) == 10
+    for algo, variant, preset in files():
+        path = ZOO_DIR / file_name(algo, variant, preset)
+        assert path.read_text() == render(algo, variant, preset), f"{path} is stale: run `python -m brhl_baselines.zoo`"
+    assert sorted(p.name for p in ZOO_DIR.glob("*.yml")) == sorted(file_name(*f) for f in files())
+
+
+def test_the_training_options_translate_to_rl_zoo3(monkeypatch) -> None:
+    import brhl_baselines.zoo as zoo
+
+    table = zoo.hyperparameters("sac", "residual", preset="zoo")
+    monkeypatch.setattr(zoo, "hyperparameters", lambda *a, **k: table | {"normalize": {"norm_reward": True},
+                                                                          "early_end_penalty": "observed"})
+    out = zoo_hyperparameters("sac", "residual", "zoo")["BRHL/Track-v0"]
+    assert out["normalize"] == {"norm_reward": True} and out["learning_rate"] == "lin_7.3e-4"
+    assert out["env_wrapper"] == ["brhl_baselines.rl.ResidualActionWrapper",
+                                  {"brhl_baselines.rl.EarlyEndPenalty": {"worst_reward": None}}]
+    assert out["n_timesteps"] == 1_000_000
+    assert out["policy_kwargs"] == "dict(log_std_init=-3, net_arch=[400, 300], use_expln=True)"
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("algo, variant", [("ppo", "residual"), ("td3", "torque")])
-def test_rl_zoo3_trains_with_a_tiny_budget(tmp_path: Path, algo: str, variant: str) -> None:
+@pytest.mark.parametrize("algo, variant, preset", [("ppo", "residual", None), ("td3", "torque", None),
+                                                   ("sac", "residual", "zoo")])
+def test_rl_zoo3_trains_with_a_tiny_budget(tmp_path: Path, algo: str, variant: str, preset: str | None) -> None:
     pytest.importorskip("rl_zoo3")
     import stable_baselines3 as sb3
 
-    conf = ZOO_DIR / f"{algo}_{variant}.yml"
+    conf = ZOO_DIR / file_name(algo, variant, preset)
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", algo, "--env", "BRHL/Track-v0", "--gym-packages",
            "brhl_gym", "-conf", str(conf), "-n", "320", "--log-folder", str(tmp_path), "--eval-freq", "-1",
            "--seed", "0"]

@@ -11,6 +11,11 @@ ResidualActionWrapper` through rl-zoo3's ``env_wrapper``. The memory variants tr
 disturbance objects, which rl-zoo3's YAML cannot express: train them with
 :mod:`brhl_baselines.train_rl`. Budgets (``n_timesteps``): 1 M steps for PPO, 300 k for SAC and TD3.
 
+The table's presets (:data:`ZOO_PRESETS`) are written too, as ``<algo>_<variant>_<preset>.yml``, with
+rl-zoo3's own budget of 1 M steps. The training options translate: ``normalize`` is rl-zoo3's own key,
+``lin_`` schedules are rl-zoo3's form, and ``early_end_penalty`` becomes an ``env_wrapper`` entry of
+:class:`~brhl_baselines.rl.EarlyEndPenalty`.
+
     python -m brhl_baselines.zoo            # rewrite the files (tests check they are up to date)
 """
 
@@ -27,6 +32,8 @@ ZOO_VARIANTS = ("torque", "residual")
 """The variants rl-zoo3 can train from a YAML file."""
 N_TIMESTEPS = {"ppo": 1_000_000, "sac": 300_000, "td3": 300_000}
 """Training budgets in environment steps."""
+ZOO_PRESETS = {"zoo": {"sac": 1_000_000, "td3": 1_000_000}}
+"""The presets of the table written as rl-zoo3 files: their algorithms and budgets (rl-zoo3's for PyBullet)."""
 ENV_ID = "BRHL/Track-v0"
 
 
@@ -36,29 +43,47 @@ def _python_literal(value) -> str:
     return f"dict({items})"
 
 
-def zoo_hyperparameters(algo: str, variant: str) -> dict:
-    """rl-zoo3's hyperparameters of ``algo`` / ``variant`` for ``BRHL/Track-v0``."""
-    params = hyperparameters(algo, variant)
-    out: dict = {"n_timesteps": N_TIMESTEPS[algo], "policy": "MlpPolicy"}
+def zoo_hyperparameters(algo: str, variant: str, preset: str | None = None) -> dict:
+    """rl-zoo3's hyperparameters of ``algo`` / ``variant`` (or the table's ``preset``) for ``BRHL/Track-v0``."""
+    params = hyperparameters(algo, variant, preset=preset)
+    budget = N_TIMESTEPS[algo] if preset is None else ZOO_PRESETS[preset][algo]
+    out: dict = {"n_timesteps": budget, "policy": "MlpPolicy"}
     noise = params.pop("action_noise_std", None)
     if noise is not None:
         out |= {"noise_type": "normal", "noise_std": noise}
     if "policy_kwargs" in params:
         params["policy_kwargs"] = _python_literal(params["policy_kwargs"])
+    penalty = params.pop("early_end_penalty", None)
     out |= params
-    if variant == "residual":
-        out["env_wrapper"] = "brhl_baselines.rl.ResidualActionWrapper"
+    wrappers: list = ["brhl_baselines.rl.ResidualActionWrapper"] if variant == "residual" else []
+    if penalty is not None:
+        worst = None if penalty == "observed" else penalty
+        wrappers.append({"brhl_baselines.rl.EarlyEndPenalty": {"worst_reward": worst}})
+    if wrappers:
+        out["env_wrapper"] = wrappers[0] if len(wrappers) == 1 and isinstance(wrappers[0], str) else wrappers
     return {ENV_ID: out}
 
 
-def render(algo: str, variant: str) -> str:
+def file_name(algo: str, variant: str, preset: str | None = None) -> str:
+    """``<algo>_<variant>.yml``, or ``<algo>_<variant>_<preset>.yml``."""
+    return f"{algo}_{variant}.yml" if preset is None else f"{algo}_{variant}_{preset}.yml"
+
+
+def render(algo: str, variant: str, preset: str | None = None) -> str:
     """The YAML text of one file."""
     import yaml
 
-    head = (f"# rl-zoo3 hyperparameters of {algo.upper()} ({variant} variant) on {ENV_ID}, written by\n"
+    what = f"{variant} variant" if preset is None else f"{variant} variant, preset {preset}"
+    head = (f"# rl-zoo3 hyperparameters of {algo.upper()} ({what}) on {ENV_ID}, written by\n"
             "# `python -m brhl_baselines.zoo` from rl_hyperparameters.yaml. Train with:\n"
             f"#   python -m rl_zoo3.train --algo {algo} --env {ENV_ID} --gym-packages brhl_gym -conf <this file>\n")
-    return head + yaml.safe_dump(zoo_hyperparameters(algo, variant), sort_keys=False)
+    return head + yaml.safe_dump(zoo_hyperparameters(algo, variant, preset), sort_keys=False)
+
+
+def files() -> list[tuple[str, str, str | None]]:
+    """(algo, variant, preset) of every file: the table's entries, then its presets."""
+    out: list[tuple[str, str, str | None]] = [(a, v, None) for a in ALGORITHMS for v in ZOO_VARIANTS]
+    return out + [(a, v, p) for p, algos in ZOO_PRESETS.items() for a in algos for v in ZOO_VARIANTS]
 
 
 def main(argv: list[str] | None = None) -> list[Path]:
@@ -68,11 +93,10 @@ def main(argv: list[str] | None = None) -> list[Path]:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     paths = []
-    for algo in ALGORITHMS:
-        for variant in ZOO_VARIANTS:
-            path = args.out / f"{algo}_{variant}.yml"
-            path.write_text(render(algo, variant))
-            paths.append(path)
+    for algo, variant, preset in files():
+        path = args.out / file_name(algo, variant, preset)
+        path.write_text(render(algo, variant, preset))
+        paths.append(path)
     print(f"wrote {len(paths)} files in {args.out}")
     return paths
 
