@@ -354,10 +354,14 @@ def test_keep_best_ships_the_best_evaluated_checkpoint(tmp_path: Path, monkeypat
 
 @pytest.mark.slow
 def test_keep_best_scores_what_it_ships_on_tuning_conditions(tmp_path: Path) -> None:
+    """With every option on (as the field recipe trains), the shipped export scores what was chosen."""
     save = tmp_path / "ppo_torque.zip"
+    options = {"normalize": True, "learning_rate": "lin_3e-4", "early_end_penalty": "observed"}
     record = main(Settings(algo="ppo", steps=320, eval_every=1, eval_seeds=(1000,), keep_best=True,
                            eval_conditions=("nominal", "white_noise"), out=tmp_path, save=save, progress=False,
-                           extra=TINY["ppo"]))
+                           extra=TINY["ppo"] | options))
+    assert NumpyPolicy(save.with_suffix(".npz")).normalization is not None
+    assert normalizer_path(last_path(save)).is_file()
     assert set(record["curve"][-1]["conditions"]) == {"nominal", "white_noise"}
     chosen = record["chosen"]
     assert chosen["rms_deg"] <= min(c["rms_deg"] for c in record["curve"])
@@ -367,3 +371,26 @@ def test_keep_best_scores_what_it_ships_on_tuning_conditions(tmp_path: Path) -> 
         scores.append(evaluate(RLController.load(save, "torque", env), env, 1, seed=1000)[0].rms_deg)
         env.close()
     assert np.mean(scores) == pytest.approx(chosen["rms_deg"], rel=1e-4)
+
+
+def test_the_field_recipe_builds_its_models_and_chooses_on_tuning_seeds_only() -> None:
+    """ship_models --recipe field: valid settings, tuning seeds and conditions, and models the table can build."""
+    from brhl_baselines.rl import LEADERBOARD_SEEDS
+    from brhl_baselines.rl_options import LinearSchedule
+    from brhl_baselines.ship_models import FIELD
+    from brhl_baselines.train_rl import check_evaluation
+
+    assert set(FIELD) == {(a, v) for a in ALGORITHMS for v in ("torque", "residual")}
+    for (algo, variant), fields in FIELD.items():
+        settings = Settings(algo=algo, variant=variant, **fields)
+        check_evaluation(settings)
+        assert settings.keep_best and not set(settings.eval_seeds) & set(LEADERBOARD_SEEDS)
+        assert set(settings.eval_conditions) <= set(TUNING_CONDITIONS)
+        params = hyperparameters(algo, variant, preset=settings.preset) | settings.extra
+        assert params["early_end_penalty"] == "observed"
+        env = make_training_env(variant, early_end_penalty=params["early_end_penalty"])
+        model = make_model(algo, params, env, 0)
+        if algo == "ppo":
+            assert model.get_vec_normalize_env() is not None and model.learning_rate == LinearSchedule(3e-4)
+            np.testing.assert_array_equal(model.policy.log_std.detach().numpy(), -np.ones(3, np.float32))
+        env.close()
