@@ -78,12 +78,14 @@ class BRHLExperimentEnv(gym.Env):
     ``BRHL/Track-v0``'s step reward (``reward_tracking + reward_effort``, weights ``tracking_weight`` and
     ``effort_weight``), summed over every step of all K trials: the return is the experiment's.
 
-    **Blow-ups do not pay.** A trial that ends early in a physics blow-up (``BRHL/Track-v0``'s
+    **Ending early saves no steps.** Every reward is negative, so a return that simply stopped at a
+    blow-up would pay for it. Here a trial that ends early in a physics blow-up (``BRHL/Track-v0``'s
     termination) is scored as if it had run on to its end at the state it blew up in: the step that
     blew up is paid once for itself and once for each of the trial's N - n remaining steps (its reward
     times N - n + 1), the trial's E_RMS is taken with its last error held to the end (as the board
     scores it), and the experiment goes on with the next trial, so none of the remaining trials' costs is
-    escaped either. A non-finite step reward (a non-finite state) counts as the reward at the
+    escaped either. A blow-up gains only where the state it ends in tracks better than the rest of the
+    trial would have. A non-finite step reward (a non-finite state) counts as the reward at the
     observation's error bound, 2 pi rad on every joint, at full effort: -tracking_weight * 3 (2 pi)^2 -
     effort_weight * 3.
 
