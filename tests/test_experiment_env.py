@@ -167,6 +167,17 @@ def test_same_seed_same_experiment_and_two_seeds_draw_different_tasks(make) -> N
     assert env.reset()[1]["task"] != env.reset(seed=3)[1]["task"]
 
 
+def test_the_effort_penalty_option_reaches_every_trial(make) -> None:
+    env = make(trials=2, distribution=NOMINAL, effort_penalty="change")
+    env.reset(seed=0)
+    a, b = np.full(3, 0.5, np.float32), np.full(3, -0.5, np.float32)
+    infos = [env.step(x)[4] for x in (a, b)]
+    assert infos[0]["reward_effort"] == 0.0 and infos[1]["reward_effort"] == pytest.approx(-0.01 * 3)
+    for _ in range(N - 2):
+        env.step(a)
+    assert env.step(b)[4]["reward_effort"] == 0.0  # trial 2's first step: no change yet
+
+
 def test_a_given_task_is_run_as_given(make) -> None:
     env = make(trials=1)
     env.reset(seed=4)
@@ -280,7 +291,8 @@ def test_the_docstring_tables_are_the_signature_and_the_space(make) -> None:
     ({"trials": 0}, "trials"), ({"trials": True}, "trials"), ({"trials": 2.0}, "trials"),
     ({"distribution": "train-v0"}, "distribution"), ({"params": "nominal"}, "params"),
     ({"leads": (-1,)}, "leads"), ({"leads": 3}, "leads"), ({"period": -0.8}, "period"),
-    ({"reference": "bogus"}, "reference"), ({"render_mode": "human"}, "render_mode"),
+    ({"reference": "bogus"}, "reference"), ({"effort_penalty": "size"}, "effort_penalty"),
+    ({"render_mode": "human"}, "render_mode"),
     ({"distribution": dataclasses.replace(TRAINING_DISTRIBUTION, gaits=(
         GaitFamily("deep_knee", offset_deg=((0, 0), (-5, 0), (0, 0))),))}, "deep_knee"),
 ])

@@ -76,7 +76,8 @@ class BRHLExperimentEnv(gym.Env):
     ## Rewards
 
     ``BRHL/Track-v0``'s step reward (``reward_tracking + reward_effort``, weights ``tracking_weight`` and
-    ``effort_weight``), summed over every step of all K trials: the return is the experiment's.
+    ``effort_weight``, the effort term as ``effort_penalty`` says), summed over every step of all K
+    trials: the return is the experiment's.
 
     **Ending early saves no steps.** Every reward is negative, so a return that simply stopped at a
     blow-up would pay for it. Here a trial that ends early in a physics blow-up (``BRHL/Track-v0``'s
@@ -86,8 +87,8 @@ class BRHLExperimentEnv(gym.Env):
     scores it), and the experiment goes on with the next trial, so none of the remaining trials' costs is
     escaped either. A blow-up gains only where the state it ends in tracks better than the rest of the
     trial would have. A non-finite step reward (a non-finite state) counts as the reward at the
-    observation's error bound, 2 pi rad on every joint, at full effort: -tracking_weight * 3 (2 pi)^2 -
-    effort_weight * 3.
+    observation's error bound, 2 pi rad on every joint, at the largest effort term: -tracking_weight *
+    3 (2 pi)^2 - effort_weight * 3 (times 4 with ``effort_penalty="change"``, a swing from -1 to 1).
 
     ## Starting State
 
@@ -124,6 +125,7 @@ class BRHLExperimentEnv(gym.Env):
     | ``reference`` | ``"master"`` | the bionic reference's mode, as ``BRHL/Track-v0`` |
     | ``tracking_weight`` | 10.0 | weight of the squared tracking error (1/rad^2) |
     | ``effort_weight`` | 0.01 | weight of the squared normalized action |
+    | ``effort_penalty`` | ``"action"`` | ``"action"`` (the action's size) or ``"change"`` (its change per step) |
     | ``params`` | ``BRHLParams()`` | the nominal robot; every gait variant must stay 1 deg inside its joint limits |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` (``BRHL/Track-v0``'s headless image), or None |
 
@@ -150,6 +152,7 @@ class BRHLExperimentEnv(gym.Env):
         reference: str = "master",
         tracking_weight: float = 10.0,
         effort_weight: float = 0.01,
+        effort_penalty: str = "action",
         params: BRHLParams | None = None,
         render_mode: str | None = None,
     ) -> None:
@@ -164,8 +167,8 @@ class BRHLExperimentEnv(gym.Env):
         expect(isinstance(params, BRHLParams), "params", params, "a BRHLParams or None")
         self.trials, self.distribution, self.params, self.render_mode = trials, distribution, params, render_mode
         self._track_kwargs = {"period": period, "control_dt": control_dt, "reference": reference,
-                              "tracking_weight": tracking_weight, "effort_weight": effort_weight, "params": params,
-                              "render_mode": render_mode}
+                              "tracking_weight": tracking_weight, "effort_weight": effort_weight,
+                              "effort_penalty": effort_penalty, "params": params, "render_mode": render_mode}
         # a first track environment on the bundled gait checks the arguments and gives the spaces
         self.track: BRHLTrackEnv = BRHLTrackEnv(**self._track_kwargs)
         """The current experiment's ``BRHL/Track-v0`` environment (unwrapped)."""
@@ -183,7 +186,8 @@ class BRHLExperimentEnv(gym.Env):
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
         self.action_space = self.track.action_space
         self._grid = np.arange(round(RMS_GRID / control_dt) - 1, self.n_steps, round(RMS_GRID / control_dt))
-        self._worst_reward = -(tracking_weight * 3 * ERROR_BOUND**2 + effort_weight * self.action_space.shape[0])
+        worst_effort = 4.0 if effort_penalty == "change" else 1.0  # (a - a_prev)^2 <= 4 on [-1, 1]
+        self._worst_reward = -(tracking_weight * 3 * ERROR_BOUND**2 + effort_weight * 3 * worst_effort)
         self._bases: dict[tuple[str, float], GaitReference] = {}
         self.task: ExperimentTask | None = None
         """The experiment under way (None before the first reset)."""
