@@ -183,15 +183,16 @@ def test_a_normalized_run_resumes_with_its_statistics(tmp_path: Path) -> None:
 
 
 # -- trial ends and blow-ups ---------------------------------------------------------------------------------------
-def test_sb3_bootstraps_the_trial_end_and_not_a_blow_up_on_policy() -> None:
+@pytest.mark.parametrize("variant", ["torque", "memory"])
+def test_sb3_bootstraps_the_trial_end_and_not_a_blow_up_on_policy(variant: str) -> None:
     """PPO's rollout: the trial's last reward gets + gamma V(terminal observation); a termination gets nothing.
 
-    Trial 1 runs its 160 steps (the env's own truncation, which TimeLimit agrees with); trial 2 is ended as
-    terminated after 50 steps.
+    Trial 1 runs its 160 steps (the env's own truncation, which TimeLimit agrees with, passed through the
+    memory variant's wrappers); trial 2 is ended as terminated after 50 steps.
     """
     from stable_baselines3.common.callbacks import BaseCallback
 
-    recorder = Recorder(ForcedBlowUp(make_training_env("torque"), at=50, episode=1))
+    recorder = Recorder(ForcedBlowUp(make_training_env(variant), at=50, episode=1))
     seen = {}
 
     class Look(BaseCallback):
