@@ -36,7 +36,7 @@ from brhl_baselines.rl_options import (  # noqa: E402
     schedule,
     split_options,
 )
-from brhl_baselines.train_rl import Settings, last_path, main  # noqa: E402
+from brhl_baselines.train_rl import Settings, last_path, main, parse  # noqa: E402
 from brhl_gym.errors import ArgumentError  # noqa: E402
 
 pytestmark = pytest.mark.integration
@@ -316,6 +316,20 @@ def test_flatness_is_under_5_percent_of_improvement_over_the_last_fifth() -> Non
     assert flatness(curve([9, 5, 3, 2, 1.5, 1.2, 1.1, 1.0, 1.0, 0.97, 0.97]))["flat"]  # -3 %
     assert flatness(curve([9, 5, 3, 2, 1.5, 1.2, 1.1, 1.0, 1.0, 1.3, 1.4]))["flat"]  # rising: nothing to gain
     assert flatness(curve([9, 1]))["flat"] is None  # no point in the fifth before
+
+
+def test_the_command_line_turns_the_options_on() -> None:
+    settings = parse(["--algo", "sac", "--preset", "zoo", "--set", "normalize={norm_reward: true}", "--set",
+                      "learning_rate=lin_3e-4", "--keep-best", "--eval-seeds", "1000,1001", "--eval-conditions",
+                      "nominal,mismatch", "--threads", "1"])
+    assert settings.extra == {"normalize": {"norm_reward": True}, "learning_rate": "lin_3e-4"}
+    assert (settings.preset, settings.keep_best, settings.threads) == ("zoo", True, 1)
+    assert settings.eval_seeds == (1000, 1001) and settings.eval_conditions == ("nominal", "mismatch")
+    defaults = parse([])
+    assert (defaults.extra, defaults.preset, defaults.keep_best, defaults.eval_conditions, defaults.threads) == (
+        {}, None, False, (), None)
+    with pytest.raises(SystemExit):
+        parse(["--set", "normalize"])
 
 
 # -- the checkpoint chosen on tuning seeds -------------------------------------------------------------------------

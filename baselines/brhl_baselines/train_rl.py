@@ -104,6 +104,9 @@ class Settings:
     """log to TensorBoard (needs the tensorboard package)"""
     progress: bool = True
     """show a progress bar (needs tqdm and rich)"""
+    threads: int | None = None
+    """torch threads (torch.set_num_threads; default: torch's choice). On a loaded 2-core machine, SAC with
+    the zoo preset ran 800 steps in 24 s with 1 thread and not 800 in 500 s with 2"""
     extra: dict = field(default_factory=dict)
     """hyperparameters overriding the YAML table (``--set``; tests)"""
     command: str | None = None
@@ -221,6 +224,10 @@ def main(args: Settings | list[str] | None = None) -> dict:
     check_choice("algo", settings.algo, ALGORITHMS)
     check_choice("variant", settings.variant, VARIANTS)
     check_evaluation(settings)
+    if settings.threads is not None:
+        import torch
+
+        torch.set_num_threads(settings.threads)
     run_name = f"BRHL-Track-v0__{settings.algo}-{settings.variant}__{settings.seed}__{int(time.time())}"
     run_dir = settings.out / run_name
     save = settings.save or (settings.resume if settings.resume is not None else run_dir / "model.zip")
@@ -359,12 +366,13 @@ def parse(argv: list[str] | None) -> Settings:
     parser.add_argument("--save", type=Path, default=None, help="model zip path")
     parser.add_argument("--tensorboard", action="store_true")
     parser.add_argument("--no-progress", dest="progress", action="store_false")
+    parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
     a = parser.parse_args(argv)
     return Settings(algo=a.algo, variant=a.variant, seed=a.seed, episodes=a.episodes, steps=a.steps,
                     eval_every=a.eval_every, eval_seeds=a.eval_seeds, eval_iterations=a.eval_iterations,
                     eval_conditions=a.eval_conditions, keep_best=a.keep_best, preset=a.preset,
                     resume=a.resume, out=a.out, save=a.save, tensorboard=a.tensorboard, progress=a.progress,
-                    extra=dict(a.extra))
+                    threads=a.threads, extra=dict(a.extra))
 
 
 if __name__ == "__main__":
