@@ -86,7 +86,7 @@ def test_a_lin_string_is_a_linear_schedule_to_zero() -> None:
     assert lin == LinearSchedule(3e-4)
     assert lin(1.0) == pytest.approx(3e-4) and lin(0.5) == pytest.approx(1.5e-4) and lin(0.0) == 0.0
     assert schedule(0.001) == 0.001
-    for bad in ("lin_", "cos_3e-4", "3e-4x"):
+    for bad in ("lin_", "cos_3e-4", "3e-4x", "lin_nan"):
         with pytest.raises(ArgumentError, match="schedule"):
             schedule(bad)
     kwargs, options = split_options({"learning_rate": "lin_1e-3", "clip_range": "lin_0.2", "normalize": True,

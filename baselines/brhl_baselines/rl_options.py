@@ -14,6 +14,7 @@ so the shipped models' entries build the models they built:
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
@@ -31,7 +32,10 @@ FLAT_TOLERANCE = 0.05
 
 @dataclass(frozen=True)
 class LinearSchedule:
-    """rl-zoo3's ``lin_<value>``: ``value`` times SB3's remaining progress, from ``value`` at the start to 0."""
+    """rl-zoo3's ``lin_<value>``: ``value`` times SB3's remaining progress, from ``value`` at the start to 0.
+
+    The progress is over the whole budget, resumes included; a resume that raises the budget raises the rate.
+    """
 
     initial: float
 
@@ -48,7 +52,7 @@ def schedule(value):
             initial = float(number)
         except ValueError:
             initial = None
-        if head != "lin" or initial is None:
+        if head != "lin" or initial is None or not math.isfinite(initial):
             raise ArgumentError(f"a schedule must be a number or 'lin_<number>'; got {value!r}")
         return LinearSchedule(initial)
     return value
