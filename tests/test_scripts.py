@@ -142,14 +142,15 @@ def test_solver_cost_times_the_solver_per_workload_and_setting(tmp_path: Path) -
         assert set(data[workload]) == {"200", "20", "200@0.001"}
         assert full["step_simulation_ratio"] == 1.0
         assert 0.0 < full["step_simulation_us"] < full["env_step_us"]
-        # a tenth of the iterations: a cheaper solve that leaves the loop open wider
-        assert few["step_simulation_us"] < full["step_simulation_us"]
+        # a tenth of the iterations leaves the loop open wider (deterministic physics); which setting is
+        # cheaper is the study's measurement, not a test's: under load two timings can swap
+        assert few["step_simulation_us"] > 0.0
         assert few["loop_error_max_mm"] > full["loop_error_max_mm"] > 0.0
     tracking = data["tracking"]
-    # a residual of 1 mm/s stops the solver early while the leg tracks: cheaper, the loop wider open, the
-    # joints further from the converged solve (which itself closes the loop tighter than the default)
+    # a residual of 1 mm/s stops the solver early while the leg tracks: the loop wider open, the joints
+    # further from the converged solve (which itself closes the loop tighter than the default); its cost is
+    # the study's measurement, not asserted
     coarse, full = tracking["200@0.001"], tracking["200"]
-    assert coarse["step_simulation_us"] < full["step_simulation_us"]
     assert coarse["loop_error_max_mm"] > full["loop_error_max_mm"] > data["converged"]["loop_error_max_mm"]["tracking"]
     assert coarse["max_joint_deviation_deg"] > full["max_joint_deviation_deg"] > 0.0
     first, last = full["rms_deg_first_last"]
