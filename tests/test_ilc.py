@@ -506,3 +506,61 @@ def test_initial_input_is_checked() -> None:
         ILCConfig(initial_input="random")
     with pytest.raises(ArgumentError, match="initial_feedforward"):
         OpenClosedILC(ILCConfig(initial_input="model"), (100.0, 100.0, 30.0))
+
+
+# -- a policy's trial as the first input (warm start) ---------------------------------------------------
+class ConstantPolicy:
+    """A controller of the contract that always asks for one normalized action, counting its hooks."""
+
+    def __init__(self, action) -> None:
+        self.action = np.asarray(action, dtype=np.float32)
+        self.calls = {"predict": 0, "forget": 0, "begin_trial": 0, "end_trial": 0}
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        self.calls["predict"] += 1
+        return self.action, None
+
+    def forget(self) -> None:
+        self.calls["forget"] += 1
+
+    def begin_trial(self) -> None:
+        self.calls["begin_trial"] += 1
+
+    def end_trial(self, trial) -> None:
+        self.calls["end_trial"] += 1
+
+
+@pytest.mark.parametrize("accumulate", [True, False])
+def test_an_initial_policy_runs_the_first_trial_and_the_law_learns_from_its_input(accumulate: bool) -> None:
+    env = ToyLiftedEnv(obs_dtype=np.float64)
+    policy = ConstantPolicy([0.1, -0.2, 0.3])
+    config = ILCConfig(gamma=0.2, gamma_prime=(1.0, 2.0, 0.5), lead=1, accumulate_feedback=accumulate)
+    ctrl = OpenClosedILC.for_env(env, config, initial_policy=policy)
+    (first,) = run_exact(ctrl, env, 1)
+    # the first trial is the policy's alone: its torque, no feedback of the law's added
+    np.testing.assert_array_equal(first["torque"][:, 3:], np.broadcast_to(policy.action * LIMITS, (N_STEPS, 3)))
+    # f_2 = u_1 + G' e_1(t_{n+1}): the policy's input is the base, in either architecture
+    f2 = first["torque"][:, 3:] + error_seen(first, 1) @ gains_rad((1.0, 2.0, 0.5)).T
+    np.testing.assert_allclose(ctrl.feedforward, f2, rtol=0, atol=1e-12)
+    # from the second trial on the law acts alone: exactly the law started from f_2
+    (second,) = run_exact(ctrl, env, 1)
+    alone = OpenClosedILC.for_env(env, config)
+    alone.feedforward = f2.copy()
+    (same,) = run_exact(alone, env, 1)
+    np.testing.assert_array_equal(second["torque"], same["torque"])
+    # the policy acted in the first trial only and saw that trial's end; it forgot once, when the ILC was made
+    assert (policy.calls["predict"], policy.calls["end_trial"], policy.calls["forget"]) == (N_STEPS, 1, 1)
+    # a new experiment starts from the policy's trial again
+    ctrl.forget()
+    (again,) = run_exact(ctrl, env, 1)
+    np.testing.assert_array_equal(again["torque"], first["torque"])
+
+
+def test_an_initial_policy_needs_a_controller_and_the_zero_initial_input() -> None:
+    env = ToyLiftedEnv()
+    with pytest.raises(ArgumentError, match="initial_policy.*predict"):
+        OpenClosedILC.for_env(env, PAPER, initial_policy=object())
+    model_start = ILCConfig(initial_input="model")
+    with pytest.raises(ArgumentError, match="initial_input.*'zero'"):
+        OpenClosedILC(model_start, LIMITS, env.control_dt, N_STEPS, initial_feedforward=np.zeros((N_STEPS, 3)),
+                      initial_policy=ConstantPolicy([0.0, 0.0, 0.0]))

@@ -27,7 +27,7 @@ from dataclasses import replace
 import numpy as np
 from scipy.signal import butter, filtfilt
 
-from brhl_baselines.contract import TrialController
+from brhl_baselines.contract import Controller, TrialController
 from brhl_baselines.feedback import model_feedforward
 from brhl_baselines.ilc_config import DEG_PER_RAD, ILCConfig, gain_matrix
 from brhl_baselines.lifted import paper_condition
@@ -49,10 +49,16 @@ class OpenClosedILC(TrialController):
             condition; when given, a configuration that violates it warns.
         initial_feedforward: (n_steps, 3) N m, the first trial's feed-forward when
             ``config.initial_input == "model"`` (:meth:`for_env` computes it).
+        initial_policy: a controller of the contract (:mod:`brhl_baselines.contract`, e.g. a trained RL
+            policy) that acts alone in the first trial of each experiment, deterministically, in place of
+            f_1 + G e_1: its commanded torques are u_1, from which the law learns f_2 as from any trial
+            (with ``initial_input="zero"`` only). The policy warm-starts the ILC; from the second trial on
+            the law acts alone.
     """
 
     def __init__(self, config: ILCConfig, torque_limits, control_dt: float = 0.005, n_steps: int = 160,
-                 feedthrough: np.ndarray | None = None, initial_feedforward: np.ndarray | None = None) -> None:
+                 feedthrough: np.ndarray | None = None, initial_feedforward: np.ndarray | None = None,
+                 initial_policy: Controller | None = None) -> None:
         self.config = config
         self.limits = np.asarray(torque_limits, dtype=float)
         expect(self.limits.shape == (3,) and bool(np.all(self.limits > 0)), "torque_limits", torque_limits,
@@ -79,26 +85,43 @@ class OpenClosedILC(TrialController):
                    "initial_feedforward", None if initial_feedforward is None else np.shape(initial_feedforward),
                    f"an ({n_steps}, 3) array of torques in N m for initial_input='model' (OpenClosedILC.for_env "
                    "computes it)")
+        if initial_policy is not None:
+            expect(isinstance(initial_policy, Controller), "initial_policy", type(initial_policy).__name__,
+                   "a controller with predict(observation, state, episode_start, deterministic) -> (action, state)")
+            expect(config.initial_input == "zero", "initial_input", config.initial_input,
+                   "'zero' when an initial_policy runs the first trial")
+        self.initial_policy = initial_policy
         self.initial = (np.zeros((n_steps, 3)) if config.initial_input == "zero"
                         else np.asarray(initial_feedforward, dtype=float).copy())
         self.forget()
 
     @classmethod
-    def for_env(cls, env, config: ILCConfig, feedthrough: np.ndarray | None = None) -> OpenClosedILC:
+    def for_env(cls, env, config: ILCConfig, feedthrough: np.ndarray | None = None,
+                initial_policy: Controller | None = None) -> OpenClosedILC:
         """The controller sized for a ``BRHL/Track-v0`` environment (wrapped or not)."""
         raw = env.unwrapped
         initial = model_feedforward(env) if config.initial_input == "model" else None
-        return cls(config, raw.params.bionic.torque_limits, raw.control_dt, raw.n_steps, feedthrough, initial)
+        return cls(config, raw.params.bionic.torque_limits, raw.control_dt, raw.n_steps, feedthrough, initial,
+                   initial_policy)
+
+    @property
+    def _policy_acts(self) -> bool:
+        """Whether the initial policy runs the current trial (the first of the experiment)."""
+        return self.initial_policy is not None and self.iteration == 0
 
     def forget(self) -> None:
         """Start a new experiment: the initial feed-forward f_1 (zero, or the model's), e_0 = 0."""
         self.feedforward = self.initial.copy()
         self.iteration = 0
+        if self.initial_policy is not None and hasattr(self.initial_policy, "forget"):
+            self.initial_policy.forget()
         self.begin_trial()
 
     def begin_trial(self) -> None:
         """Prepare the arrays of the coming trial."""
         super().begin_trial()
+        if self._policy_acts and hasattr(self.initial_policy, "begin_trial"):
+            self.initial_policy.begin_trial()
         self._u = np.zeros((self.n_steps, 3))
         self._e = np.zeros((self.n_steps + 1, 3))
         self._de = np.zeros((self.n_steps + 1, 3))
@@ -111,13 +134,21 @@ class OpenClosedILC(TrialController):
                                 "begin_trial() before each trial")
         e = observation[OBS_INDEX["reference_q"]] - observation[OBS_INDEX["bionic_q"]]
         de = observation[OBS_INDEX["reference_qd"]] - observation[OBS_INDEX["bionic_qd"]]
-        u = self.feedforward[step] + self._g @ e + self._gd @ de
+        if self._policy_acts:
+            action, _ = self.initial_policy.predict(observation, state=None, episode_start=np.array([step == 0]),
+                                                    deterministic=True)
+            u = np.clip(np.asarray(action, dtype=float), -1.0, 1.0) * self.limits
+            self.feedforward[step] = u  # u_1 is the first trial's whole input, the base of f_2 either way
+        else:
+            u = self.feedforward[step] + self._g @ e + self._gd @ de
         u = u.clip(-self.limits, self.limits)
         self._u[step], self._e[step], self._de[step] = u, e, de
         return u / self.limits
 
     def end_trial(self, trial: dict) -> None:
         """Learn the next trial's feed-forward f_{k+1} from this trial's error and input."""
+        if self._policy_acts and hasattr(self.initial_policy, "end_trial"):
+            self.initial_policy.end_trial(trial)
         self._complete_errors(trial)
         cfg = self.config
         idx = np.minimum(np.arange(self.n_steps) + cfg.lead, self.n_steps)

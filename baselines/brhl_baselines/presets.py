@@ -92,11 +92,12 @@ def auto_config() -> ILCConfig:
     return ILCConfig.from_dict(json.loads(AUTO_PATH.read_text())["best"]["config"])
 
 
-def make_ilc(env, scheme: str, preset: str = "tuned") -> OpenClosedILC:
+def make_ilc(env, scheme: str, preset: str = "tuned", initial_policy=None) -> OpenClosedILC:
     """An ILC controller of ``scheme`` (open_closed, open_loop, closed_loop) with ``preset`` (tuned, paper, auto).
 
     ``auto`` is the open-closed law with the gains designed on the identified model, see
-    :mod:`brhl_baselines.gain_design`.
+    :mod:`brhl_baselines.gain_design`. ``initial_policy`` (a controller, e.g. a trained RL policy) runs
+    each experiment's first trial and so warm-starts the law (:class:`~brhl_baselines.ilc.OpenClosedILC`).
     """
     if preset not in PRESETS:
         raise ArgumentError(f"preset must be one of {list(PRESETS)}; got {preset!r}")
@@ -106,7 +107,7 @@ def make_ilc(env, scheme: str, preset: str = "tuned") -> OpenClosedILC:
         config = auto_config()
     else:
         config = tuned_config(scheme) if preset == "tuned" else paper_config(scheme)
-    return SCHEMES[scheme].for_env(env, config)
+    return SCHEMES[scheme].for_env(env, config, initial_policy=initial_policy)
 
 
 def norm_optimal_config() -> NormOptimalConfig:

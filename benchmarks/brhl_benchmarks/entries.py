@@ -13,8 +13,11 @@
   the same fixed policy, but it sees the previous trial (:class:`brhl_gym.wrappers.PreviousTrial`), so
   its trials can improve from one iteration to the next as an ILC law's do (the last two also keep a
   feedforward that their actions change from trial to trial: :mod:`brhl_baselines.rl`).
+- ``ppo_warm_started_ilc``: the tuned open-closed ILC whose first trial the torque PPO policy runs (its
+  input is the law's u_1); from the second trial on the law learns and acts alone.
 - The other training seeds of a shipped agent, ``<agent>__seed<k>`` (``models/seeds/``): rows of their
-  own, and more runs of their agent in the aggregates across scenarios.
+  own, and more runs of their agent in the aggregates across scenarios; an entry built on an agent
+  (:attr:`Entry.agent`) gets one per training seed of that agent too.
 
 Beyond these, an entry is any ``make(env) -> controller`` callable (the controller of
 :mod:`brhl_baselines.contract`: ``predict``, optionally ``begin_trial`` / ``end_trial``), named either
@@ -46,7 +49,7 @@ from brhl_gym.errors import ArgumentError
 SEED_MARK = "__seed"
 """``<agent>__seed<k>``: the agent trained with training seed k (``models/seeds/``); the shipped one is seed 0."""
 FAMILIES = {"ILC": "tab:blue", "model-based ILC": "tab:purple", "feedback": "tab:gray", "RL": "tab:orange",
-            "RL with memory": "tab:red", "other": "tab:green"}
+            "RL with memory": "tab:red", "RL + ILC": "tab:brown", "other": "tab:green"}
 """The families of entries, in the report's order, with the figures' colour of each."""
 TUNED_ILC = ("nominal", "white_noise")
 """Where the tuned ILC presets were selected (``benchmarks/studies/tuning/tune_ilc.py``: nominal seed 1000,
@@ -69,6 +72,9 @@ class Entry:
         borrows_from: the entries whose tuned gains it takes (its rows are in-sample where theirs are).
         identifies_model: its controller identifies a lifted model of the plant when it is made (kept in the
             model cache, so the runner identifies each physics kind's once, before the cells that need it).
+        agent: the RL entry whose trained policy it runs (an RL agent's is its own name), or None.
+        from_agent: with ``agent``: ``from_agent(name) -> make`` builds it on the agent ``name`` (a training
+            seed's ``<agent>__seed<k>`` too), so each shipped training seed of the agent gives it a seed entry.
     """
 
     name: str
@@ -80,6 +86,8 @@ class Entry:
     training_seed_of: str | None = None
     borrows_from: tuple[str, ...] = ()
     identifies_model: bool = False
+    agent: str | None = None
+    from_agent: Callable[[str], Callable] | None = None
 
     @property
     def base(self) -> str:
@@ -106,10 +114,18 @@ def _rl(name: str) -> Callable:
     return make
 
 
+def _warm_started_ilc(agent: str) -> Callable:
+    """The tuned open-closed ILC whose first trial the RL entry ``agent`` (a seed name allowed) runs."""
+    def make(env):
+        return make_ilc(env, "open_closed", "tuned", initial_policy=_rl(agent)(env))
+    return make
+
+
 def _rl_entry(name: str, summary: str, memory: bool = False, borrows_from: tuple[str, ...] = ()) -> Entry:
     # the memory agents trained under combined's disturbances (seeds >= 10 000), the others on the nominal env
     return Entry(name, _rl(name), "RL with memory" if memory else "RL", summary,
-                 in_sample=("combined",) if memory else ("nominal",), track_only=True, borrows_from=borrows_from)
+                 in_sample=("combined",) if memory else ("nominal",), track_only=True, borrows_from=borrows_from,
+                 agent=name, from_agent=_rl)
 
 
 _SCHEMES = {"open_closed_ilc": ("open_closed", "the paper's P-type open-closed-loop ILC (Eq. 2)"),
@@ -139,6 +155,9 @@ _RECORDS = (
     _rl_entry("ppo_increment", "PPO that changes a kept feedforward from trial to trial", memory=True),
     _rl_entry("ppo_learned_gain", "PPO that sets a learning gain on a kept feedforward", memory=True,
               borrows_from=("open_closed_ilc",)),
+    Entry("ppo_warm_started_ilc", _warm_started_ilc("ppo"), "RL + ILC",
+          "the tuned open-closed ILC, warm-started: torque PPO runs the first trial, the law learns from it",
+          track_only=True, borrows_from=("open_closed_ilc", "ppo"), agent="ppo", from_agent=_warm_started_ilc),
 )
 """Norm-optimal ILC and the RL agents run on ``BRHL/Track-v0`` only: the agents' networks take Track-v0's 32
 observations, and the lifted model assumes the fixed crotch, on which the artificial leg does not move the
@@ -146,16 +165,19 @@ bionic one. ``pd``, ``computed_torque`` and the paper's gains were not selected 
 
 
 def _seed_entries(records) -> tuple[Entry, ...]:
-    """Every shipped training seed of an RL agent (``models/seeds/``), as an entry of its own."""
-    known = {r.name: r for r in records}
+    """Every shipped training seed of an RL agent (``models/seeds/``), as an entry of its own.
+
+    Each is ``<entry>__seed<k>`` for every entry built on that agent (:attr:`Entry.agent`): the agent's
+    own, then the others, in the records' order.
+    """
     out = []
     for path in sorted((MODELS / "seeds").glob(f"*{SEED_MARK}*.npz")):
         stem, _, k = path.stem.partition(SEED_MARK)
         algo, _, variant = stem.partition("_")
         base = algo if variant == "torque" else stem
-        if base in known:
-            name = f"{base}{SEED_MARK}{k}"
-            out.append(replace(known[base], name=name, make=_rl(name), training_seed_of=base))
+        seed_agent = f"{base}{SEED_MARK}{k}"
+        out.extend(replace(r, name=f"{r.name}{SEED_MARK}{k}", make=r.from_agent(seed_agent), training_seed_of=r.name)
+                   for r in records if r.agent == base)
     return tuple(out)
 
 

@@ -56,7 +56,7 @@ MIN_TRAINING_SEEDS = 5
 """A learned agent with fewer training seeds than this enters no comparison."""
 REFERENCE = "pd"
 """The entry whose E_RMS@K, per scenario and seed, normalizes every score."""
-LEARNED = ("RL", "RL with memory")
+LEARNED = ("RL", "RL with memory", "RL + ILC")
 """The families whose entries are trained (their replication unit is the training seed)."""
 COMPARED_SETS = ("track", "held_out")
 """The sets of scenarios on which the leaders are compared (not the actuator change, aggregated apart)."""
