@@ -54,3 +54,20 @@ def test_the_record_and_the_board_show_the_censored_median() -> None:
     (rec,) = aggregate(_rows({0: curves[0], 1: curves[2], 2: never}), 4)
     text = markdown([rec], Protocol(("e",), ("s",), (0, 1, 2), 4), head)
     assert "| 4 (2/3) |" in next(line for line in text.splitlines() if line.startswith("| `e`"))
+
+
+def test_the_area_under_the_curve_is_the_sum_over_the_iterations() -> None:
+    from brhl_benchmarks.report.markdown import markdown
+
+    curves = {0: [5.0, 1.0, 1.0, 1.0], 1: [4.0, 4.0, 3.0, 3.0], 2: [5.0, 3.0, 3.0, 1.5]}
+    (rec,) = aggregate(_rows(curves), 4)
+    sums = [8.0, 14.0, 12.5]
+    assert rec["auc_deg"]["mean"] == pytest.approx(np.mean(sums))
+    assert rec["auc_deg"]["std"] == pytest.approx(np.std(sums, ddof=1))
+    head = {"brhl_gym": "x", "commit": "c", "date": "d", "cpu": "cpu", "python": "3", "wall_s": 1.0,
+            "command": "brhl-bench"}
+    text = markdown([rec], Protocol(("e",), ("s",), (0, 1, 2), 4), head)
+    header = next(line for line in text.splitlines() if line.startswith("| entry"))
+    row = next(line for line in text.splitlines() if line.startswith("| `e`"))
+    column = [c.strip() for c in header.strip("|").split("|")].index("AUC @1-4")
+    assert [c.strip() for c in row.strip("|").split("|")][column] == f"{np.mean(sums):.1f} ± {np.std(sums, ddof=1):.1f}"

@@ -165,6 +165,8 @@ def aggregate(rows: list[dict], iterations: int) -> list[dict]:
             "iterations_to": {t: summary([r[s] or iterations + 1 for s in ok]) for t, r in reached_at.items()},
             "reached_at": {t: sum(v is not None for v in r.values()) for t, r in reached_at.items()},
             "rms_deg_at": {k: summary([c[k - 1] for c in curves.values() if len(c) >= k]) for k in at},
+            # the area under the learning curve: sum of E_RMS over the K iterations (deg x iterations)
+            "auc_deg": summary([float(np.sum(c)) for c in curves.values() if len(c) == iterations]),
             "peak_err_deg": summary([rs[-1]["peak_err_deg"] for rs in ok.values()]),
             "effort_rms_nm": summary([rs[-1]["effort_rms_nm"] for rs in ok.values()]),
             "max_rise_deg": summary([max_rise(c) for c in curves.values()]),

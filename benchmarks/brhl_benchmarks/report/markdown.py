@@ -29,6 +29,11 @@ def _fmt(s: dict, digits: int = 2) -> str:
     return f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}"
 
 
+def _auc(rec: dict) -> str:
+    """The area under the learning curve of ``rec`` (a record without it, from an older board: '-')."""
+    return _fmt(rec["auc_deg"], 1) if "auc_deg" in rec else "-"
+
+
 def _settles(rec: dict, threshold: float = THRESHOLD_DEG) -> str:
     """The settling cell of ``rec`` below ``threshold`` (:func:`~brhl_benchmarks.metrics.settling_text`)."""
     return settling_text(rec["settling"][f"{threshold:g}"])
@@ -53,7 +58,8 @@ def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dic
         lines += [f"Environment arguments of every scenario: `{json.dumps(head['env_kwargs'])}`", ""]
     trim = (len(protocol.seeds) - 2 * (len(protocol.seeds) // 4))
     lines += [f"Seeds {list(protocol.seeds)}, K = {k} iterations. E_RMS: the bionic knee's RMS error on the 0.02 s "
-              "grid (deg). Values: mean ± sample std over the seeds' runs. A cell whose runs are identical for "
+              "grid (deg). AUC @1-K: the area under the learning curve, the sum of E_RMS over the K iterations (deg). "
+              "Values: mean ± sample std over the seeds' runs. A cell whose runs are identical for "
               "every seed (nothing random in the scenario or the controller) is one run: its values stand alone "
               "and its interval reads 'deterministic'. 'Settles < 2°': the first iteration from which E_RMS stays "
               f"below {THRESHOLD_DEG:g}° to iteration K, its median over all runs with a run that never settles "
@@ -69,9 +75,9 @@ def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dic
         recs = [r for r in aggregates if r["scenario"] == scenario]
         recs.sort(key=lambda r: (r["rms_deg_at"][k]["iqm"] if r["rms_deg_at"][k]["n"] else math.inf))
         lines += [f"## {scenario}", "",
-                  f"| entry | settles < 2° | E_RMS @1 |{mid} @{k} | IQM @{k} [95 % CI] | peak @{k} | "
+                  f"| entry | settles < 2° | E_RMS @1 |{mid} @{k} | IQM @{k} [95 % CI] | AUC @1-{k} | peak @{k} | "
                   f"effort @{k} (N·m) | max rise | s/iteration |",
-                  "|---|---|---|" + ("---|" if mid else "") + "---|---|---|---|---|---|"]
+                  "|---|---|---|" + ("---|" if mid else "") + "---|---|---|---|---|---|---|"]
         for r in recs:
             q = r["rms_deg_at"][k]
             ci = f"{q['iqm']:.2f} [{q['ci95'][0]:.2f}, {q['ci95'][1]:.2f}]" if q["n"] else "-"
@@ -84,7 +90,7 @@ def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dic
             if r.get("in_sample"):
                 failed += " *in-sample*"
             lines.append(f"| `{r['entry']}`{failed} | {_settles(r)} | {_fmt(r['rms_deg_at'][1])} |{middle} "
-                         f"{_fmt(q)} | {ci} | {_fmt(r['peak_err_deg'])} | "
+                         f"{_fmt(q)} | {ci} | {_auc(r)} | {_fmt(r['peak_err_deg'])} | "
                          f"{_fmt(r['effort_rms_nm'], 1)} | {_fmt(r['max_rise_deg'])} | "
                          f"{_fmt(r['wall_s_per_iteration'], 3)} |")
         lines.append("")
