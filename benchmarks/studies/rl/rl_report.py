@@ -22,8 +22,8 @@ import numpy as np
 import brhl_gym  # noqa: F401
 from brhl_baselines.contract import evaluate
 from brhl_baselines.rl import MODELS, RLController, uses_memory
-from brhl_benchmarks.metrics import summary
 from brhl_benchmarks.protocol import DEFAULT_SEEDS as LEADERBOARD_SEEDS
+from brhl_benchmarks.report.intervals import two_level_intervals
 from brhl_benchmarks.scenarios import make_env
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/studies, for common.py
@@ -125,9 +125,10 @@ def score(path: Path) -> dict:
 
 
 def across_seeds(rows: list[dict]) -> list[dict]:
-    """IQM and 95 % bootstrap interval of E_RMS per model with more than one training seed.
+    """IQM and two-level 95 % bootstrap interval of E_RMS per model with more than one training seed.
 
-    Over all (training seed, evaluation seed) runs, nominal and under white noise.
+    Over all (training seed, evaluation seed) runs, nominal and under white noise; each replication draws
+    the training seeds, then each drawn seed's evaluation seeds (:func:`two_level_intervals`).
     """
     out = []
     for model in sorted({r["model"] for r in rows}):
@@ -136,7 +137,10 @@ def across_seeds(rows: list[dict]) -> list[dict]:
             continue
         rec = {"model": model, "training_seeds": sorted(r["training_seed"] for r in mine)}
         for scenario in ("nominal", "white_noise"):
-            rec[scenario] = summary([x for r in mine for x in r[f"{scenario}_rms_deg_seeds"]])
+            stack = np.array([r[f"{scenario}_rms_deg_seeds"] for r in mine], dtype=float)[:, :, None]
+            two = two_level_intervals(stack)
+            rec[scenario] = {"iqm": two["iqm"], "ci95": two["iqm_ci95"], "runs": int(stack.size),
+                             "interval": "two-level bootstrap: training seeds, then evaluation seeds"}
         if uses_memory(mine[0]["variant"]):  # the improvement from trial to trial, per training seed
             rec["mismatch_ratio_first_to_last"] = [r["mismatch_ratio_first_to_last"] for r in mine]
             rec[f"mismatch_rms_deg_at_{MEMORY_ITERATIONS}"] = [r[f"mismatch_rms_deg_at_{MEMORY_ITERATIONS}"]
