@@ -127,7 +127,10 @@ class OpenClosedILC(TrialController):
         self._de = np.zeros((self.n_steps + 1, 3))
 
     def act(self, observation: np.ndarray, step: int) -> np.ndarray:
-        """u_k[n] = f_k[n] + G e_k[n] + Gd de_k[n], clipped to the torque limits, normalized."""
+        """u_k[n] = f_k[n] + G e_k[n] + Gd de_k[n], clipped to the torque limits, normalized.
+
+        In a warm-started experiment's first trial, the initial policy's torque instead.
+        """
         if step >= self.n_steps:
             raise ArgumentError(f"step {step} is past this controller's {self.n_steps} steps per trial: build it "
                                 "with OpenClosedILC.for_env(env, config) for the env's trial length, and call "
