@@ -5,8 +5,7 @@ from __future__ import annotations
 import pytest
 
 from brhl_baselines.contract import evaluate
-from brhl_benchmarks.entries import ENTRIES, SEED_MARK, in_sample, in_sample_scenarios
-from brhl_benchmarks.report.intervals import LEARNED
+from brhl_benchmarks.entries import ENTRIES, SEED_MARK, in_sample, in_sample_scenarios, trained
 from brhl_benchmarks.scenarios import make_env
 
 pytestmark = pytest.mark.integration
@@ -20,7 +19,7 @@ def test_the_hybrid_has_a_seed_entry_per_training_seed_of_its_policy() -> None:
     assert policy_seeds and hybrid_seeds == policy_seeds
     assert all(ENTRIES[f"{HYBRID}{SEED_MARK}{k}"].training_seed_of == HYBRID for k in hybrid_seeds)
     # its replication unit is the policy's training seed; it is in-sample wherever either parent is
-    assert ENTRIES[HYBRID].family in LEARNED
+    assert trained(HYBRID) and trained(f"{HYBRID}{SEED_MARK}{hybrid_seeds[0]}") and not trained("open_closed_ilc")
     assert set(in_sample_scenarios("open_closed_ilc")) | set(in_sample_scenarios("ppo")) == set(
         in_sample_scenarios(HYBRID))
     assert in_sample(f"{HYBRID}{SEED_MARK}{hybrid_seeds[0]}", "nominal")

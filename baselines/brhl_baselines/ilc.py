@@ -104,24 +104,26 @@ class OpenClosedILC(TrialController):
         return cls(config, raw.params.bionic.torque_limits, raw.control_dt, raw.n_steps, feedthrough, initial,
                    initial_policy)
 
-    @property
-    def _policy_acts(self) -> bool:
-        """Whether the initial policy runs the current trial (the first of the experiment)."""
-        return self.initial_policy is not None and self.iteration == 0
+    def _tell_policy(self, hook: str, *args) -> None:
+        """Call the initial policy's ``hook`` (forget, begin_trial, end_trial) where it has one."""
+        method = getattr(self.initial_policy, hook, None)
+        if method is not None:
+            method(*args)
 
     def forget(self) -> None:
         """Start a new experiment: the initial feed-forward f_1 (zero, or the model's), e_0 = 0."""
         self.feedforward = self.initial.copy()
         self.iteration = 0
-        if self.initial_policy is not None and hasattr(self.initial_policy, "forget"):
-            self.initial_policy.forget()
+        self._tell_policy("forget")
         self.begin_trial()
 
     def begin_trial(self) -> None:
         """Prepare the arrays of the coming trial."""
         super().begin_trial()
-        if self._policy_acts and hasattr(self.initial_policy, "begin_trial"):
-            self.initial_policy.begin_trial()
+        # the initial policy runs the experiment's first trial (iteration counts the trials learned from)
+        self._policy_trial = self.initial_policy is not None and self.iteration == 0
+        if self._policy_trial:
+            self._tell_policy("begin_trial")
         self._u = np.zeros((self.n_steps, 3))
         self._e = np.zeros((self.n_steps + 1, 3))
         self._de = np.zeros((self.n_steps + 1, 3))
@@ -137,21 +139,22 @@ class OpenClosedILC(TrialController):
                                 "begin_trial() before each trial")
         e = observation[OBS_INDEX["reference_q"]] - observation[OBS_INDEX["bionic_q"]]
         de = observation[OBS_INDEX["reference_qd"]] - observation[OBS_INDEX["bionic_qd"]]
-        if self._policy_acts:
+        if self._policy_trial:
             action, _ = self.initial_policy.predict(observation, state=None, episode_start=np.array([step == 0]),
                                                     deterministic=True)
-            u = np.clip(np.asarray(action, dtype=float), -1.0, 1.0) * self.limits
-            self.feedforward[step] = u  # u_1 is the first trial's whole input, the base of f_2 either way
+            u = np.asarray(action, dtype=float) * self.limits
         else:
             u = self.feedforward[step] + self._g @ e + self._gd @ de
         u = u.clip(-self.limits, self.limits)
+        if self._policy_trial:
+            self.feedforward[step] = u  # u_1 is the first trial's whole input, the base of f_2 either way
         self._u[step], self._e[step], self._de[step] = u, e, de
         return u / self.limits
 
     def end_trial(self, trial: dict) -> None:
         """Learn the next trial's feed-forward f_{k+1} from this trial's error and input."""
-        if self._policy_acts and hasattr(self.initial_policy, "end_trial"):
-            self.initial_policy.end_trial(trial)
+        if self._policy_trial:
+            self._tell_policy("end_trial", trial)
         self._complete_errors(trial)
         cfg = self.config
         idx = np.minimum(np.arange(self.n_steps) + cfg.lead, self.n_steps)

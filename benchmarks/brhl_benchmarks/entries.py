@@ -192,6 +192,11 @@ def base_entry(name: str) -> str:
     return ENTRIES[name].base if name in ENTRIES else name.partition(SEED_MARK)[0]
 
 
+def trained(entry: str) -> bool:
+    """Whether ``entry`` runs a trained agent (:attr:`Entry.agent`): its unit of replication is the training seed."""
+    return entry in ENTRIES and ENTRIES[entry].agent is not None
+
+
 def family(entry: str) -> str:
     """The family of an entry (:data:`FAMILIES`); "other" for one that is not built in."""
     return ENTRIES[entry].family if entry in ENTRIES else "other"

@@ -43,7 +43,7 @@ import warnings
 import numpy as np
 from scipy import stats
 
-from brhl_benchmarks.entries import base_entry, family, in_sample
+from brhl_benchmarks.entries import base_entry, in_sample, trained
 from brhl_benchmarks.report.power import power_statement, seeds_for_power
 
 REPS = 2000
@@ -56,8 +56,6 @@ MIN_TRAINING_SEEDS = 5
 """A learned agent with fewer training seeds than this enters no comparison."""
 REFERENCE = "pd"
 """The entry whose E_RMS@K, per scenario and seed, normalizes every score."""
-LEARNED = ("RL", "RL with memory", "RL + ILC")
-"""The families whose entries are trained (their replication unit is the training seed)."""
 COMPARED_SETS = ("track", "held_out")
 """The sets of scenarios on which the leaders are compared (not the actuator change, aggregated apart)."""
 
@@ -130,7 +128,7 @@ def _iqm_median(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return iqm, np.median(means, axis=1)
 
 
-def _resampled(stack: np.ndarray, reps: int, seed: int, tasks: bool) -> np.ndarray:
+def resampled(stack: np.ndarray, reps: int = REPS, seed: int = 0, tasks: bool = False) -> np.ndarray:
     """Bootstrap samples (reps x training seeds x evaluation seeds x scenarios) of a (t x n x m) stack.
 
     Drawn in this order from one generator: the training seeds (when there are several), the evaluation
@@ -161,7 +159,7 @@ def two_level_intervals(stack: np.ndarray, reps: int = REPS, seed: int = 0, leve
     scenario, its evaluation seeds with replacement (percentile intervals). With one training seed it is
     the stratified bootstrap of the evaluation seeds.
     """
-    return _intervals(stack, _resampled(stack, reps, seed, tasks=False), level)
+    return _intervals(stack, resampled(stack, reps, seed, tasks=False), level)
 
 
 def task_level_intervals(stack: np.ndarray, reps: int = REPS, seed: int = 0, level: float = 0.95) -> dict:
@@ -175,7 +173,7 @@ def task_level_intervals(stack: np.ndarray, reps: int = REPS, seed: int = 0, lev
     With one run per task it is the plain bootstrap of the task scores; with identical tasks, the
     two-level interval.
     """
-    return _intervals(stack, _resampled(stack, reps, seed, tasks=True), level)
+    return _intervals(stack, resampled(stack, reps, seed, tasks=True), level)
 
 
 def aggregate_intervals(matrices: dict[str, np.ndarray], reps: int = REPS, seed: int = 0) -> dict[str, dict]:
@@ -346,8 +344,8 @@ def probability_of_improvement(matrices: dict[str, np.ndarray], pairs: list[tupl
 
 
 def comparable(entry: str, training_seeds: int) -> bool:
-    """Whether an entry enters comparisons: not a learned agent with fewer than MIN_TRAINING_SEEDS seeds."""
-    return family(entry) not in LEARNED or training_seeds >= MIN_TRAINING_SEEDS
+    """Whether an entry enters comparisons: not a trained one with fewer than MIN_TRAINING_SEEDS seeds."""
+    return not trained(entry) or training_seeds >= MIN_TRAINING_SEEDS
 
 
 def scenario_sets(track: list[str], scenarios: dict) -> dict[str, list[str]]:

@@ -29,11 +29,6 @@ def _fmt(s: dict, digits: int = 2) -> str:
     return f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}"
 
 
-def _auc(rec: dict) -> str:
-    """The area under the learning curve of ``rec`` (a record without it, from an older board: '-')."""
-    return _fmt(rec["auc_deg"], 1) if "auc_deg" in rec else "-"
-
-
 def _settles(rec: dict, threshold: float = THRESHOLD_DEG) -> str:
     """The settling cell of ``rec`` below ``threshold`` (:func:`~brhl_benchmarks.metrics.settling_text`)."""
     return settling_text(rec["settling"][f"{threshold:g}"])
@@ -90,7 +85,7 @@ def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dic
             if r.get("in_sample"):
                 failed += " *in-sample*"
             lines.append(f"| `{r['entry']}`{failed} | {_settles(r)} | {_fmt(r['rms_deg_at'][1])} |{middle} "
-                         f"{_fmt(q)} | {ci} | {_auc(r)} | {_fmt(r['peak_err_deg'])} | "
+                         f"{_fmt(q)} | {ci} | {_fmt(r['auc_deg'], 1)} | {_fmt(r['peak_err_deg'])} | "
                          f"{_fmt(r['effort_rms_nm'], 1)} | {_fmt(r['max_rise_deg'])} | "
                          f"{_fmt(r['wall_s_per_iteration'], 3)} |")
         lines.append("")

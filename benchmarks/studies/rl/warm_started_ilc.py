@@ -26,6 +26,7 @@ import numpy as np
 
 from brhl_benchmarks.entries import ENTRIES, base_entry
 from brhl_benchmarks.provenance import save_json
+from brhl_benchmarks.report.intervals import resampled, training_seed_stacks
 from brhl_benchmarks.results import parse_rows
 
 RESULTS = Path(__file__).resolve().parents[2] / "results"
@@ -35,7 +36,6 @@ ITERATIONS = 30
 TRACK_EIGHT = ("nominal", "white_noise", "white_noise_high", "sensor_noise", "initial_error", "mismatch",
                "combined", "mr_damper")
 """The eight Track-v0 scenarios on which the target is counted (at least 5 of them); none is held out."""
-REPS = 5000
 
 
 def entries() -> list[str]:
@@ -53,23 +53,21 @@ def curves(rows: list[dict]) -> dict[tuple[str, str, int], np.ndarray]:
     return {key: np.array([by_k[k] for k in sorted(by_k)]) for key, by_k in out.items()}
 
 
-def two_level_mean(stack: np.ndarray, seed: int = 0) -> list[float]:
+def two_level_mean(stack: np.ndarray) -> list[float]:
     """95 % percentile interval of the mean of a (training seeds x evaluation seeds) array, resampled at both levels."""
-    t, n = stack.shape
-    rng = np.random.default_rng(seed)
-    trained = rng.integers(0, t, size=(REPS, t, 1))
-    evaluated = rng.integers(0, n, size=(REPS, t, n))
-    return np.percentile(stack[trained, evaluated].mean(axis=(1, 2)), [2.5, 97.5]).tolist()
+    return np.percentile(resampled(stack[:, :, None]).mean(axis=(1, 2, 3)), [2.5, 97.5]).tolist()
 
 
-def measures(found: dict, entry: str, scenario: str) -> dict:
-    """E@1, E@K and AUC of ``entry`` (its training seeds stacked) in ``scenario``: per training seed and pooled."""
-    names = [e for e in ENTRIES if base_entry(e) == entry] if entry in ENTRIES else [entry]
-    stack = np.array([[found[(e, scenario, s)] for s in SEEDS] for e in names])  # (t, n, K)
-    out = {"training_seeds": len(names)}
-    for key, values in (("e1_deg", stack[..., 0]), ("eK_deg", stack[..., -1]), ("auc", stack.sum(axis=-1))):
-        out[key] = {"per_training_seed": values.mean(axis=1).round(4).tolist(), "mean": round(float(values.mean()), 4),
-                    "ci95": [round(v, 4) for v in two_level_mean(values)]}
+def measures(found: dict, scenario: str) -> dict:
+    """E@1, E@K and AUC of every entry (training seeds stacked) in ``scenario``: per training seed and pooled."""
+    curves_of = {e: np.array([found[(e, scenario, s)] for s in SEEDS]) for e in entries()}  # (n, K) each
+    out = {}
+    for entry, stack in training_seed_stacks(curves_of)[0].items():  # (t, n, K)
+        out[entry] = {"training_seeds": len(stack)}
+        for key, values in (("e1_deg", stack[..., 0]), ("eK_deg", stack[..., -1]), ("auc", stack.sum(axis=-1))):
+            out[entry][key] = {"per_training_seed": values.mean(axis=1).round(4).tolist(),
+                               "mean": round(float(values.mean()), 4),
+                               "ci95": [round(v, 4) for v in two_level_mean(values)]}
     return out
 
 
@@ -85,7 +83,7 @@ def main(argv: list[str] | None = None) -> None:
     found = curves(parse_rows((args.out / "results.csv").read_text()))
     per_scenario, below = {}, []
     for scenario in TRACK_EIGHT:
-        m = {e: measures(found, e, scenario) for e in (HYBRID, POLICY, LAW)}
+        m = measures(found, scenario)
         hybrid_auc = np.array(m[HYBRID]["auc"]["per_training_seed"])
         policy_auc = np.array(m[POLICY]["auc"]["per_training_seed"])
         wins = bool(np.all(hybrid_auc < policy_auc) and np.all(hybrid_auc < m[LAW]["auc"]["mean"]))
