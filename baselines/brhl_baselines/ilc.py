@@ -156,11 +156,13 @@ class OpenClosedILC(TrialController):
         if self._policy_trial:
             self._tell_policy("end_trial", trial)
         self._complete_errors(trial)
-        cfg = self.config
-        idx = np.minimum(np.arange(self.n_steps) + cfg.lead, self.n_steps)
-        learn = self._e[idx] @ self._gp.T + self._de[idx] @ self._gpd.T
-        base = self._u if cfg.accumulate_feedback else self.feedforward
-        self._learn(base + learn)
+        base = self._u if self.config.accumulate_feedback else self.feedforward
+        self._learn(base + self._increment(self._gp, self._gpd))
+
+    def _increment(self, gp: np.ndarray, gpd: np.ndarray) -> np.ndarray:
+        """The previous-cycle term G' e_k[n + m] + G'd de_k[n + m] (N, 3) N m, for learning gains (N m/rad) given."""
+        idx = np.minimum(np.arange(self.n_steps) + self.config.lead, self.n_steps)
+        return self._e[idx] @ gp.T + self._de[idx] @ gpd.T
 
     def _complete_errors(self, trial: dict) -> None:
         """Add the error after the last step, which completes e over t_0 .. t_N; hold it after an early end.

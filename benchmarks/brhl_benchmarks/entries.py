@@ -15,6 +15,9 @@
   feedforward that their actions change from trial to trial: :mod:`brhl_baselines.rl`).
 - ``ppo_warm_started_ilc``: the tuned open-closed ILC whose first trial the torque PPO policy runs (its
   input is the law's u_1); from the second trial on the law learns and acts alone.
+- ``ppo_ilc_law``: a learned ILC law (:mod:`brhl_baselines.ilc_law`): after every trial a PPO policy, trained
+  on experiments of the training distribution (:mod:`brhl_baselines.train_law`), sets the tuned open-closed
+  law's per-joint learning gains, Q-filter cutoff and leakage from a summary of the trial.
 - The other training seeds of a shipped agent, ``<agent>__seed<k>`` (``models/seeds/``): rows of their
   own, and more runs of their agent in the aggregates across scenarios; an entry built on an agent
   (:attr:`Entry.agent`) gets one per training seed of that agent too.
@@ -41,6 +44,8 @@ from importlib.metadata import entry_points
 from pathlib import Path
 
 from brhl_baselines.feedback import ComputedTorqueController, PDController
+from brhl_baselines.ilc_law import AdaptiveILC
+from brhl_baselines.numpy_policy import NumpyPolicy
 from brhl_baselines.presets import make_ilc, make_norm_optimal
 from brhl_baselines.rl import MODELS, RLController
 from brhl_benchmarks.scenarios import SCENARIOS
@@ -121,6 +126,13 @@ def _warm_started_ilc(agent: str) -> Callable:
     return make
 
 
+def _ilc_law(agent: str) -> Callable:
+    """The tuned open-closed ILC whose learning law the trained law policy ``agent`` (a seed name allowed) sets."""
+    def make(env):
+        return AdaptiveILC.for_env(env, policy=NumpyPolicy(_model_file(agent).with_suffix(".npz")))
+    return make
+
+
 def _rl_entry(name: str, summary: str, memory: bool = False, borrows_from: tuple[str, ...] = ()) -> Entry:
     # the memory agents trained under combined's disturbances (seeds >= 10 000), the others on the nominal env
     return Entry(name, _rl(name), "RL with memory" if memory else "RL", summary,
@@ -158,6 +170,10 @@ _RECORDS = (
     Entry("ppo_warm_started_ilc", _warm_started_ilc("ppo"), "RL + ILC",
           "the tuned open-closed ILC, warm-started: torque PPO runs the first trial, the law learns from it",
           track_only=True, borrows_from=("open_closed_ilc", "ppo"), agent="ppo", from_agent=_warm_started_ilc),
+    Entry("ppo_ilc_law", _ilc_law("ppo_ilc_law"), "RL + ILC",
+          "a learned ILC law: PPO sets the tuned open-closed law's learning gains, Q-filter and leakage each trial",
+          in_sample=("nominal", "combined"), track_only=True, borrows_from=("open_closed_ilc",), agent="ppo_ilc_law",
+          from_agent=_ilc_law),
 )
 """Norm-optimal ILC and the RL agents run on ``BRHL/Track-v0`` only: the agents' networks take Track-v0's 32
 observations, and the lifted model assumes the fixed crotch, on which the artificial leg does not move the
