@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -20,7 +21,8 @@ pytestmark = pytest.mark.integration
 SHIPPED = sorted(MODELS.glob("*.zip"))
 GOLDEN = Path(__file__).parent / "data" / "shipped_policy_actions.npz"
 """Each shipped export's actions on 64 fixed observations, written by numpy_policy before exports could carry
-observation statistics (commit b7ebfdf's code)."""
+observation statistics (commit b7ebfdf's code); those of exports trained with normalized observations (their
+record's ``normalize``) were added by the code that shipped them."""
 
 
 def trial_observations(n_steps: int = 160) -> np.ndarray:
@@ -72,11 +74,13 @@ def test_every_shipped_export_acts_bit_for_bit_as_before_normalization_existed()
     assert {str(p.relative_to(MODELS).with_suffix("")) + "/action" for p in exports} == set(golden.files)
     for path in exports:
         policy = NumpyPolicy(path)
-        assert policy.normalization is None, path
+        normalized = json.loads(path.with_suffix(".json").read_text()).get("normalize")
+        assert (policy.normalization is not None) == bool(normalized), path  # statistics exactly where trained so
         obs = np.random.default_rng(2026).normal(0.0, 0.5, (64, policy.obs_dim)).astype(np.float32)
         expected = golden[str(path.relative_to(MODELS).with_suffix("")) + "/action"]
         np.testing.assert_array_equal(policy.predict(obs)[0], expected, err_msg=str(path))
-        np.testing.assert_array_equal(policy.normalize(obs), obs)
+        if not normalized:
+            np.testing.assert_array_equal(policy.normalize(obs), obs)
 
 
 def test_sac_with_gsde_clips_its_mean_in_numpy_as_in_torch(tmp_path: Path) -> None:

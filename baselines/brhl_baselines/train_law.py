@@ -131,6 +131,7 @@ def main(argv: list[str] | None = None) -> int:
         done, curve, best = 0, [], None
         record = {"command": "python -m brhl_baselines.train_law " + " ".join(sys.argv[1:] if argv is None else argv),
                   "algo": "ppo", "variant": "ilc_law", "seed": args.seed, "hyperparameters": hp,
+                  "normalize": {"observations": True, "rewards": True},
                   "tuning_seeds": list(tuning), "wall_s": 0.0,
                   "zero_action": evaluate_policy(ZeroAction(), tuning)}
     record["budget_steps"] = args.steps

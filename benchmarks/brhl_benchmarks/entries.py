@@ -46,7 +46,7 @@ from pathlib import Path
 from brhl_baselines.feedback import ComputedTorqueController, PDController
 from brhl_baselines.ilc_law import AdaptiveILC
 from brhl_baselines.numpy_policy import NumpyPolicy
-from brhl_baselines.presets import make_ilc, make_norm_optimal
+from brhl_baselines.presets import NORM_OPTIMAL_TUNED_PATH, TUNED_PATH, make_ilc, make_norm_optimal
 from brhl_baselines.rl import MODELS, RLController
 from brhl_benchmarks.scenarios import SCENARIOS
 from brhl_gym.errors import ArgumentError
@@ -59,6 +59,20 @@ FAMILIES = {"ILC": "tab:blue", "model-based ILC": "tab:purple", "feedback": "tab
 TUNED_ILC = ("nominal", "white_noise")
 """Where the tuned ILC presets were selected (``benchmarks/studies/tuning/tune_ilc.py``: nominal seed 1000,
 white_noise seeds 1001-1002)."""
+
+
+@dataclass(frozen=True)
+class Effort:
+    """What designing an entry cost on the simulated plant, read from the records its design left.
+
+    Attributes:
+        trials: trials of the plant that the design ran (a preset search's runs x iterations, an agent's
+            training episodes), per training seed for a trained agent.
+        how: one line: what those trials were.
+    """
+
+    trials: int
+    how: str
 
 
 @dataclass(frozen=True)
@@ -80,6 +94,9 @@ class Entry:
         agent: the RL entry whose trained policy it runs (an RL agent's is its own name), or None.
         from_agent: with ``agent``: ``from_agent(name) -> make`` builds it on the agent ``name`` (a training
             seed's ``<agent>__seed<k>`` too), so each shipped training seed of the agent gives it a seed entry.
+        effort: ``effort() -> Effort``, its own design's cost (read when the report asks: the records may
+            change), beside what it borrows (:func:`design_effort`); None for gains set by hand or taken from
+            the paper.
     """
 
     name: str
@@ -93,6 +110,7 @@ class Entry:
     identifies_model: bool = False
     agent: str | None = None
     from_agent: Callable[[str], Callable] | None = None
+    effort: Callable[[], Effort] | None = None
 
     @property
     def base(self) -> str:
@@ -133,18 +151,65 @@ def _ilc_law(agent: str) -> Callable:
     return make
 
 
+def _tuning_effort(scheme: str) -> Callable[[], Effort]:
+    """The tuned preset's grid search (``ilc_tuned.json``): configurations x runs x iterations."""
+    def effort() -> Effort:
+        data = json.loads(TUNED_PATH.read_text())
+        searched, runs, k = data["schemes"][scheme]["searched"], len(data["runs"]), data["iterations"]
+        return Effort(searched * runs * k, f"{searched} configurations x {runs} runs x {k} trials (tune_ilc)")
+    return effort
+
+
+def _norm_optimal_effort() -> Effort:
+    """The norm-optimal ILC's grid search (``norm_optimal_tuned.json``), the lifted model's identification apart."""
+    data = json.loads(NORM_OPTIMAL_TUNED_PATH.read_text())
+    searched, runs, k = data["searched"], len(data["runs"]), data["iterations"]
+    return Effort(searched * runs * k, f"{searched} configurations x {runs} runs x {k} trials (tune_norm_optimal), "
+                  "the model's identification not counted")
+
+
+def _training_effort(agent: str) -> Callable[[], Effort]:
+    """An agent's training budget from its shipped record: training trials (episodes), and steps."""
+    def effort() -> Effort:
+        record = json.loads(_model_file(agent).with_suffix(".json").read_text())
+        if "episodes" in record:  # a Track-v0 agent: one episode is one trial
+            return Effort(int(record["episodes"]), f"{record['total_steps']:,} steps of training")
+        return Effort(int(record["steps"]), "trials of training, one per step (train_law)")
+    return effort
+
+
+def design_effort(name: str) -> tuple[tuple[str, Effort], ...]:
+    """(entry, effort) of ``name``'s design: its own (if any), then what it borrows, each entry once.
+
+    A training seed counts as its agent (the same budget). Trials run by evaluations during training and
+    by studies that chose nothing shipped are not counted.
+    """
+    seen, out, todo = set(), [], [base_entry(name)]
+    while todo:
+        entry = todo.pop(0)
+        if entry in seen or entry not in ENTRIES:
+            continue
+        seen.add(entry)
+        record = ENTRIES[entry]
+        if record.effort is not None:
+            out.append((entry, record.effort()))
+        todo.extend(record.borrows_from)
+    return tuple(out)
+
+
 def _rl_entry(name: str, summary: str, memory: bool = False, borrows_from: tuple[str, ...] = ()) -> Entry:
     # the memory agents trained under combined's disturbances (seeds >= 10 000), the others on the nominal env
     return Entry(name, _rl(name), "RL with memory" if memory else "RL", summary,
                  in_sample=("combined",) if memory else ("nominal",), track_only=True, borrows_from=borrows_from,
-                 agent=name, from_agent=_rl)
+                 agent=name, from_agent=_rl, effort=_training_effort(name))
 
 
 _SCHEMES = {"open_closed_ilc": ("open_closed", "the paper's P-type open-closed-loop ILC (Eq. 2)"),
             "open_loop_ilc": ("open_loop", "open-loop ILC (Eq. 2 with Gamma = 0)"),
             "closed_loop_ilc": ("closed_loop", "closed-loop ILC (Eq. 2 with Gamma' = 0)")}
 _RECORDS = (
-    *(Entry(name, _ilc(scheme, "tuned"), "ILC", f"{summary}, tuned preset", in_sample=TUNED_ILC)
+    *(Entry(name, _ilc(scheme, "tuned"), "ILC", f"{summary}, tuned preset", in_sample=TUNED_ILC,
+            effort=_tuning_effort(scheme))
       for name, (scheme, summary) in _SCHEMES.items()),
     *(Entry(f"{name}_paper", _ilc(scheme, "paper"), "ILC", f"{summary}, the paper's gains")
       for name, (scheme, summary) in _SCHEMES.items()),
@@ -153,7 +218,7 @@ _RECORDS = (
     Entry("norm_optimal_ilc", make_norm_optimal, "model-based ILC",
           "norm-optimal ILC: the learning gain computed from the identified lifted model",
           in_sample=("nominal", "white_noise", "mismatch"), track_only=True, borrows_from=("open_closed_ilc",),
-          identifies_model=True),
+          identifies_model=True, effort=_norm_optimal_effort),
     Entry("pd", PDController.for_env, "feedback", "PD feedback on every joint"),
     Entry("computed_torque", ComputedTorqueController.for_env, "feedback", "computed-torque feedback"),
     _rl_entry("ppo", "PPO, torque actions"),
@@ -173,7 +238,7 @@ _RECORDS = (
     Entry("ppo_ilc_law", _ilc_law("ppo_ilc_law"), "RL + ILC",
           "a learned ILC law: PPO sets the tuned open-closed law's learning gains, Q-filter and leakage each trial",
           in_sample=("nominal", "combined"), track_only=True, borrows_from=("open_closed_ilc",), agent="ppo_ilc_law",
-          from_agent=_ilc_law),
+          from_agent=_ilc_law, effort=_training_effort("ppo_ilc_law")),
 )
 """Norm-optimal ILC and the RL agents run on ``BRHL/Track-v0`` only: the agents' networks take Track-v0's 32
 observations, and the lifted model assumes the fixed crotch, on which the artificial leg does not move the

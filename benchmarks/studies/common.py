@@ -128,3 +128,21 @@ def tuning_curves(make, runs, iterations: int) -> list[list[float]]:
         env.close()
         curves.append([r.rms_deg if r.status == "ok" else float("inf") for r in records])
     return curves
+
+
+def board_curves(rows: list[dict]) -> dict[tuple[str, str, int], np.ndarray]:
+    """(entry, scenario, seed) -> E_RMS over the K iterations (deg), from a board's rows; failed cells left out."""
+    out: dict[tuple[str, str, int], dict[int, float]] = defaultdict(dict)
+    for r in rows:
+        if str(r["status"]).startswith("failed"):
+            continue
+        out[(r["entry"], r["scenario"], int(r["seed"]))][int(r["iteration"])] = float(r["rms_deg"])
+    return {key: np.array([by_k[k] for k in sorted(by_k)]) for key, by_k in out.items()}
+
+
+def two_level_mean(stack: np.ndarray) -> list[float]:
+    """95 % percentile interval of the mean of a (training seeds x evaluation seeds) array, resampled at both levels."""
+    from brhl_benchmarks.report.intervals import resampled
+
+    return np.percentile(resampled(stack[:, :, None]).mean(axis=(1, 2, 3)), [2.5, 97.5]).tolist()
+

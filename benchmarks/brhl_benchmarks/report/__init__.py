@@ -15,7 +15,7 @@ from brhl_benchmarks.protocol import Protocol
 from brhl_benchmarks.provenance import git_commit, header, utc_now
 from brhl_benchmarks.report.figures import figures
 from brhl_benchmarks.report.intervals import across_scenarios, scenario_sets
-from brhl_benchmarks.report.markdown import markdown
+from brhl_benchmarks.report.markdown import design_efforts, markdown
 from brhl_benchmarks.report.page import write_page
 from brhl_benchmarks.results import parse_rows
 from brhl_benchmarks.scenarios import SCENARIOS
@@ -46,7 +46,7 @@ def write(rows: list[dict], protocol: Protocol, out: Path, head: dict, protocol_
     md = markdown(aggregates, protocol, head, across_scenarios)
     (out / "leaderboard.md").write_text(md + "\n")
     data = {"header": head, "protocol": protocol_record or protocol.as_dict(), "aggregates": aggregates,
-            "across_scenarios": across_scenarios}
+            "design_effort": design_efforts(protocol), "across_scenarios": across_scenarios}
     (out / "leaderboard.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
     figs = figures(aggregates, protocol, out, across_scenarios, rows=rows)
     write_page(out)

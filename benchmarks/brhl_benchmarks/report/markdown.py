@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import math
 
-from brhl_benchmarks.entries import ENTRIES, in_sample, in_sample_scenarios
+from brhl_benchmarks.entries import ENTRIES, base_entry, design_effort, in_sample, in_sample_scenarios
 from brhl_benchmarks.metrics import (
     COVERAGE_COMMAND,
     PAPER_TABLE1,
@@ -106,8 +106,36 @@ def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dic
             if cells:
                 lines.append(f"| `{entry}` | {PAPER_TABLE1[entry]} | " + " | ".join(cells) + " |")
         lines.append("")
+    lines += effort_markdown(protocol)
     lines += across_markdown(across_scenarios or {}, protocol)
     return "\n".join(lines)
+
+
+def design_efforts(protocol) -> dict[str, dict]:
+    """Per built-in entry of ``protocol`` (training seeds under their agent): its design's trials and their parts."""
+    out = {}
+    for name in dict.fromkeys(base_entry(e) for e in protocol.entries if e in ENTRIES):
+        parts = design_effort(name)
+        out[name] = {"trials": sum(effort.trials for _, effort in parts),
+                     "parts": [{"entry": entry, "trials": effort.trials, "how": effort.how} for entry, effort in parts]}
+    return out
+
+
+def effort_markdown(protocol) -> list[str]:
+    """The design-effort table: what choosing each entry's preset or training its agent cost in plant trials."""
+    efforts = design_efforts(protocol)
+    if not efforts:
+        return []
+    lines = ["## Design effort", "",
+             "Trials of the simulated plant that each entry's design ran before the board, from the records that "
+             "design left (the tuned presets' searches, the agents' training records, per training seed), its "
+             "borrowed gains' included; 0 for gains set by hand or taken from the paper. Tuning seeds and "
+             "scenarios only: none of these trials is a board seed or a held-out task.", "",
+             "| entry | design trials | of which |", "|---|---|---|"]
+    for name, e in sorted(efforts.items(), key=lambda item: item[1]["trials"]):
+        parts = "; ".join(f"`{p['entry']}`: {p['trials']:,} ({p['how']})" for p in e["parts"]) or "-"
+        lines.append(f"| `{name}` | {e['trials']:,} | {parts} |")
+    return [*lines, ""]
 
 
 ACROSS_TITLES = {"track": "every ideal-knee Track-v0 scenario", "held_out": "the held-out scenarios",

@@ -19,17 +19,18 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
 from brhl_benchmarks.entries import ENTRIES, base_entry
 from brhl_benchmarks.provenance import save_json
-from brhl_benchmarks.report.intervals import resampled, training_seed_stacks
+from brhl_benchmarks.report.intervals import training_seed_stacks
 from brhl_benchmarks.results import parse_rows
 
-RESULTS = Path(__file__).resolve().parents[2] / "results"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/studies, for common.py
+from common import RESULTS, board_curves, two_level_mean  # noqa: E402
+
 HYBRID, POLICY, LAW = "ppo_warm_started_ilc", "ppo", "open_closed_ilc"
 SEEDS = (0, 1, 2, 3, 4)
 ITERATIONS = 30
@@ -41,21 +42,6 @@ TRACK_EIGHT = ("nominal", "white_noise", "white_noise_high", "sensor_noise", "in
 def entries() -> list[str]:
     """The hybrid and PPO with every shipped training seed, and the zero-started law."""
     return [e for e in ENTRIES if base_entry(e) in (HYBRID, POLICY)] + [LAW]
-
-
-def curves(rows: list[dict]) -> dict[tuple[str, str, int], np.ndarray]:
-    """(entry, scenario, seed) -> E_RMS over the K iterations (deg)."""
-    out: dict[tuple[str, str, int], dict[int, float]] = defaultdict(dict)
-    for r in rows:
-        if str(r["status"]).startswith("failed"):
-            continue
-        out[(r["entry"], r["scenario"], int(r["seed"]))][int(r["iteration"])] = float(r["rms_deg"])
-    return {key: np.array([by_k[k] for k in sorted(by_k)]) for key, by_k in out.items()}
-
-
-def two_level_mean(stack: np.ndarray) -> list[float]:
-    """95 % percentile interval of the mean of a (training seeds x evaluation seeds) array, resampled at both levels."""
-    return np.percentile(resampled(stack[:, :, None]).mean(axis=(1, 2, 3)), [2.5, 97.5]).tolist()
 
 
 def measures(found: dict, scenario: str) -> dict:
@@ -80,7 +66,7 @@ def main(argv: list[str] | None = None) -> None:
              "--seeds", ",".join(map(str, SEEDS)), "--iterations", str(ITERATIONS), "--out", str(args.out),
              "--workers", str(args.workers), "--resume", "--no-progress"]
     subprocess.run([sys.executable, "-m", "brhl_benchmarks", *board], check=True)
-    found = curves(parse_rows((args.out / "results.csv").read_text()))
+    found = board_curves(parse_rows((args.out / "results.csv").read_text()))
     per_scenario, below = {}, []
     for scenario in TRACK_EIGHT:
         m = measures(found, scenario)
