@@ -38,7 +38,8 @@ def test_borrowed_gains_bring_their_design_and_hand_set_gains_cost_nothing() -> 
 
 
 def test_the_report_lists_each_entry_once_cheapest_first() -> None:
-    protocol = Protocol(entries=("pd", "ppo", f"ppo{SEED_MARK}1", "open_closed_ilc"), scenarios=("nominal",), seeds=(0,), iterations=1)
+    protocol = Protocol(entries=("pd", "ppo", f"ppo{SEED_MARK}1", "open_closed_ilc"), scenarios=("nominal",),
+                        seeds=(0,), iterations=1)
     assert list(design_efforts(protocol)) == ["pd", "ppo", "open_closed_ilc"]
     rows = [line for line in effort_markdown(protocol) if line.startswith("| `")]
     assert [r.split("`")[1] for r in rows] == ["pd", "ppo", "open_closed_ilc"]
