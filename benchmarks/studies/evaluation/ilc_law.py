@@ -11,7 +11,11 @@ The targets it checks, for every training seed:
 
 - under ``mismatch``: E@K <= E@1 / 20, and no climb: E@K <= 1.2 x the lowest E over the K trials (of
   the mean curve over evaluation seeds);
-- on each held-out task: AUC below the tuned open-closed ILC's (mean over evaluation seeds).
+- on each held-out task: AUC below the tuned open-closed ILC's (mean over evaluation seeds);
+- on gaits outside the training distribution (:data:`OUT_OF_DISTRIBUTION`: time warps stronger, amplitudes
+  and offsets beyond the training ranges, on the nominal and the mismatched plant, seeds 0-2): E@K within
+  2x the tuned law's (mean over those experiments). These run through ``brhl_baselines.contract.evaluate``
+  on ``BRHL/Track-v0`` built on each gait.
 
 It evaluates on the held-out suite, so it lives apart from the studies that tune, train or select
 (``tests/test_heldout.py``): nothing here chooses anything. Saves ``benchmarks/results/ilc_law.json``.
@@ -22,17 +26,24 @@ It evaluates on the held-out suite, so it lives apart from the studies that tune
 from __future__ import annotations
 
 import argparse
+import math
 import subprocess
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
+import brhl_gym  # noqa: F401  (registers the environments)
+from brhl_baselines.contract import evaluate
 from brhl_benchmarks.entries import ENTRIES, base_entry
 from brhl_benchmarks.provenance import save_json
 from brhl_benchmarks.report.intervals import training_seed_stacks
 from brhl_benchmarks.results import parse_rows
 from brhl_benchmarks.scenarios import HELD_OUT_SUITE
+from brhl_gym.experiment_distribution import TRAINING_DISTRIBUTION, ExperimentTask, GaitFamily
+from brhl_gym.gait_variant import GaitVariant
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/studies, for common.py
 from common import RESULTS, board_curves, two_level_mean  # noqa: E402
@@ -44,8 +55,21 @@ TRACK_EIGHT = ("nominal", "white_noise", "white_noise_high", "sensor_noise", "in
                "combined", "mr_damper")
 HELD_OUT_TRACK = tuple(s.name for s in HELD_OUT_SUITE if s.env_id == "BRHL/Track-v0")
 """The held-out suite's Track-v0 tasks, on which the AUC target is counted."""
-CONVERGENCE, CLIMB = 20.0, 1.2
-"""Under mismatch: E@K <= E@1 / CONVERGENCE and E@K <= CLIMB x the lowest E of the curve."""
+CONVERGENCE, CLIMB, OOD_RATIO = 20.0, 1.2, 2.0
+"""Under mismatch: E@K <= E@1 / CONVERGENCE and E@K <= CLIMB x the lowest E of the curve; out of distribution:
+E@K <= OOD_RATIO x the tuned law's."""
+_D = math.radians
+OUT_OF_DISTRIBUTION = {
+    "warp_0.35": GaitVariant(rates=(0.25, 0.10), phases=(0.5, 2.0)),
+    "amplitude_1.25": GaitVariant(amplitude=(1.25, 1.25, 1.25)),
+    "amplitude_0.75_offset_8deg": GaitVariant(amplitude=(0.75, 0.75, 0.75), offset_rad=(_D(-8.0), _D(8.0), _D(8.0))),
+    "warp_0.3_amplitude_1.2": GaitVariant(rates=(0.1, 0.2), phases=(4.0, 1.0), amplitude=(1.2, 1.2, 1.2)),
+}
+"""Gaits of Winter's cycle that the training distribution cannot draw (its warps reach 0.2, its amplitude
+factors 0.85-1.15, its offsets -5 to 5 deg): each beyond it in at least one respect."""
+OOD_PLANTS = ("nominal", "mismatch_10pct")
+"""Plant families of the training distribution that the out-of-distribution gaits run on."""
+OOD_SEEDS = (0, 1, 2)
 
 
 def entries() -> list[str]:
@@ -66,6 +90,36 @@ def measures(found: dict, scenario: str) -> dict:
                                "ci95": [round(v, 4) for v in two_level_mean(values)]}
         out[entry]["lowest_deg"] = {"per_training_seed": mean_curve.min(axis=1).round(4).tolist()}
     return out
+
+
+def ood_curve(entry: str, gait: str, plant: str, seed: int) -> list[float]:
+    """E_RMS over K trials of ``entry`` on the out-of-distribution ``gait`` and training ``plant``, from ``seed``."""
+    family = GaitFamily(gait, warp=0.85)  # only names the base gait: the variant is given
+    task = ExperimentTask(TRAINING_DISTRIBUTION.family(plant), family, OUT_OF_DISTRIBUTION[gait], seed)
+    env = gym.make("BRHL/Track-v0", gait=task.reference(0.8), disturbances=task.plant.disturbances)
+    try:
+        return [r.rms_deg for r in evaluate(ENTRIES[entry].make(env), env, ITERATIONS, seed=seed)]
+    finally:
+        env.close()
+
+
+def out_of_distribution(workers: int) -> dict:
+    """E@K of every entry on every out-of-distribution experiment, and each law seed's ratio to the tuned law."""
+    jobs = [(e, g, p, s) for e in entries() for g in OUT_OF_DISTRIBUTION for p in OOD_PLANTS for s in OOD_SEEDS]
+    with ProcessPoolExecutor(workers) as pool:
+        found = dict(zip(jobs, pool.map(ood_curve, *zip(*jobs, strict=True)), strict=True))
+    final = {e: np.array([found[(e, g, p, s)][-1] for g in OUT_OF_DISTRIBUTION for p in OOD_PLANTS
+                          for s in OOD_SEEDS]) for e in entries()}
+    tuned = float(final[TUNED].mean())
+    ratios = {e: round(float(v.mean()) / tuned, 3) for e, v in final.items() if e != TUNED}
+    per_gait = {g: {e: round(float(np.mean([found[(e, g, p, s)][-1] for p in OOD_PLANTS for s in OOD_SEEDS])), 4)
+                    for e in entries()} for g in OUT_OF_DISTRIBUTION}
+    return {"gaits": {g: {"rates": v.rates, "phases": v.phases, "amplitude": v.amplitude,
+                          "offset_deg": [round(math.degrees(o), 3) for o in v.offset_rad]}
+                      for g, v in OUT_OF_DISTRIBUTION.items()},
+            "plants": list(OOD_PLANTS), "seeds": list(OOD_SEEDS), "tuned_eK_deg": round(tuned, 4),
+            "eK_deg_per_gait": per_gait, "eK_ratio_to_tuned": ratios,
+            "within": bool(all(r <= OOD_RATIO for r in ratios.values()))}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -96,14 +150,20 @@ def main(argv: list[str] | None = None) -> None:
           f"{converges}; E@30 / lowest E {np.round(ek / lowest, 3).tolist()} (target <= {CLIMB}): {no_climb}")
     print(f"held-out AUC below the tuned law's (every training seed) on {len(below)} of {len(HELD_OUT_TRACK)}: "
           f"{', '.join(below) or 'none'}")
+    ood = out_of_distribution(args.workers)
+    print(f"out of distribution: E@30 over {len(OUT_OF_DISTRIBUTION) * len(OOD_PLANTS) * len(OOD_SEEDS)} "
+          f"experiments, tuned law {ood['tuned_eK_deg']:.3f} deg; law / tuned per training seed "
+          f"{list(ood['eK_ratio_to_tuned'].values())} (target <= {OOD_RATIO}): {ood['within']}")
     save_json(RESULTS / "ilc_law.json", {
         "command": "python benchmarks/studies/evaluation/ilc_law.py", "board": "brhl-bench " + " ".join(board[:-5]),
         "seeds": list(SEEDS), "iterations": ITERATIONS, "auc": "sum over k = 1..K of E_RMS(k), deg x iterations",
         "targets": {"mismatch_convergence": f"E@K <= E@1 / {CONVERGENCE} for every training seed",
                     "mismatch_no_climb": f"E@K <= {CLIMB} x lowest E for every training seed",
-                    "held_out_auc": "AUC below the tuned open-closed ILC's on the held-out Track-v0 tasks"},
+                    "held_out_auc": "AUC below the tuned open-closed ILC's on the held-out Track-v0 tasks",
+                    "out_of_distribution": f"E@K <= {OOD_RATIO} x the tuned law's on gaits outside training"},
         "mismatch_converges": converges, "mismatch_no_climb": no_climb,
-        "held_out_auc_below_tuned_on": below, "held_out_tasks": list(HELD_OUT_TRACK), "scenarios": per_scenario})
+        "held_out_auc_below_tuned_on": below, "held_out_tasks": list(HELD_OUT_TRACK),
+        "out_of_distribution": ood, "scenarios": per_scenario})
 
 
 if __name__ == "__main__":
