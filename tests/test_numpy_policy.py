@@ -111,8 +111,8 @@ def test_bad_inputs_are_refused(tmp_path: Path) -> None:
     policy = NumpyPolicy(MODELS / "ppo_torque.npz")
     with pytest.raises(ArgumentError, match="observation must have 32"):
         policy.predict(np.zeros(5))
-    with pytest.raises(ArgumentError, match="deterministic"):
-        policy.predict(np.zeros(32), deterministic=False)
+    with pytest.raises(ArgumentError, match="deterministic must be True: this td3 export"):
+        NumpyPolicy(MODELS / "td3_torque.npz").predict(np.zeros(32), deterministic=False)
     bad = tmp_path / "bad.npz"
     np.savez(bad, kinds=np.array(["linear", "Sigmoid"]), w0=np.zeros((1, 1)), b0=np.zeros(1), low=-np.ones(1),
              high=np.ones(1), squash=np.array("clip"), algo=np.array("ppo"), obs_dim=np.array(1))

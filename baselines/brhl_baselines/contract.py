@@ -2,8 +2,9 @@
 
 A controller has stable-baselines3's ``predict(obs, state=None, episode_start=None, deterministic=True)
 -> (action, state)``; learning controllers add ``begin_trial()``, called before each trial, and
-``end_trial(trial)``, called with the environment's ``info["trial"]`` after it. An SB3 model is a
-controller as it is.
+``end_trial(trial)``, called with the environment's ``info["trial"]`` after it; a controller with
+randomness of its own adds ``seed_noise(seed)``, which the evaluator calls with the experiment's seed. An SB3
+model is a controller as it is.
 """
 
 from __future__ import annotations
@@ -56,6 +57,27 @@ class TrialController:
         action = self.act(np.asarray(observation, dtype=np.float64), self.step)
         self.step += 1
         return action.astype(np.float32), None
+
+
+class Sampled:
+    """``controller`` with sampled actions: its ``predict`` asked with ``deterministic=False`` whatever the caller asks.
+
+    So that a stochastic policy runs on the board (whose evaluator asks for deterministic actions) as it acted
+    in training; its hooks (``seed_noise``, ``forget``, ``begin_trial``, ``end_trial``) pass through.
+    """
+
+    def __init__(self, controller: Controller) -> None:
+        expect(isinstance(controller, Controller), "controller", type(controller).__name__,
+               "a controller with predict(observation, state, episode_start, deterministic)")
+        self.controller = controller
+        for hook in ("seed_noise", "forget", "begin_trial", "end_trial"):
+            if hasattr(controller, hook):
+                setattr(self, hook, getattr(controller, hook))
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """The controller's sampled action (``deterministic`` is ignored)."""
+        return self.controller.predict(observation, state=state, episode_start=episode_start, deterministic=False)
 
 
 @dataclass
@@ -148,6 +170,9 @@ def evaluate(controller: Controller, env: gym.Env, iterations: int, seed: int | 
             to the next of the experiment, ``episode_start`` true only at its first step; by default each
             trial starts afresh, as SB3's evaluation does per episode.
         deterministic: passed to ``predict``; False evaluates a stochastic policy as it was trained.
+
+    A controller's ``seed_noise(seed)``, where it has one, is called first with ``seed``: its sampled actions
+    are then the same in every evaluation of the same experiment.
     """
     expect(isinstance(iterations, int) and iterations >= 1, "iterations", iterations, "a positive integer")
     expect(isinstance(carry_state, bool), "carry_state", carry_state, "True or False")
@@ -155,6 +180,9 @@ def evaluate(controller: Controller, env: gym.Env, iterations: int, seed: int | 
     begin = getattr(controller, "begin_trial", None)
     end = getattr(controller, "end_trial", None)
     forget = getattr(controller, "forget", None)
+    seed_noise = getattr(controller, "seed_noise", None)
+    if seed_noise is not None:
+        seed_noise(seed)
     if forget is not None:
         forget()
     records = []

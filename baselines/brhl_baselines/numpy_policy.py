@@ -21,6 +21,12 @@ applies what ``VecNormalize.normalize_obs`` does, in float64 and then rounded to
     obs' = clip((obs - mean) / sqrt(var + epsilon), -clip_obs, clip_obs)
 
 An export without them (every model trained before this option) acts on the raw observation as before.
+
+A PPO export also carries the Gaussian's state-independent ``log_std`` (SB3's ``policy.log_std``, without
+gSDE), so that :meth:`NumpyPolicy.predict` can sample as the policy acted in training
+(``deterministic=False``): ``clip(mean + exp(log_std) * z, low, high)``, z standard normal from the policy's
+own generator (:meth:`NumpyPolicy.seed_noise`). The samples follow SB3's distribution, not its torch random
+stream. SAC's state-dependent and TD3's external noise are not exported: they act deterministically only.
 """
 
 from __future__ import annotations
@@ -85,8 +91,11 @@ def export(model, path: str | Path, normalizer=None) -> Path:
     from stable_baselines3 import PPO, SAC, TD3
 
     policy = model.policy
+    noise = {}
     if isinstance(model, PPO):
         layers, squash, algo = _layers(policy.mlp_extractor.policy_net) + _layers(policy.action_net), "clip", "ppo"
+        if not policy.use_sde:
+            noise = {"log_std": policy.log_std.detach().cpu().numpy().astype(np.float64)}
     elif isinstance(model, SAC):
         layers, squash, algo = _layers(policy.actor.latent_pi) + _layers(policy.actor.mu), "tanh_unscale", "sac"
     elif isinstance(model, TD3):
@@ -102,14 +111,14 @@ def export(model, path: str | Path, normalizer=None) -> Path:
             arrays[f"w{i}"], arrays[f"b{i}"] = layer[1], layer[2]
         elif layer[0] in CLIPS:
             arrays[f"lo{i}"], arrays[f"hi{i}"] = np.array(layer[1]), np.array(layer[2])
-    arrays |= normalization_arrays(normalizer if normalizer is not None else model.get_vec_normalize_env())
+    arrays |= noise | normalization_arrays(normalizer if normalizer is not None else model.get_vec_normalize_env())
     path = Path(path)
     np.savez(path, **arrays)
     return path
 
 
 class NumpyPolicy:
-    """An exported policy with SB3's ``predict`` (deterministic only; no recurrent state).
+    """An exported policy with SB3's ``predict`` (no recurrent state; sampled actions where the export has a Gaussian).
 
     Args:
         path: the ``.npz`` written by :func:`export`.
@@ -117,6 +126,7 @@ class NumpyPolicy:
     Attributes:
         normalization: (mean, var, epsilon, clip_obs) of the observations the policy was trained on, or
             None: it acts on the raw observation.
+        log_std: the Gaussian's log standard deviation per action (PPO), or None: deterministic only.
     """
 
     def __init__(self, path: str | Path) -> None:
@@ -131,6 +141,7 @@ class NumpyPolicy:
             self.squash, self.algo = str(data["squash"]), str(data["algo"])
             self.obs_dim = int(data["obs_dim"])
             stats = [data[k] for k in NORMALIZATION if k in data]
+            self.log_std = np.array(data["log_std"], dtype=np.float64) if "log_std" in data else None
         if self.squash not in SQUASH:
             raise ArgumentError(f"{path} is not a policy exported by brhl_baselines.numpy_policy.export")
         if stats and len(stats) != len(NORMALIZATION):
@@ -141,6 +152,11 @@ class NumpyPolicy:
         self._ops = [(layer[1].T, layer[2]) if layer[0] == "linear"
                      else _clip(layer[1], layer[2]) if layer[0] in CLIPS else ACTIVATIONS[layer[0]]
                      for layer in self.layers]
+        self._rng = np.random.default_rng()
+
+    def seed_noise(self, seed: int | None) -> None:
+        """Seed the generator of sampled actions (``deterministic=False``); None: fresh entropy."""
+        self._rng = np.random.default_rng(seed)
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         """The observation as the policy sees it: ``VecNormalize.normalize_obs`` with the exported statistics."""
@@ -152,9 +168,10 @@ class NumpyPolicy:
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        """The deterministic action for one observation (or a batch), and no state."""
-        if not deterministic:
-            raise ArgumentError("deterministic must be True: an exported policy has no exploration noise")
+        """The action for one observation (or a batch), and no state: the mean, or a sample of the Gaussian."""
+        if not deterministic and self.log_std is None:
+            raise ArgumentError(f"deterministic must be True: this {self.algo} export has no Gaussian to sample "
+                                "(only PPO exports carry log_std)")
         x = np.asarray(observation, dtype=np.float64)
         if x.shape[-1] != self.obs_dim:
             raise ArgumentError(f"observation must have {self.obs_dim} values; got shape {x.shape}")
@@ -162,6 +179,8 @@ class NumpyPolicy:
             x = self.normalize(observation).astype(np.float64)
         for op in self._ops:
             x = x @ op[0] + op[1] if type(op) is tuple else op(x)
+        if not deterministic:
+            x = x + np.exp(self.log_std) * self._rng.standard_normal(x.shape)
         if self.squash == "tanh_unscale":
             x = np.tanh(x)
         if self.squash == "clip":

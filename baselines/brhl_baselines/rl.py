@@ -367,6 +367,12 @@ class RLController:
         limits = env.unwrapped.params.bionic.torque_limits if env is not None else None
         return cls(model, variant, limits, env.unwrapped.n_steps if env is not None else 160)
 
+    def seed_noise(self, seed: int | None) -> None:
+        """Seed the sampled actions (``deterministic=False``) of a model with a generator of its own (an export)."""
+        seed_noise = getattr(self.model, "seed_noise", None)
+        if seed_noise is not None:
+            seed_noise(seed)
+
     def forget(self) -> None:
         """A new experiment: a memory variant forgets the previous trial (the increment variant its feedforward)."""
         self.compose.forget()

@@ -36,7 +36,7 @@ from pathlib import Path
 
 from brhl_baselines.lifted_cache import cache_dir
 from brhl_benchmarks.compare import compare, read_board, summary_lines
-from brhl_benchmarks.entries import ENTRIES, ENTRY_POINT_GROUP, entry_names, resolve
+from brhl_benchmarks.entries import ENTRY_POINT_GROUP, default_entries, entry_names, resolve
 from brhl_benchmarks.execute import copy_proved, design, run_cells
 from brhl_benchmarks.overhead import cached_costs, longest_first, lower_of, physics_overhead, raw_costs, save_costs
 from brhl_benchmarks.protocol import (
@@ -123,7 +123,8 @@ def parser() -> argparse.ArgumentParser:
                f"\nscenarios: {', '.join(SCENARIOS)}\n\n{EXIT_STATUS}",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--entries", type=_entries, default=None,
-                   help="comma-separated entries: names or module:callable (default: every built-in entry)")
+                   help="comma-separated entries: names or module:callable (default: every built-in entry but the "
+                        "sampled torque and residual PPO)")
     p.add_argument("--scenarios", type=_names("scenarios", SCENARIOS), default=None,
                    help="comma-separated scenario names (default: all)")
     p.add_argument("--seeds", type=_seeds, default=None, help=f"comma-separated seeds (default {DEFAULT_SEEDS})")
@@ -162,7 +163,7 @@ def protocol_of(args: argparse.Namespace, p: argparse.ArgumentParser) -> tuple[P
     if args.quick and args.full:
         p.error("--quick and --full exclude each other")
     base = QUICK if args.quick else None
-    entries = args.entries or (base.entries if base else tuple(ENTRIES))
+    entries = args.entries or (base.entries if base else default_entries())
     scenarios = args.scenarios or (base.scenarios if base else tuple(SCENARIOS))
     seeds = args.seeds or (base.seeds if base else FULL_SEEDS if args.full else DEFAULT_SEEDS)
     iterations = args.iterations

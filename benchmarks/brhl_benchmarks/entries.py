@@ -43,6 +43,7 @@ from dataclasses import dataclass, replace
 from importlib.metadata import entry_points
 from pathlib import Path
 
+from brhl_baselines.contract import Sampled
 from brhl_baselines.feedback import ComputedTorqueController, PDController
 from brhl_baselines.ilc_law import AdaptiveILC
 from brhl_baselines.numpy_policy import NumpyPolicy
@@ -97,6 +98,7 @@ class Entry:
         effort: ``effort() -> Effort``, its own design's cost (read when the report asks: the records may
             change), beside what it borrows (:func:`design_effort`); None for gains set by hand or taken from
             the paper.
+        by_default: it runs on a board without ``--entries`` (:func:`default_entries`); False: by name only.
     """
 
     name: str
@@ -111,6 +113,7 @@ class Entry:
     agent: str | None = None
     from_agent: Callable[[str], Callable] | None = None
     effort: Callable[[], Effort] | None = None
+    by_default: bool = True
 
     @property
     def base(self) -> str:
@@ -134,6 +137,13 @@ def _rl(name: str) -> Callable:
     def make(env):
         variant = name.partition(SEED_MARK)[0].partition("_")[2] or "torque"
         return RLController.load(_model_file(name), variant, env)
+    return make
+
+
+def _sampled(agent: str) -> Callable:
+    """The RL entry ``agent`` (a seed name allowed) acting with actions sampled from its Gaussian."""
+    def make(env):
+        return Sampled(_rl(agent)(env))
     return make
 
 
@@ -204,6 +214,26 @@ def _rl_entry(name: str, summary: str, memory: bool = False, borrows_from: tuple
                  agent=name, from_agent=_rl, effort=_training_effort(name))
 
 
+_AGENTS = (
+    _rl_entry("ppo", "PPO, torque actions"),
+    _rl_entry("sac", "SAC, torque actions"),
+    _rl_entry("td3", "TD3, torque actions"),
+    _rl_entry("ppo_residual", "PPO, a residual added to PD's action"),
+    _rl_entry("sac_residual", "SAC, a residual added to PD's action"),
+    _rl_entry("td3_residual", "TD3, a residual added to PD's action"),
+    _rl_entry("ppo_memory", "PPO that sees the previous trial", memory=True),
+    _rl_entry("ppo_residual_memory", "PPO residual on PD that sees the previous trial", memory=True),
+    _rl_entry("ppo_increment", "PPO that changes a kept feedforward from trial to trial", memory=True),
+    _rl_entry("ppo_learned_gain", "PPO that sets a learning gain on a kept feedforward", memory=True,
+              borrows_from=("open_closed_ilc",)),
+)
+"""The shipped RL agents, each acting deterministically (the mean of its policy)."""
+SAMPLED = ("ppo", "ppo_residual", "ppo_learned_gain")
+"""The agents that also have an entry ``<agent>_sampled``: actions sampled from the policy's Gaussian, as PPO
+acted in training (their exports carry ``log_std``)."""
+SAMPLED_BY_DEFAULT = ("ppo_learned_gain",)
+"""The sampled entries on a board without ``--entries`` (the learning agent, whose sampled and deterministic
+curves part); the others run by name, so that the default board does not grow by a third."""
 _SCHEMES = {"open_closed_ilc": ("open_closed", "the paper's P-type open-closed-loop ILC (Eq. 2)"),
             "open_loop_ilc": ("open_loop", "open-loop ILC (Eq. 2 with Gamma = 0)"),
             "closed_loop_ilc": ("closed_loop", "closed-loop ILC (Eq. 2 with Gamma' = 0)")}
@@ -221,17 +251,11 @@ _RECORDS = (
           identifies_model=True, effort=_norm_optimal_effort),
     Entry("pd", PDController.for_env, "feedback", "PD feedback on every joint"),
     Entry("computed_torque", ComputedTorqueController.for_env, "feedback", "computed-torque feedback"),
-    _rl_entry("ppo", "PPO, torque actions"),
-    _rl_entry("sac", "SAC, torque actions"),
-    _rl_entry("td3", "TD3, torque actions"),
-    _rl_entry("ppo_residual", "PPO, a residual added to PD's action"),
-    _rl_entry("sac_residual", "SAC, a residual added to PD's action"),
-    _rl_entry("td3_residual", "TD3, a residual added to PD's action"),
-    _rl_entry("ppo_memory", "PPO that sees the previous trial", memory=True),
-    _rl_entry("ppo_residual_memory", "PPO residual on PD that sees the previous trial", memory=True),
-    _rl_entry("ppo_increment", "PPO that changes a kept feedforward from trial to trial", memory=True),
-    _rl_entry("ppo_learned_gain", "PPO that sets a learning gain on a kept feedforward", memory=True,
-              borrows_from=("open_closed_ilc",)),
+    *_AGENTS,
+    *(replace(agent, name=f"{agent.name}_sampled", make=_sampled(agent.name), from_agent=_sampled,
+              summary=f"{agent.summary}; actions sampled from its Gaussian, as in training",
+              by_default=agent.name in SAMPLED_BY_DEFAULT)
+      for agent in _AGENTS if agent.name in SAMPLED),
     Entry("ppo_warm_started_ilc", _warm_started_ilc("ppo"), "RL + ILC",
           "the tuned open-closed ILC, warm-started: torque PPO runs the first trial, the law learns from it",
           track_only=True, borrows_from=("open_closed_ilc", "ppo"), agent="ppo", from_agent=_warm_started_ilc),
@@ -266,6 +290,11 @@ ENTRIES: dict[str, Entry] = {e.name: e for e in (*_RECORDS, *_seed_entries(_RECO
 """Entry name -> its record: the built-in entries, the RL agents' other training seeds last."""
 ENTRY_POINT_GROUP = "brhl_gym.entries"
 """The entry-point group in which installed distributions register named entries."""
+
+
+def default_entries() -> tuple[str, ...]:
+    """The entries of a board run without ``--entries``: every built-in one with :attr:`Entry.by_default`."""
+    return tuple(name for name, record in ENTRIES.items() if record.by_default)
 
 
 def base_entry(name: str) -> str:
