@@ -136,6 +136,10 @@ class Ground:
         self._depth = [0.0, 0.0]
         self._touching = [False, False]  # whether each foot bore load in a physics step of this control step
         self._substeps = 0
+        self._normals: tuple[list[float], list[float]] = ([], [])
+        self.step_normals: tuple[list[float], list[float]] = ([], [])
+        """Each foot's vertical ground reaction (N) in every physics step of the last control step (:meth:`end_step`
+        returns the means)."""
 
     # -- per physics step -----------------------------------------------------------------------------
     def substep(self) -> None:
@@ -143,19 +147,23 @@ class Ground:
         cid, body, plane = self.client, self.body, self.plane
         for i, foot in enumerate(self.feet):
             points = pb.getContactPoints(body, plane, foot, -1, physicsClientId=cid)
+            self._normals[i].append(0.0)
             # PyBullet reports points within its contact margin too, at zero force: a foot bears load (stance)
             # only where the solver pushed
             self._touching[i] = self._touching[i] or any(p[9] > 0.0 for p in points)
             if not points:
                 continue
-            imp = self._impulse[i]
+            imp, normal = self._impulse[i], 0.0
             for p in points:
                 # contact normal on the plane points from the plane to the foot: +z; friction directions are
                 # world unit vectors, so their x parts give the horizontal force on the foot
-                imp[0] += p[9] * p[7][2] + p[10] * p[11][2] + p[12] * p[13][2]
+                vertical = p[9] * p[7][2] + p[10] * p[11][2] + p[12] * p[13][2]
+                imp[0] += vertical
+                normal += vertical
                 imp[1] += p[9] * p[7][0] + p[10] * p[11][0] + p[12] * p[13][0]
                 if -p[8] > self._depth[i]:
                     self._depth[i] = -p[8]
+            self._normals[i][-1] = normal
         self._substeps += 1
 
     def end_step(self) -> tuple[FootContact, FootContact]:
@@ -167,6 +175,7 @@ class Ground:
         self._depth = [0.0, 0.0]
         self._touching = [False, False]
         self._substeps = 0
+        self.step_normals, self._normals = self._normals, ([], [])
         return out[0], out[1]
 
     # -- state ----------------------------------------------------------------------------------------

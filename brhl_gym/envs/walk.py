@@ -11,6 +11,14 @@ import pybullet as pb
 from brhl_gym.envs.track import BRHLTrackEnv
 from brhl_gym.errors import expect
 from brhl_gym.gait_fit import FitSettings, FittedGait, fit_gait_cached
+from brhl_gym.gait_measures import (
+    cost_of_transport,
+    impact_and_loading,
+    minimum_toe_clearance,
+    positive_work,
+    step_lengths,
+    symmetry_index,
+)
 from brhl_gym.master import LearningMaster, MasterGains, MasterLearning
 from brhl_gym.rig import BoomRig, FootContact
 from brhl_gym.robot.params import BRHLParams
@@ -92,7 +100,16 @@ class BRHLWalkEnv(BRHLTrackEnv):
     ``stride_length`` (m), ``stride_speed`` (m/s), ``stance_fraction`` (2), ``slip_total`` (2, m),
     ``mean_grf_ratio`` (the mean vertical ground reaction over the stride divided by the weight that the
     boom does not carry), ``grf_vertical`` ((steps, 2) N), ``knee_work_positive`` and
-    ``knee_work_negative`` (J).
+    ``knee_work_negative`` (J), and the gait-lab measures (:mod:`brhl_gym.gait_measures`; per foot,
+    artificial then bionic, where two values): ``grf_vertical_physics`` ((steps x substeps, 2) N, every
+    physics step), ``impact_peak_bw`` (2, body weights: the largest vertical force within 50 ms of a
+    touchdown, per physics step), ``loading_rate_bw_per_s`` (2: its rise from 20 % to 80 %),
+    ``min_toe_clearance`` (2, m: the ball's lowest height over the middle half of the swing),
+    ``step_length`` (2, m: the heel's lead at touchdown), ``step_length_symmetry`` and
+    ``stance_time_symmetry`` (%: 100 |a - b| / mean), ``positive_work`` (J: the joints' positive work,
+    the bionic knee's drive included) and ``cost_of_transport`` (positive work / (m g stride length)).
+    A measure a stride cannot give (no touchdown, no swing, no progress) takes the value
+    :mod:`brhl_gym.gait_measures` names for it, never NaN.
 
     ## Arguments
 
@@ -177,8 +194,12 @@ class BRHLWalkEnv(BRHLTrackEnv):
                       and self._plant is self._stride_plant)  # a reloaded plant starts from the start state
         self._ended_complete = False  # until this stride ends complete
         if not continuing:
-            self.sim.reset_state(*self._initial_state(), (0.0, self._start_height, self.gait_speed, 0.0))
+            q0, qd0 = self._initial_state()
+            self.sim.reset_state(q0, qd0, (0.0, self._start_height, self.gait_speed, 0.0))
             self.master.loaded = False
+            self._q_start = q0
+        else:
+            self._q_start = self._q_end
         ground.end_step()  # clear the contact sums
         self._sole = ground.sole_points()
         # PyBullet's contact list still describes the last physics step, not a state just set: the stance
@@ -187,7 +208,8 @@ class BRHLWalkEnv(BRHLTrackEnv):
                                for foot in self._sole)
         self._crotch = ground.crotch()
         self._x_start = self._crotch[0]
-        self._stride = {"stance": [], "grf": [], "slip": [0.0, 0.0], "work": [0.0, 0.0]}
+        self._stride = {"stance": [], "grf": [], "slip": [0.0, 0.0], "work": [0.0, 0.0], "normals": [], "toe": [],
+                        "heel_x": []}
         self._drive = self._drive_angle()
 
     def _drive_angle(self) -> float:
@@ -226,6 +248,9 @@ class BRHLWalkEnv(BRHLTrackEnv):
         rec["grf"].append((contacts[0].normal, contacts[1].normal))
         rec["slip"] = [s + d for s, d in zip(rec["slip"], slip, strict=True)]
         rec["work"][0 if work > 0 else 1] += work
+        rec["normals"].append(ground.step_normals)
+        rec["toe"].append((sole[0][1][1], sole[1][1][1]))  # the ball sphere's lowest point (heel, then ball)
+        rec["heel_x"].append((sole[0][0][0], sole[1][0][0]))
         info.update(grf=np.array([[contacts[0].normal, contacts[0].tangential],
                                   [contacts[1].normal, contacts[1].tangential]]),
                     stance=np.array([contacts[0].stance, contacts[1].stance]),
@@ -242,15 +267,36 @@ class BRHLWalkEnv(BRHLTrackEnv):
         rec, ground, steps = self._stride, self.sim.ground, trial["steps"]
         length = self._crotch[0] - self._x_start
         grf = np.array(rec["grf"])
+        stance = np.array(rec["stance"], dtype=float)
         trial.update(stride_length=length, stride_speed=length / (steps * self.control_dt),
-                     stance_fraction=np.mean(np.array(rec["stance"], dtype=float), axis=0),
+                     stance_fraction=np.mean(stance, axis=0),
                      slip_total=np.array(rec["slip"]), grf_vertical=grf,
                      mean_grf_ratio=float(grf.sum(axis=1).mean() / (ground.weight - ground.support_force)),
                      knee_work_positive=rec["work"][0], knee_work_negative=rec["work"][1])
+        trial.update(self._gait_measures(trial, stance, length))
+        self._q_end = trial["q"][-1]
         self._ended_complete = bool(trial["completed"])
         self._stride_plant = self._plant
         self.master.end_trial(trial["planned"], self._planned[1][1:steps + 1], trial["q_measured"][:, :3],
                               trial["qd"][:, :3])
+
+    def _gait_measures(self, trial: dict, stance: np.ndarray, length: float) -> dict:
+        """The stride's gait-lab measures (:mod:`brhl_gym.gait_measures`) for the trial record."""
+        rec, ground = self._stride, self.sim.ground
+        body_weight = ground.weight - ground.support_force
+        normals = np.array(rec["normals"]).transpose(0, 2, 1).reshape(-1, 2)  # (steps x substeps, 2) N
+        impact = [impact_and_loading(normals[:, i], self.sim.physics_dt, body_weight) for i in (0, 1)]
+        toe = np.array(rec["toe"])
+        steps = step_lengths(np.array(rec["heel_x"]), stance)
+        # positive work: every joint but the bionic knee's drive by tau dq, the drive by its own work record
+        work = positive_work(trial["torque"], trial["q"], self._q_start, (0, 1, 2, 3, 5)) + rec["work"][0]
+        fraction = trial["stance_fraction"]
+        return {"grf_vertical_physics": normals, "impact_peak_bw": np.array([p for p, _ in impact]),
+                "loading_rate_bw_per_s": np.array([r for _, r in impact]),
+                "min_toe_clearance": np.array([minimum_toe_clearance(toe[:, i], stance[:, i]) for i in (0, 1)]),
+                "step_length": np.array(steps), "step_length_symmetry": symmetry_index(*steps),
+                "stance_time_symmetry": symmetry_index(float(fraction[0]), float(fraction[1])),
+                "positive_work": work, "cost_of_transport": cost_of_transport(work, ground.mass, length)}
 
     def _camera_x(self) -> float:
         return self._crotch[0] if getattr(self, "_crotch", None) else 0.0
