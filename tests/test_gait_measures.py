@@ -83,3 +83,24 @@ def test_a_walking_stride_records_its_measures_and_its_physics_steps_add_up() ->
     assert clearance.shape == (2,) and np.all(clearance > -env.unwrapped.rig.max_penetration)  # above the ground
     assert not any(np.isnan(np.atleast_1d(v)).any() for v in trial.values() if isinstance(v, float | np.ndarray)
                    and np.asarray(v).dtype.kind == "f")
+
+
+@pytest.mark.integration
+def test_load_cells_observe_the_steps_ground_reaction_in_body_weights() -> None:
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("BRHL/Walk-v0", load_cells=True)
+    try:
+        check_env(env.unwrapped, skip_render_check=True)
+        obs, _ = env.reset(seed=2)
+        assert obs.shape == (41,) and env.observation_space.shape == (41,) and not obs[37:].any()
+        ground = env.unwrapped.sim.ground
+        weight = ground.weight - ground.support_force
+        for _ in range(60):
+            obs, *_, info = env.step(np.zeros(3, dtype=np.float32))
+        np.testing.assert_allclose(obs[37:], (info["grf"] / weight).ravel().astype(np.float32), rtol=1e-6)
+        assert obs[37] + obs[39] > 0.5  # the feet carry the body
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="load_cells"):
+        gym.make("BRHL/Walk-v0", load_cells="yes")

@@ -27,6 +27,8 @@ START_CONTACT = 1e-3
 """A foot whose lowest point is at most this high (m) when a stride starts counts as in stance."""
 WALK_OBS_BOUNDS = np.array([2.0, 10.0, 10.0, 1.0, 1.0], dtype=np.float32)
 """Bounds of the rig's observations (crotch z, vx, vz, two stance flags), appended to Track-v0's 32."""
+LOAD_CELL_BOUND = 10.0
+"""Bound of the load-cell observations (body weights): each foot's mean vertical and horizontal ground reaction."""
 WALKING_TORQUE_LIMITS = {"artificial": (250.0, 200.0, 120.0), "bionic": (250.0, 200.0, 120.0)}
 """Torque limits (N m) of hip, knee (T2 on the bionic leg) and ankle when walking: the ankle carries the
 body in stance (a human's peak plantarflexion torque is about 1.5 N m/kg, some 110 N m for the documented
@@ -70,10 +72,13 @@ class BRHLWalkEnv(BRHLTrackEnv):
     | 32 | crotch height | +-2 | m |
     | 33-34 | crotch velocity, forward and up | +-10 | m/s |
     | 35-36 | stance flags of the artificial and the bionic foot | 0-1 | 1 |
+    | 37-40 | with ``load_cells``: each foot's mean vertical, horizontal ground reaction in the last step | +-10 | BW |
 
     The stance flags say whether the foot bore load (a contact with a positive normal force; PyBullet also
     lists unloaded points within its contact margin) in a physics step of the last control step; at the
-    start of a stride, whether its lowest point is within 1 mm of the ground.
+    start of a stride, whether its lowest point is within 1 mm of the ground. The load cells (artificial
+    foot, then bionic) read ``info["grf"]`` in body weights (the weight the boom does not carry), as a
+    load cell in the pylon would give them; 0 at a stride's start.
 
     ## Starting State
 
@@ -122,6 +127,7 @@ class BRHLWalkEnv(BRHLTrackEnv):
     | ``payload`` | 0.0 | mass on the crotch (kg), the trunk's stand-in |
     | ``friction`` | 1.0 | friction coefficient of feet and ground |
     | ``continuous`` | ``False`` | start each stride where the last ended |
+    | ``load_cells`` | ``False`` | observe each foot's ground reaction as a pylon load cell would (4 more values) |
     | ``gait_fit`` | ``True`` | plan the gait fitted to the rig (True or a ``FitSettings``), or the ``gait`` as is |
     | ``master_learning`` | ``MasterLearning()`` | the walking master's gains and learning |
     | ``rig`` | ``None`` | a whole :class:`~brhl_gym.rig.BoomRig` instead of the three above |
@@ -142,10 +148,12 @@ class BRHLWalkEnv(BRHLTrackEnv):
     """
 
     def __init__(self, *, body_weight_support: float = 0.0, payload: float = 0.0, friction: float = 1.0,
-                 continuous: bool = False, gait_fit: bool | FitSettings = True,
+                 continuous: bool = False, gait_fit: bool | FitSettings = True, load_cells: bool = False,
                  master_learning: MasterLearning | None = None, rig: BoomRig | None = None,
                  params: BRHLParams | None = None, **track_arguments: Any) -> None:
         expect(isinstance(continuous, bool), "continuous", continuous, "True or False")
+        expect(isinstance(load_cells, bool), "load_cells", load_cells, "True or False")
+        self.load_cells = load_cells
         expect(isinstance(gait_fit, bool | FitSettings), "gait_fit", gait_fit,
                "True, False or a brhl_gym.gait_fit.FitSettings")
         if rig is None:
@@ -181,6 +189,8 @@ class BRHLWalkEnv(BRHLTrackEnv):
         return LearningMaster(self.params.artificial, self._planned, self.control_dt, self._master_learning)
 
     def _rig_obs_bounds(self) -> np.ndarray:
+        if self.load_cells:
+            return np.concatenate([WALK_OBS_BOUNDS, np.full(4, LOAD_CELL_BOUND, dtype=np.float32)])
         return WALK_OBS_BOUNDS
 
     def _new_experiment(self) -> None:
@@ -220,8 +230,13 @@ class BRHLWalkEnv(BRHLTrackEnv):
     def _rig_obs(self) -> list[float]:
         _, z, vx, vz = self._crotch
         a, b = self._contacts
-        return [max(-2.0, min(2.0, z)), max(-10.0, min(10.0, vx)), max(-10.0, min(10.0, vz)),
-                float(a.stance), float(b.stance)]
+        out = [max(-2.0, min(2.0, z)), max(-10.0, min(10.0, vx)), max(-10.0, min(10.0, vz)),
+               float(a.stance), float(b.stance)]
+        if self.load_cells:
+            ground, bound = self.sim.ground, LOAD_CELL_BOUND
+            weight = ground.weight - ground.support_force
+            out += [max(-bound, min(bound, f / weight)) for f in (a.normal, a.tangential, b.normal, b.tangential)]
+        return out
 
     def _rig_step(self, info: dict) -> str | None:
         ground = self.sim.ground
