@@ -10,6 +10,8 @@ Pure functions on arrays, used by ``BRHL/Walk-v0`` for its trial record (:mod:`b
 - :func:`step_lengths` and :func:`symmetry_index`: the step length of each leg at its touchdown and the
   symmetry index 100 |a - b| / ((a + b) / 2) (%) of a measure of the two legs (the symmetry index of
   Robinson et al. 1987, *Arch Phys Med Rehabil*; recalled, not re-read);
+- :func:`saturated_sign_flips`: torque reversals from one limit towards the other between consecutive
+  control steps (a control-rate limit cycle);
 - :func:`positive_work` and :func:`cost_of_transport`: the joints' positive mechanical work over the stride
   and the mechanical cost of transport W+ / (m g d), by which Collins et al. 2005 (*Science*; recalled)
   compare walking robots and people.
@@ -121,10 +123,23 @@ def positive_work(torque: np.ndarray, q: np.ndarray, q_start: np.ndarray, joints
     return float(np.clip(power, 0.0, None).sum())
 
 
+def saturated_sign_flips(torque: np.ndarray, limit: float, saturated: float = 0.95) -> int:
+    """Control-rate limit cycling of one joint's torque (n,): steps whose torque reverses against the last one.
+
+    Counted where the sign changes, the change exceeds ``limit`` and one of the two torques is at
+    ``saturated`` x ``limit`` or beyond: a bang-bang flip that no gait asks for.
+    """
+    tau = np.asarray(torque, dtype=float)
+    before, after = tau[:-1], tau[1:]
+    flips = (np.sign(before) * np.sign(after) < 0) & (np.abs(after - before) > limit) & (
+        np.maximum(np.abs(before), np.abs(after)) >= saturated * limit)
+    return int(flips.sum())
+
+
 def cost_of_transport(work: float, mass: float, distance: float, gravity: float = 9.81) -> float:
     """The mechanical cost of transport W+ / (m g d) (1); infinite for a distance that is not positive."""
     return float(work / (mass * gravity * distance)) if distance > 0 else math.inf
 
 
 __all__ = ["IMPACT_WINDOW", "cost_of_transport", "impact_and_loading", "minimum_toe_clearance", "positive_work",
-           "step_lengths", "symmetry_index", "touchdowns"]
+           "saturated_sign_flips", "step_lengths", "symmetry_index", "touchdowns"]

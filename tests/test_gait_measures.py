@@ -14,6 +14,7 @@ from brhl_gym.gait_measures import (
     impact_and_loading,
     minimum_toe_clearance,
     positive_work,
+    saturated_sign_flips,
     step_lengths,
     symmetry_index,
     touchdowns,
@@ -56,6 +57,13 @@ def test_symmetry_step_lengths_work_and_cost() -> None:
     assert symmetry_index(0.0, 0.0) == 0.0 and symmetry_index(0.2, -0.4) == math.inf
 
 
+@pytest.mark.unit
+def test_a_bang_bang_torque_counts_its_flips_and_a_smooth_reversal_none() -> None:
+    assert saturated_sign_flips(np.array([-200.0, 100.0, -200.0, 196.0, 150.0]), 200.0) == 3
+    assert saturated_sign_flips(200.0 * np.sin(np.linspace(0, 6 * np.pi, 160)), 200.0) == 0
+    assert saturated_sign_flips(np.array([-40.0, 40.0, -40.0]), 200.0) == 0  # far from the limits
+
+
 @pytest.mark.integration
 def test_a_walking_stride_records_its_measures_and_its_physics_steps_add_up() -> None:
     env = gym.make("BRHL/Walk-v0")
@@ -79,6 +87,7 @@ def test_a_walking_stride_records_its_measures_and_its_physics_steps_add_up() ->
     for foot in (0, 1):
         assert 0.0 <= trial["impact_peak_bw"][foot] <= physics[:, foot].max() / weight + 1e-12
     assert trial["positive_work"] > 0 and trial["cost_of_transport"] > 0
+    assert trial["saturated_sign_flips"].shape == (3,) and trial["saturated_sign_flips"].dtype.kind == "i"
     clearance = trial["min_toe_clearance"]
     assert clearance.shape == (2,) and np.all(clearance > -env.unwrapped.rig.max_penetration)  # above the ground
     assert not any(np.isnan(np.atleast_1d(v)).any() for v in trial.values() if isinstance(v, float | np.ndarray)

@@ -16,6 +16,7 @@ from brhl_gym.gait_measures import (
     impact_and_loading,
     minimum_toe_clearance,
     positive_work,
+    saturated_sign_flips,
     step_lengths,
     symmetry_index,
 )
@@ -112,7 +113,9 @@ class BRHLWalkEnv(BRHLTrackEnv):
     ``min_toe_clearance`` (2, m: the ball's lowest height over the middle half of the swing),
     ``step_length`` (2, m: the heel's lead at touchdown), ``step_length_symmetry`` and
     ``stance_time_symmetry`` (%: 100 |a - b| / mean), ``positive_work`` (J: the joints' positive work,
-    the bionic knee's drive included) and ``cost_of_transport`` (positive work / (m g stride length)).
+    the bionic knee's drive included), ``cost_of_transport`` (positive work / (m g stride length)) and
+    ``saturated_sign_flips`` (3: per bionic joint, torque reversals from one limit towards the other
+    between consecutive steps, a control-rate limit cycle).
     A measure a stride cannot give (no touchdown, no swing, no progress) takes the value
     :mod:`brhl_gym.gait_measures` names for it, never NaN.
 
@@ -311,7 +314,9 @@ class BRHLWalkEnv(BRHLTrackEnv):
                 "min_toe_clearance": np.array([minimum_toe_clearance(toe[:, i], stance[:, i]) for i in (0, 1)]),
                 "step_length": np.array(steps), "step_length_symmetry": symmetry_index(*steps),
                 "stance_time_symmetry": symmetry_index(float(fraction[0]), float(fraction[1])),
-                "positive_work": work, "cost_of_transport": cost_of_transport(work, ground.mass, length)}
+                "positive_work": work, "cost_of_transport": cost_of_transport(work, ground.mass, length),
+                "saturated_sign_flips": np.array([saturated_sign_flips(trial["torque"][:, 3 + j], limit)
+                                                  for j, limit in enumerate(self.params.bionic.torque_limits)])}
 
     def _camera_x(self) -> float:
         return self._crotch[0] if getattr(self, "_crotch", None) else 0.0
