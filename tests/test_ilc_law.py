@@ -156,3 +156,4 @@ def test_the_env_is_deterministic_and_copies_continue_bit_for_bit() -> None:
             copy.close()
     finally:
         env.close()
+
