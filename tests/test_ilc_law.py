@@ -157,3 +157,23 @@ def test_the_env_is_deterministic_and_copies_continue_bit_for_bit() -> None:
     finally:
         env.close()
 
+
+def test_the_shipped_law_is_a_board_entry_with_a_seed_entry_per_training_seed() -> None:
+    from brhl_benchmarks.entries import ENTRIES, SEED_MARK, design_effort, in_sample_scenarios, trained
+    from brhl_benchmarks.scenarios import HELD_OUT
+
+    seeds = sorted(n for n in ENTRIES if n.startswith(f"ppo_ilc_law{SEED_MARK}"))
+    assert len(seeds) == 4 and all(ENTRIES[n].training_seed_of == "ppo_ilc_law" for n in seeds)
+    assert trained("ppo_ilc_law") and "mismatch" in in_sample_scenarios("ppo_ilc_law")
+    assert not set(in_sample_scenarios("ppo_ilc_law")) & set(HELD_OUT)
+    assert [e for e, _ in design_effort("ppo_ilc_law")] == ["ppo_ilc_law", "open_closed_ilc"]
+    env = make_env("mismatch")
+    try:
+        law = ENTRIES[seeds[0]].make(env)
+        records = evaluate(law, env, 3, seed=4)
+    finally:
+        env.close()
+    assert isinstance(law, AdaptiveILC) and law.policy is not None
+    assert np.abs(law.action).max() > 0.01  # the policy chose a law other than the tuned one
+    assert records[-1].rms_deg < records[0].rms_deg / 2
+

@@ -140,11 +140,12 @@ class Blocked(importlib.abc.MetaPathFinder):
 
 sys.meta_path.insert(0, Blocked())
 from brhl_benchmarks.cli import run
-report = run(["--entries", "ppo,sac_residual", "--scenarios", "nominal", "--seeds", "0", "--iterations", "2",
+entries = ("ppo", "sac_residual", "ppo_ilc_law", "ppo_sampled")
+report = run(["--entries", ",".join(entries), "--scenarios", "nominal", "--seeds", "0", "--iterations", "2",
               "--out", sys.argv[1], "--no-progress"])
 assert "torch" not in sys.modules and "stable_baselines3" not in sys.modules
 rows = {(a["entry"], a["scenario"]): a for a in report["data"]["aggregates"]}
-assert set(rows) == {("ppo", "nominal"), ("sac_residual", "nominal")}, rows.keys()
+assert set(rows) == {(e, "nominal") for e in entries}, rows.keys()
 assert all(a["failed_seeds"] == [] and a["terminated_trials"] == 0 for a in rows.values())
 print("ok")
 """
