@@ -302,7 +302,8 @@ class BRHLWalkEnv(BRHLTrackEnv):
         """The stride's gait-lab measures (:mod:`brhl_gym.gait_measures`) for the trial record."""
         rec, ground = self._stride, self.sim.ground
         body_weight = ground.weight - ground.support_force
-        normals = np.array(rec["normals"]).transpose(0, 2, 1).reshape(-1, 2)  # (steps x substeps, 2) N
+        # (physics steps, 2) N: every physics step simulated in the stride's control steps, in order
+        normals = np.array([pair for step in rec["normals"] for pair in zip(*step, strict=True)]).reshape(-1, 2)
         impact = [impact_and_loading(normals[:, i], self.sim.physics_dt, body_weight) for i in (0, 1)]
         toe = np.array(rec["toe"])
         steps = step_lengths(np.array(rec["heel_x"]), stance)
