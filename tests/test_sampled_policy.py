@@ -10,6 +10,7 @@ from brhl_baselines.numpy_policy import NumpyPolicy
 from brhl_baselines.rl import MODELS
 from brhl_benchmarks.entries import ENTRIES, SEED_MARK, default_entries
 from brhl_benchmarks.scenarios import make_env
+from brhl_gym.errors import ArgumentError
 
 pytestmark = pytest.mark.integration
 
@@ -67,5 +68,5 @@ def test_sampled_entries_by_name_and_the_learning_agents_by_default() -> None:
     assert "ppo_sampled" not in default and f"ppo_sampled{SEED_MARK}1" in ENTRIES
     assert ENTRIES[f"ppo_sampled{SEED_MARK}2"].training_seed_of == "ppo_sampled"
     assert ENTRIES["ppo_sampled"].agent == "ppo"
-    with pytest.raises(Exception, match="controller"):
+    with pytest.raises(ArgumentError, match="controller"):
         Sampled(object())

@@ -25,8 +25,6 @@ environment is :class:`brhl_baselines.ilc_law_env.ILCLawEnv`, whose step is one 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from scipy.signal import butter, filtfilt
 
@@ -35,6 +33,7 @@ from brhl_baselines.ilc import OpenClosedILC
 from brhl_baselines.ilc_config import ILCConfig
 from brhl_baselines.presets import tuned_config
 from brhl_gym.errors import expect
+from brhl_gym.trial import rms_deg
 
 ACTION_NAMES = ("gain_p_hip", "gain_p_knee", "gain_p_ankle", "gain_d_hip", "gain_d_knee", "gain_d_ankle",
                 "q_cutoff", "leakage")
@@ -110,8 +109,7 @@ class AdaptiveILC(OpenClosedILC):
         """The summary (19,) float32 of the trial just ended (``info["trial"]``), from what the controller saw."""
         self._complete_errors(trial)
         e = self._e
-        rms = np.degrees(np.sqrt(np.mean(e * e, axis=0)))
-        log_rms = _bounded_log(rms)
+        log_rms = _bounded_log(rms_deg(e))
         change = np.zeros(3) if self._last_rms is None else np.clip(log_rms - self._last_rms, -LOG_BOUND, LOG_BOUND)
         self._last_rms = log_rms
         spectrum = np.abs(np.fft.rfft(np.nan_to_num(e - e.mean(axis=0)), axis=0)) ** 2
@@ -160,9 +158,9 @@ def _bounded_log(values: np.ndarray) -> np.ndarray:
     return np.clip(np.nan_to_num(out, nan=LOG_BOUND, posinf=LOG_BOUND, neginf=-LOG_BOUND), -LOG_BOUND, LOG_BOUND)
 
 
-def log_error_reward(rms_deg: float) -> float:
+def log_error_reward(error_deg: float) -> float:
     """The per-trial reward -ln(E_k / 1 deg), E_k bounded to [e^-LOG_BOUND, e^LOG_BOUND] deg (NaN as the upper)."""
-    return -float(_bounded_log(np.array([rms_deg]))[0]) if math.isfinite(rms_deg) else -LOG_BOUND
+    return -float(_bounded_log(np.array([error_deg]))[0])
 
 
 __all__ = ["ACTION_NAMES", "SUMMARY_NAMES", "TRIALS", "AdaptiveILC", "log_error_reward"]

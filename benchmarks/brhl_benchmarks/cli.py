@@ -36,7 +36,7 @@ from pathlib import Path
 
 from brhl_baselines.lifted_cache import cache_dir
 from brhl_benchmarks.compare import compare, read_board, summary_lines
-from brhl_benchmarks.entries import ENTRY_POINT_GROUP, default_entries, entry_names, resolve
+from brhl_benchmarks.entries import ENTRY_POINT_GROUP, by_name_only, default_entries, entry_names, resolve
 from brhl_benchmarks.execute import copy_proved, design, run_cells
 from brhl_benchmarks.overhead import cached_costs, longest_first, lower_of, physics_overhead, raw_costs, save_costs
 from brhl_benchmarks.protocol import (
@@ -123,8 +123,8 @@ def parser() -> argparse.ArgumentParser:
                f"\nscenarios: {', '.join(SCENARIOS)}\n\n{EXIT_STATUS}",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--entries", type=_entries, default=None,
-                   help="comma-separated entries: names or module:callable (default: every built-in entry but the "
-                        "sampled torque and residual PPO)")
+                   help="comma-separated entries: names or module:callable (default: every built-in entry but "
+                        f"{', '.join(by_name_only()) or 'none'}, which run by name)")
     p.add_argument("--scenarios", type=_names("scenarios", SCENARIOS), default=None,
                    help="comma-separated scenario names (default: all)")
     p.add_argument("--seeds", type=_seeds, default=None, help=f"comma-separated seeds (default {DEFAULT_SEEDS})")

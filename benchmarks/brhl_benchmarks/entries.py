@@ -297,6 +297,11 @@ def default_entries() -> tuple[str, ...]:
     return tuple(name for name, record in ENTRIES.items() if record.by_default)
 
 
+def by_name_only() -> tuple[str, ...]:
+    """The built-in entries (training seeds aside) that a board without ``--entries`` leaves out."""
+    return tuple(name for name, record in ENTRIES.items() if not record.by_default and record.training_seed_of is None)
+
+
 def base_entry(name: str) -> str:
     """The entry an ``<agent>__seed<k>`` entry is a training seed of (the name itself otherwise)."""
     return ENTRIES[name].base if name in ENTRIES else name.partition(SEED_MARK)[0]

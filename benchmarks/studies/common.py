@@ -20,6 +20,7 @@ import pybullet as pb
 import brhl_gym  # noqa: F401  (registers the environments)
 from brhl_baselines.contract import evaluate
 from brhl_baselines.presets import make_ilc
+from brhl_benchmarks.report.intervals import resampled
 from brhl_benchmarks.scenarios import make_env
 
 RESULTS = Path(__file__).resolve().parents[1] / "results"
@@ -142,7 +143,5 @@ def board_curves(rows: list[dict]) -> dict[tuple[str, str, int], np.ndarray]:
 
 def two_level_mean(stack: np.ndarray) -> list[float]:
     """95 % percentile interval of the mean of a (training seeds x evaluation seeds) array, resampled at both levels."""
-    from brhl_benchmarks.report.intervals import resampled
-
     return np.percentile(resampled(stack[:, :, None]).mean(axis=(1, 2, 3)), [2.5, 97.5]).tolist()
 
