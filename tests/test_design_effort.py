@@ -20,13 +20,18 @@ def trials(name: str) -> int:
     return sum(effort.trials for _, effort in design_effort(name))
 
 
-def test_a_tuned_preset_counts_every_run_its_search_scored() -> None:
-    scored = json.loads((RESULTS / "tune_ilc.json").read_text())  # the search's own output: a score per configuration
+def test_a_tuned_preset_counts_every_run_its_searches_scored() -> None:
+    """The rig's search and the ground's (``--env walk``: each run from the same start and continuous)."""
+    rig = json.loads((RESULTS / "tune_ilc.json").read_text())  # the searches' own outputs: a score per configuration
+    ground = json.loads((RESULTS / "tune_ilc_walk.json").read_text())
     for entry, scheme in (("open_closed_ilc", "open_closed"), ("open_loop_ilc", "open_loop")):
-        runs = {len(c["curves"]) for c in scored[scheme]}
-        iterations = {len(curve) for c in scored[scheme] for curve in c["curves"]}
-        assert len(runs) == 1 and len(iterations) == 1
-        assert trials(entry) == len(scored[scheme]) * runs.pop() * iterations.pop()
+        expected = 0
+        for scored, keys in ((rig, ("curves",)), (ground, ("curves", "continuous_curves"))):
+            curves = [curve for c in scored[scheme] for key in keys for curve in c[key]]
+            iterations = {len(curve) for curve in curves}
+            assert len(iterations) == 1
+            expected += len(curves) * iterations.pop()
+        assert trials(entry) == expected
 
 
 def test_borrowed_gains_bring_their_design_and_hand_set_gains_cost_nothing() -> None:
@@ -43,4 +48,4 @@ def test_the_report_lists_each_entry_once_cheapest_first() -> None:
     assert list(design_efforts(protocol)) == ["pd", "ppo", "open_closed_ilc"]
     rows = [line for line in effort_markdown(protocol) if line.startswith("| `")]
     assert [r.split("`")[1] for r in rows] == ["pd", "ppo", "open_closed_ilc"]
-    assert "25,920" in rows[-1] and ENTRIES["pd"].effort is None
+    assert "32,400" in rows[-1] and ENTRIES["pd"].effort is None

@@ -49,3 +49,14 @@ def test_tuned_presets_must_start_from_their_files_first_input(tmp_path) -> None
         presets.write_preset("tuned_model_input", data, tmp_path / "x.json")
     with pytest.raises(ArgumentError, match="not JSON|TypeError"):
         presets.write_preset("tuned", {**data, "extra": object()}, tmp_path / "x.json")
+
+
+def test_the_walking_preset_has_its_own_file_and_refuses_a_model_input() -> None:
+    assert presets.tuned_path(ground=True) == presets.TUNED_WALK_PATH != presets.tuned_path()
+    with pytest.raises(ArgumentError, match="initial_input"):
+        presets.tuned_path("model", ground=True)
+    with pytest.raises(ArgumentError, match="ground"):
+        presets.tuned_path(ground="yes")
+    if presets.TUNED_WALK_PATH.is_file():
+        walking, rig = presets.tuned_config("open_closed", ground=True), presets.tuned_config("open_closed")
+        assert walking.initial_input == rig.initial_input == "zero"

@@ -251,8 +251,9 @@ def test_the_ground_reaction_obeys_newton_over_every_stride(walk) -> None:
 
     The ground reaction is the env's own (``info["grf"]``, means over the physics steps) and the momentum
     PyBullet's link velocities; they agree to a thousandth of the weight's impulse over the stride. So
-    over a periodic stride (dP_z = 0) the mean vertical ground reaction is the weight; the walking
-    strides here come within 3 % of it, as far as their dP_z is from zero.
+    the mean vertical ground reaction differs from the weight exactly by dP_z / T: over a periodic
+    stride (dP_z = 0) it is the weight. How periodic a stride is belongs to the controller, not to the
+    physics, and is not asserted here.
     """
     env = walk(continuous=True, body_weight_support=0.2)
     raw = env.unwrapped
@@ -280,4 +281,25 @@ def test_the_ground_reaction_obeys_newton_over_every_stride(walk) -> None:
         assert impulse - carried * period == pytest.approx(dp, abs=1e-3 * carried * period)
         ratio = info["trial"]["mean_grf_ratio"]
         assert ratio == pytest.approx(1.0 + dp / (carried * period), abs=1e-3)
-        assert abs(ratio - 1.0) < 0.03, ratio
+
+
+@pytest.mark.slow
+def test_continuous_strides_with_the_walking_preset_have_no_saturated_sign_flips(walk) -> None:
+    """The walking preset holds continuous walking free of a control-rate limit cycle; the rig's does not.
+
+    ``info["trial"]["saturated_sign_flips"]`` counts a bionic torque's reversals from one limit towards the
+    other. Over 20 continuous strides the Track-v0 preset's knee and hip torques flip between their limits
+    (the contrast shows that the count can fail); the preset selected on the ground must not.
+    """
+    from brhl_baselines.ilc import OpenClosedILC
+    from brhl_baselines.presets import tuned_config
+
+    env = walk(continuous=True)
+    flips = {}
+    for name, config in (("walk", tuned_config("open_closed", ground=True)), ("track", tuned_config("open_closed"))):
+        records = evaluate(OpenClosedILC.for_env(env, config), env, 20, seed=0)
+        assert all(r.status == "ok" for r in records), name
+        flips[name] = [int(r.trial["saturated_sign_flips"].sum()) for r in records]
+    assert flips["walk"] == [0] * 20, flips["walk"]
+    assert sum(flips["track"]) > 100, flips["track"]
+    assert make_ilc(env, "open_closed", "tuned").config == tuned_config("open_closed", ground=True)

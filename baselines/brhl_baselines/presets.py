@@ -3,8 +3,10 @@
 ``paper``: Gamma = 1 N m/deg and Gamma' = 25 N m/deg (the paper's Section 4), every robust option off;
 open-loop and closed-loop ILC take the paper's Gamma' and Gamma alone. ``tuned``: read from
 ``ilc_tuned.json`` beside this file, written by the tuning script ``python benchmarks/studies/tuning/tune_ilc.py``
-(the procedure and grid are in that script's docstring and in the file). Every preset file is written
-through :func:`write_preset`, which checks that the readers of this module accept it.
+(the procedure and grid are in that script's docstring and in the file). On ``BRHL/Walk-v0`` the ``tuned``
+preset is read from ``ilc_tuned_walk.json`` instead, selected on walking tuning runs by
+``python benchmarks/studies/tuning/tune_ilc.py --env walk``. Every preset file is written through
+:func:`write_preset`, which checks that the readers of this module accept it.
 """
 
 from __future__ import annotations
@@ -18,10 +20,13 @@ from pathlib import Path
 from brhl_baselines.ilc import ClosedLoopILC, OpenClosedILC, OpenLoopILC
 from brhl_baselines.ilc_config import PAPER, ILCConfig
 from brhl_baselines.norm_optimal import NormOptimalConfig, NormOptimalILC
+from brhl_gym.envs.walk import BRHLWalkEnv
 from brhl_gym.errors import ArgumentError, expect
 
 TUNED_PATH = Path(__file__).with_name("ilc_tuned.json")
 """Where the tuning script writes the tuned presets (from u_0 = 0)."""
+TUNED_WALK_PATH = Path(__file__).with_name("ilc_tuned_walk.json")
+"""The tuned presets of ``BRHL/Walk-v0`` (from u_0 = 0), selected on walking tuning runs."""
 TUNED_MODEL_INPUT_PATH = Path(__file__).with_name("ilc_tuned_model_input.json")
 """The tuned presets when every trial-1 input is the nominal model's (``initial_input="model"``)."""
 NORM_OPTIMAL_TUNED_PATH = Path(__file__).with_name("norm_optimal_tuned.json")
@@ -36,29 +41,39 @@ PRESETS = ("tuned", "paper", "auto")
 
 SCHEMES = {"open_closed": OpenClosedILC, "open_loop": OpenLoopILC, "closed_loop": ClosedLoopILC}
 """Scheme name -> controller class."""
-PRESET_FILES = {"tuned": TUNED_PATH, "tuned_model_input": TUNED_MODEL_INPUT_PATH, "auto": AUTO_PATH,
-                "norm_optimal": NORM_OPTIMAL_TUNED_PATH}
+PRESET_FILES = {"tuned": TUNED_PATH, "tuned_model_input": TUNED_MODEL_INPUT_PATH, "tuned_walk": TUNED_WALK_PATH,
+                "auto": AUTO_PATH, "norm_optimal": NORM_OPTIMAL_TUNED_PATH}
 """Kind of preset file -> where :func:`write_preset` writes it by default and this module reads it."""
 
 
-def tuned_path(initial_input: str = "zero") -> Path:
-    """The tuned presets' file for ``initial_input`` (``"zero"`` or ``"model"``)."""
+def tuned_path(initial_input: str = "zero", ground: bool = False) -> Path:
+    """The tuned presets' file for ``initial_input`` (``"zero"`` or ``"model"``); ``ground``: Walk-v0's."""
     if initial_input not in ("zero", "model"):
         raise ArgumentError(f"initial_input must be one of ['zero', 'model']; got {initial_input!r}")
+    expect(isinstance(ground, bool), "ground", ground, "True or False")
+    if ground:
+        expect(initial_input == "zero", "initial_input", initial_input, "'zero' (the only walking tuned preset)")
+        return TUNED_WALK_PATH
     return TUNED_PATH if initial_input == "zero" else TUNED_MODEL_INPUT_PATH
 
 
-def tuned_config(scheme: str, initial_input: str = "zero") -> ILCConfig:
+def walks(env) -> bool:
+    """Whether ``env`` (wrapped or not) is ``BRHL/Walk-v0``, the robot on the ground."""
+    return isinstance(env.unwrapped, BRHLWalkEnv)
+
+
+def tuned_config(scheme: str, initial_input: str = "zero", ground: bool = False) -> ILCConfig:
     """The tuned configuration of ``scheme``.
 
-    From ``ilc_tuned.json``, or for ``initial_input="model"`` from ``ilc_tuned_model_input.json`` (tuned
-    by the same procedure from the model's first input).
+    From ``ilc_tuned.json``, for ``initial_input="model"`` from ``ilc_tuned_model_input.json`` (tuned by
+    the same procedure from the model's first input), for ``ground=True`` from ``ilc_tuned_walk.json``
+    (tuned on Walk-v0).
     """
     if scheme not in SCHEMES:
         raise ArgumentError(f"scheme must be one of {sorted(SCHEMES)}; got {scheme!r}")
-    path = tuned_path(initial_input)
+    path = tuned_path(initial_input, ground)
     if not path.is_file():
-        flag = "" if initial_input == "zero" else f" --initial-input {initial_input}"
+        flag = " --env walk" if ground else "" if initial_input == "zero" else f" --initial-input {initial_input}"
         raise FileNotFoundError(f"{path} is missing: run `python benchmarks/studies/tuning/tune_ilc.py{flag}` "
                                 "to create it")
     data = json.loads(path.read_text())["schemes"][scheme]["best"]
@@ -95,6 +110,7 @@ def auto_config() -> ILCConfig:
 def make_ilc(env, scheme: str, preset: str = "tuned", initial_policy=None) -> OpenClosedILC:
     """An ILC controller of ``scheme`` (open_closed, open_loop, closed_loop) with ``preset`` (tuned, paper, auto).
 
+    ``tuned`` on ``BRHL/Walk-v0`` is the walking preset (:func:`tuned_config` with ``ground=True``).
     ``auto`` is the open-closed law with the gains designed on the identified model, see
     :mod:`brhl_baselines.gain_design`. ``initial_policy`` (a controller, e.g. a trained RL policy) runs
     each experiment's first trial and so warm-starts the law (:class:`~brhl_baselines.ilc.OpenClosedILC`).
@@ -106,7 +122,7 @@ def make_ilc(env, scheme: str, preset: str = "tuned", initial_policy=None) -> Op
             raise ArgumentError(f"preset 'auto' exists for scheme 'open_closed' only; got scheme {scheme!r}")
         config = auto_config()
     else:
-        config = tuned_config(scheme) if preset == "tuned" else paper_config(scheme)
+        config = tuned_config(scheme, ground=walks(env)) if preset == "tuned" else paper_config(scheme)
     return SCHEMES[scheme].for_env(env, config, initial_policy=initial_policy)
 
 
@@ -133,8 +149,8 @@ def make_norm_optimal(env) -> NormOptimalILC:
 
 def _check_preset(kind: str, payload: dict) -> None:
     """Raise ArgumentError unless this module's readers accept ``payload`` as the ``kind`` file."""
-    if kind in ("tuned", "tuned_model_input"):
-        initial_input = "zero" if kind == "tuned" else "model"
+    if kind in ("tuned", "tuned_model_input", "tuned_walk"):
+        initial_input = "model" if kind == "tuned_model_input" else "zero"
         for scheme in SCHEMES:
             config = ILCConfig.from_dict(payload["schemes"][scheme]["best"])
             expect(config.initial_input == initial_input, f"{kind} preset's {scheme} initial_input",
@@ -154,7 +170,7 @@ def write_preset(kind: str, payload: dict, path: str | Path | None = None) -> Pa
 
     Args:
         kind: which preset file: ``"tuned"`` (:func:`tuned_config` from u_0 = 0), ``"tuned_model_input"``
-            (the same from the model's first input), ``"auto"`` (:func:`auto_config`) or
+            (the same from the model's first input), ``"tuned_walk"`` (the same on Walk-v0), ``"auto"`` (:func:`auto_config`) or
             ``"norm_optimal"`` (:func:`norm_optimal_config`); see :data:`PRESET_FILES`.
         payload: the file's contents. ``tuned*``: ``payload["schemes"][scheme]["best"]`` an
             :class:`~brhl_baselines.ilc_config.ILCConfig` dict for every scheme of :data:`SCHEMES`;

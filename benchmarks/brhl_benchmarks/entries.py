@@ -47,7 +47,7 @@ from brhl_baselines.contract import Sampled
 from brhl_baselines.feedback import ComputedTorqueController, PDController
 from brhl_baselines.ilc_law import AdaptiveILC
 from brhl_baselines.numpy_policy import NumpyPolicy
-from brhl_baselines.presets import NORM_OPTIMAL_TUNED_PATH, TUNED_PATH, make_ilc, make_norm_optimal
+from brhl_baselines.presets import NORM_OPTIMAL_TUNED_PATH, TUNED_PATH, TUNED_WALK_PATH, make_ilc, make_norm_optimal
 from brhl_baselines.rl import MODELS, RLController
 from brhl_benchmarks.scenarios import SCENARIOS
 from brhl_gym.errors import ArgumentError
@@ -57,9 +57,9 @@ SEED_MARK = "__seed"
 FAMILIES = {"ILC": "tab:blue", "model-based ILC": "tab:purple", "feedback": "tab:gray", "RL": "tab:orange",
             "RL with memory": "tab:red", "RL + ILC": "tab:brown", "other": "tab:green"}
 """The families of entries, in the report's order, with the figures' colour of each."""
-TUNED_ILC = ("nominal", "white_noise")
+TUNED_ILC = ("nominal", "white_noise", "walk_nominal", "walk_white_noise")
 """Where the tuned ILC presets were selected (``benchmarks/studies/tuning/tune_ilc.py``: nominal seed 1000,
-white_noise seeds 1001-1002)."""
+white_noise seeds 1001-1002, and with ``--env walk`` their walking twins on the same seeds)."""
 
 
 @dataclass(frozen=True)
@@ -162,11 +162,16 @@ def _ilc_law(agent: str) -> Callable:
 
 
 def _tuning_effort(scheme: str) -> Callable[[], Effort]:
-    """The tuned preset's grid search (``ilc_tuned.json``): configurations x runs x iterations."""
+    """The tuned presets' grid searches (``ilc_tuned.json``, ``ilc_tuned_walk.json``): configurations x runs x trials."""
     def effort() -> Effort:
-        data = json.loads(TUNED_PATH.read_text())
-        searched, runs, k = data["schemes"][scheme]["searched"], len(data["runs"]), data["iterations"]
-        return Effort(searched * runs * k, f"{searched} configurations x {runs} runs x {k} trials (tune_ilc)")
+        trials, parts = 0, []
+        for path, flag in ((TUNED_PATH, ""), (TUNED_WALK_PATH, " --env walk")):
+            data = json.loads(path.read_text())
+            searched = data["schemes"][scheme]["searched"]
+            runs = len(data["runs"]) * len(data.get("continuous", [False]))
+            trials += searched * runs * data["iterations"]
+            parts.append(f"{searched} configurations x {runs} runs x {data['iterations']} trials (tune_ilc{flag})")
+        return Effort(trials, " + ".join(parts))
     return effort
 
 

@@ -117,18 +117,25 @@ def workload_cost(steps, physics: dict[str, float]) -> tuple[dict[str, float], l
     return {"env_step_us": total / n * 1e6, "step_simulation_us": physics["stepSimulation"] / n * 1e6}, infos
 
 
+def tuning_records(make, runs, iterations: int, **env_kwargs) -> list[list]:
+    """The trial records of ``make(env)``'s controller on each (scenario, seed) of ``runs`` (``env_kwargs`` to each env)."""
+    out = []
+    for scenario, seed in runs:
+        env = make_env(scenario, **env_kwargs)
+        try:
+            out.append(evaluate(make(env), env, iterations, seed=seed))
+        finally:
+            env.close()
+    return out
+
+
 def tuning_curves(make, runs, iterations: int) -> list[list[float]]:
     """E_RMS per iteration of ``make(env)``'s controller on each (scenario, seed) of ``runs``.
 
     A trial that blew up scores infinity, so that it never counts as below a threshold.
     """
-    curves = []
-    for scenario, seed in runs:
-        env = make_env(scenario)
-        records = evaluate(make(env), env, iterations, seed=seed)
-        env.close()
-        curves.append([r.rms_deg if r.status == "ok" else float("inf") for r in records])
-    return curves
+    return [[r.rms_deg if r.status == "ok" else float("inf") for r in records]
+            for records in tuning_records(make, runs, iterations)]
 
 
 def board_curves(rows: list[dict]) -> dict[tuple[str, str, int], np.ndarray]:
