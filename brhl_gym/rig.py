@@ -91,12 +91,16 @@ class FootContact(NamedTuple):
         tangential: mean horizontal ground reaction, + along the walking direction (N).
         stance: whether the foot bore load (a contact with a positive normal force) in a physics step of the step.
         penetration: the deepest the foot went into the ground during the step (m, >= 0).
+        slip: how far the foot slid over the ground during the step (m, >= 0): the horizontal speed of its
+            material point at the loaded contacts' centre of pressure, summed over the physics steps in which
+            the foot bore load, times the physics step.
     """
 
     normal: float
     tangential: float
     stance: bool
     penetration: float
+    slip: float = 0.0
 
 
 class Ground:
@@ -110,7 +114,7 @@ class Ground:
     """
 
     def __init__(self, client: int, body: int, joint: dict[str, int], link: dict[str, int], rig: BoomRig,
-                 legs) -> None:
+                 legs, physics_dt: float) -> None:
         self.rig, self.client, self.body = rig, client, body
         plane_shape = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=client)
         self.plane = pb.createMultiBody(0.0, plane_shape, physicsClientId=client)
@@ -135,6 +139,8 @@ class Ground:
         self._impulse = [[0.0, 0.0], [0.0, 0.0]]
         self._depth = [0.0, 0.0]
         self._touching = [False, False]  # whether each foot bore load in a physics step of this control step
+        self._slip = [0.0, 0.0]
+        self.physics_dt = physics_dt
         self._substeps = 0
         self._normals: tuple[list[float], list[float]] = ([], [])
         self.step_normals: tuple[list[float], list[float]] = ([], [])
@@ -153,6 +159,9 @@ class Ground:
             self._touching[i] = self._touching[i] or any(p[9] > 0.0 for p in points)
             if not points:
                 continue
+            loaded = [p for p in points if p[9] > 0.0]
+            if loaded:
+                self._slip[i] += self._slip_speed(foot, loaded) * self.physics_dt
             imp, normal = self._impulse[i], 0.0
             for p in points:
                 # contact normal on the plane points from the plane to the foot: +z; friction directions are
@@ -166,14 +175,26 @@ class Ground:
             self._normals[i][-1] = normal
         self._substeps += 1
 
+    def _slip_speed(self, foot: int, loaded: list) -> float:
+        """|horizontal speed| (m/s) of ``foot``'s material point at the centre of pressure of its ``loaded`` contacts.
+
+        In the sagittal plane the point's x rate is v_x + omega_y (z - z_com), from the link's centre of mass.
+        """
+        state = pb.getLinkState(self.body, foot, computeLinkVelocity=1, computeForwardKinematics=1,
+                                physicsClientId=self.client)
+        force = sum(p[9] for p in loaded)
+        z = sum(p[9] * p[5][2] for p in loaded) / force
+        return abs(state[6][0] + state[7][1] * (z - state[0][2]))
+
     def end_step(self) -> tuple[FootContact, FootContact]:
         """The feet's contacts over the control step just done (means over its physics steps); starts the next."""
         n = max(self._substeps, 1)
-        out = [FootContact(imp[0] / n, imp[1] / n, touching, depth)
-               for imp, touching, depth in zip(self._impulse, self._touching, self._depth, strict=True)]
+        out = [FootContact(imp[0] / n, imp[1] / n, touching, depth, slip)
+               for imp, touching, depth, slip in zip(self._impulse, self._touching, self._depth, self._slip, strict=True)]
         self._impulse = [[0.0, 0.0], [0.0, 0.0]]
         self._depth = [0.0, 0.0]
         self._touching = [False, False]
+        self._slip = [0.0, 0.0]
         self._substeps = 0
         self.step_normals, self._normals = self._normals, ([], [])
         return out[0], out[1]

@@ -213,7 +213,8 @@ class BRHLSim:
                                      physicsClientId=cid)
         self.actuated = [self.joint[name] for name in ACTUATED]
         self.ground = (None if self.rig is None else
-                       Ground(cid, self.body, self.joint, self.link, self.rig, (params.artificial, params.bionic)))
+                       Ground(cid, self.body, self.joint, self.link, self.rig, (params.artificial, params.bionic),
+                              self.physics_dt))
         """The ground and the feet's contacts on the walking rig (:class:`~brhl_gym.rig.Ground`), or None."""
         # on the boom, the support force rides with the joint torques as one more TORQUE_CONTROL command
         self._torque_joints = self.actuated + ([] if self.ground is None else [self.joint["boom_z"]])

@@ -85,6 +85,46 @@ def test_same_seed_same_actions_bit_identical_and_copies_continue(walk) -> None:
         d.close()
 
 
+def test_feet_held_under_a_sliding_crotch_slip_as_far_as_it_travels() -> None:
+    """Slip read per physics step: held still, the feet slide nothing; pushed on low friction, as far as the crotch.
+
+    The legs are held stiff by a PD and the boom holds the pitch, so a crotch given 0.5 m/s (friction 0.1 slows
+    it little) slides both loaded feet with it: each foot's slip over the slide is the crotch's travel (the
+    legs flex a little).
+    """
+    sim = BRHLSim(BRHLParams(), rig=BoomRig(friction=0.1))
+    try:
+        g = sim.ground
+        q = np.radians([10.0, 5.0, 0.0, -10.0, 5.0, 0.0])
+        sim.reset_state(q, np.zeros(6), (0.0, 0.0, 0.0, 0.0))
+        low = min(z for foot in g.sole_points() for _, z, _ in foot)
+        sim.reset_state(q, np.zeros(6), (0.0, -low + 1e-4, 0.0, 0.0))
+        kp, kd = np.array([300, 200, 100, 300, 150, 80.0]), np.array([10, 8, 4, 10, 5, 3.0])
+
+        def hold(steps: int) -> tuple[np.ndarray, bool]:
+            slip, stance = np.zeros(2), True
+            for _ in range(steps):
+                s = sim.read()
+                sim.step(np.clip(kp * (q - np.array(s.q)) - kd * np.array(s.qd), -100, 100).tolist())
+                a, b = g.end_step()
+                stance = stance and a.stance and b.stance
+                slip += (a.slip, b.slip)
+            return slip, stance
+
+        hold(300)  # settle onto the ground
+        standing, stance = hold(100)
+        assert stance and np.all(standing < 5e-4)  # standing: under half a millimetre in half a second
+        x, z, _, vz = g.crotch()
+        g.place_crotch(x, z, 0.5, vz)
+        slip, stance = hold(100)
+        assert stance
+        travel = g.crotch()[0] - x
+        assert travel > 0.1  # it slid
+        np.testing.assert_allclose(slip, travel, rtol=0.05)
+    finally:
+        sim.close()
+
+
 def test_info_and_the_stride_summary(walk) -> None:
     env = walk()
     env.reset(seed=0)

@@ -99,8 +99,8 @@ class BRHLWalkEnv(BRHLTrackEnv):
 
     Track-v0's, plus ``grf`` ((2, 2) N: per foot, artificial then bionic, the mean vertical and
     horizontal ground reaction over the step), ``stance`` (2 flags), ``crotch`` and ``crotch_velocity``
-    (x, z in m and m/s), ``slip`` (2, m: how far each foot's contact point slid during the step, by the
-    trapezoid rule on its material point's speed at the step's two ends; 0 in swing), ``knee_work`` (J,
+    (x, z in m and m/s), ``slip`` (2, m: how far each foot slid over the ground during the step, summed over
+    the physics steps in which it bore load; 0 in swing; :class:`~brhl_gym.rig.FootContact`), ``knee_work`` (J,
     the bionic knee drive's work in the step; with the MR damper, the damper's own work over the physics
     steps, never positive, plus the torque noise's). The last step's ``trial`` adds
     ``stride_length`` (m), ``stride_speed`` (m/s), ``stance_fraction`` (2), ``slip_total`` (2, m),
@@ -214,11 +214,10 @@ class BRHLWalkEnv(BRHLTrackEnv):
         else:
             self._q_start = self._q_end
         ground.end_step()  # clear the contact sums
-        self._sole = ground.sole_points()
         # PyBullet's contact list still describes the last physics step, not a state just set: the stance
         # flags at the start come from the feet's heights
         self._contacts = tuple(FootContact(0.0, 0.0, min(p[1] for p in foot) <= START_CONTACT, 0.0)
-                               for foot in self._sole)
+                               for foot in ground.sole_points())
         self._crotch = ground.crotch()
         self._x_start = self._crotch[0]
         self._stride = {"stance": [], "grf": [], "slip": [0.0, 0.0], "work": [0.0, 0.0], "normals": [], "toe": [],
@@ -243,18 +242,11 @@ class BRHLWalkEnv(BRHLTrackEnv):
 
     def _rig_step(self, info: dict) -> str | None:
         ground = self.sim.ground
-        previous = self._contacts
         self._contacts = contacts = ground.end_step()
         self.master.loaded = contacts[0].normal > self.master.settings.stance_load
         self._crotch = x, z, vx, vz = ground.crotch()
         sole = ground.sole_points()
-        slip = [0.0, 0.0]
-        for i, foot in enumerate(contacts):
-            if foot.stance:  # loaded: the lowest sphere's material point's travel, trapezoid rule while loaded
-                k = min(range(len(sole[i])), key=lambda j: sole[i][j][1])
-                before = abs(self._sole[i][k][2]) if previous[i].stance else abs(sole[i][k][2])
-                slip[i] = 0.5 * (before + abs(sole[i][k][2])) * self.control_dt
-        self._sole = sole
+        slip = [contacts[0].slip, contacts[1].slip]
         drive = self._drive_angle()
         if self.knee is None:
             work = info["torque"][4] * (drive - self._drive)  # T2 is held over the step: its work, exactly
