@@ -38,6 +38,7 @@ from brhl_baselines.lifted_cache import cache_dir
 from brhl_benchmarks.compare import compare, read_board, summary_lines
 from brhl_benchmarks.entries import ENTRY_POINT_GROUP, by_name_only, default_entries, entry_names, resolve
 from brhl_benchmarks.execute import copy_proved, design, run_cells
+from brhl_benchmarks.gait import merge_gait
 from brhl_benchmarks.overhead import cached_costs, longest_first, lower_of, physics_overhead, raw_costs, save_costs
 from brhl_benchmarks.protocol import (
     DEFAULT_ITERATIONS,
@@ -220,6 +221,7 @@ def run(argv: list[str] | None = None) -> dict:
     save_costs(raw_costs_file(), end_costs)
     costs = lower_of(costs, end_costs)
     rows = merge(out, cells)
+    merge_gait(out, cells)
     command = "brhl-bench " + " ".join(shlex.quote(a) for a in argv)
     workers = 1 if args.executor != "ray" and args.workers <= 1 else args.workers
     start_cost_from = "an earlier run on this machine" if known else "this run"

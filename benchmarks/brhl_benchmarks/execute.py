@@ -20,6 +20,7 @@ import numpy as np
 from brhl_baselines.contract import evaluate
 from brhl_baselines.lifted_cache import lifted_model
 from brhl_benchmarks.entries import ENTRIES, resolve
+from brhl_benchmarks.gait import gait_values
 from brhl_benchmarks.overhead import LastTrialPhysics, physics_kind
 from brhl_benchmarks.protocol import Cell, Protocol
 from brhl_benchmarks.results import failed_row, finished_ok, same_cell, write_cell, write_copy
@@ -66,6 +67,9 @@ def run_cell(cell: Cell) -> tuple[list[dict], dict, dict]:
         arrays[f"{which}_time"] = (np.arange(r.trial["steps"]) + 1) * env.unwrapped.control_dt
         arrays[f"{which}_knee"] = r.trial["q"][:, 4]
         arrays[f"{which}_reference"] = r.trial["reference"][:, 1]
+    gait = gait_values(records[-1].trial)  # a walking cell's last stride, for the board's gait table
+    if gait is not None:
+        arrays |= {f"gait_{k}": np.float64(v) for k, v in gait.items()}
     return rows, arrays, {**physics, "cell_s": time.perf_counter() - start}
 
 

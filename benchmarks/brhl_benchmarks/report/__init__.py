@@ -10,6 +10,7 @@ import json
 import sys
 from pathlib import Path
 
+from brhl_benchmarks.gait import aggregate_gait, read_gait
 from brhl_benchmarks.metrics import aggregate
 from brhl_benchmarks.protocol import Protocol
 from brhl_benchmarks.provenance import git_commit, header, utc_now
@@ -40,13 +41,17 @@ def across(rows: list[dict], protocol: Protocol) -> dict:
 
 
 def write(rows: list[dict], protocol: Protocol, out: Path, head: dict, protocol_record: dict | None = None) -> dict:
-    """Write the report of ``rows`` under ``head`` into ``out``; returns its markdown, data and figures."""
+    """Write the report of ``rows`` under ``head`` into ``out``; returns its markdown, data and figures.
+
+    The walking cells' gait table comes from ``OUT/gait.csv`` (:mod:`brhl_benchmarks.gait`), where there is one.
+    """
     aggregates = aggregate(rows, protocol.iterations)
     across_scenarios = across(rows, protocol)
-    md = markdown(aggregates, protocol, head, across_scenarios)
+    gait = aggregate_gait(read_gait(out))
+    md = markdown(aggregates, protocol, head, across_scenarios, gait)
     (out / "leaderboard.md").write_text(md + "\n")
     data = {"header": head, "protocol": protocol_record or protocol.as_dict(), "aggregates": aggregates,
-            "design_effort": design_efforts(protocol), "across_scenarios": across_scenarios}
+            "design_effort": design_efforts(protocol), "gait": gait, "across_scenarios": across_scenarios}
     (out / "leaderboard.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
     figs = figures(aggregates, protocol, out, across_scenarios, rows=rows)
     write_page(out)

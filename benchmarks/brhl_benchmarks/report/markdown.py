@@ -34,8 +34,9 @@ def _settles(rec: dict, threshold: float = THRESHOLD_DEG) -> str:
     return settling_text(rec["settling"][f"{threshold:g}"])
 
 
-def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dict | None = None) -> str:
-    """The leaderboard page."""
+def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dict | None = None,
+             gait: dict | None = None) -> str:
+    """The leaderboard page; ``gait``: the walking cells' gait table (:func:`brhl_benchmarks.gait.aggregate_gait`)."""
     k = protocol.iterations
     ten = min(10, k)
     mid = f" @{ten} |" if 1 < ten < k else ""
@@ -106,9 +107,49 @@ def markdown(aggregates: list[dict], protocol, head: dict, across_scenarios: dic
             if cells:
                 lines.append(f"| `{entry}` | {PAPER_TABLE1[entry]} | " + " | ".join(cells) + " |")
         lines.append("")
+    lines += gait_markdown(gait or {}, protocol)
     lines += effort_markdown(protocol)
     lines += across_markdown(across_scenarios or {}, protocol)
     return "\n".join(lines)
+
+
+def _mean_sd(value: dict, digits: int) -> str:
+    sd = "" if math.isnan(value["std"]) or value["std"] == 0.0 else f" ± {value['std']:.{digits}f}"
+    return f"{value['mean']:.{digits}f}{sd}"
+
+
+def gait_markdown(gait: dict, protocol) -> list[str]:
+    """The walking scenarios' gait at iteration K: one table per scenario, the entries in the protocol's order."""
+    scenarios = [s for s in protocol.scenarios if s in gait]
+    if not scenarios:
+        return []
+    k = protocol.iterations
+    lines = [f"## Walking: the gait at stride {k}", "",
+             f"The gait-lab measures of each walking cell's last stride (iteration {k}), mean ± sample std over "
+             "the seeds' runs (a value alone: every run gave it), per foot robot / prosthetic where two: the "
+             "bionic torques' saturated sign flips (reversals from one limit towards the other between "
+             "consecutive control steps, a control-rate limit cycle; summed over the three joints), slip (mm, "
+             "summed over the physics steps in which the foot bore load), impact peak (body weights, the "
+             "largest vertical force within 50 ms of a touchdown, per physics step), loading rate (body weights "
+             "per s, from 20 % to 80 % of that peak), minimum toe clearance in swing (mm), step-length and "
+             "stance-time symmetry indices (%, 100 |a - b| / mean) and the cost of transport (positive joint "
+             "work over weight times stride length). Definitions: `brhl_gym.gait_measures`.", ""]
+    for scenario in scenarios:
+        lines += [f"### {scenario}", "",
+                  "| entry | sign flips | slip (mm) | impact peak (BW) | loading rate (BW/s) | min toe clearance (mm) "
+                  "| step / stance symmetry (%) | cost of transport |", "|---|---|---|---|---|---|---|---|"]
+        for entry in (e for e in protocol.entries if e in gait[scenario]):
+            g = gait[scenario][entry]
+
+            def pair(stem: str, digits: int) -> str:
+                return f"{_mean_sd(g[f'{stem}_robot'], digits)} / {_mean_sd(g[f'{stem}_prosthetic'], digits)}"
+
+            lines.append(f"| `{entry}` | {_mean_sd(g['sign_flips'], 0)} | {pair('slip_mm', 1)} | {pair('impact_bw', 2)} "
+                         f"| {pair('loading_rate_bw_s', 0)} | {pair('toe_clearance_mm', 1)} | "
+                         f"{_mean_sd(g['step_symmetry_pct'], 1)} / {_mean_sd(g['stance_symmetry_pct'], 1)} | "
+                         f"{_mean_sd(g['cost_of_transport'], 2)} |")
+        lines.append("")
+    return lines
 
 
 def design_efforts(protocol) -> dict[str, dict]:
