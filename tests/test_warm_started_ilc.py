@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from brhl_baselines.contract import evaluate
-from brhl_benchmarks.entries import ENTRIES, SEED_MARK, in_sample, in_sample_scenarios, trained
+from brhl_benchmarks.entries import ENTRIES, SEED_MARK, applies, in_sample, in_sample_scenarios, trained
 from brhl_benchmarks.scenarios import make_env
 
 pytestmark = pytest.mark.integration
@@ -20,8 +20,9 @@ def test_the_hybrid_has_a_seed_entry_per_training_seed_of_its_policy() -> None:
     assert all(ENTRIES[f"{HYBRID}{SEED_MARK}{k}"].training_seed_of == HYBRID for k in hybrid_seeds)
     # its replication unit is the policy's training seed; it is in-sample wherever either parent is
     assert trained(HYBRID) and trained(f"{HYBRID}{SEED_MARK}{hybrid_seeds[0]}") and not trained("open_closed_ilc")
-    assert set(in_sample_scenarios("open_closed_ilc")) | set(in_sample_scenarios("ppo")) == set(
-        in_sample_scenarios(HYBRID))
+    # what it borrows, among the scenarios it runs in (Track-v0's: the walking preset's are not its)
+    lent = set(in_sample_scenarios("open_closed_ilc")) | set(in_sample_scenarios("ppo"))
+    assert {s for s in lent if applies(HYBRID, s)} == set(in_sample_scenarios(HYBRID)) != lent
     assert in_sample(f"{HYBRID}{SEED_MARK}{hybrid_seeds[0]}", "nominal")
 
 

@@ -343,7 +343,7 @@ def in_sample_scenarios(entry: str, _seen: frozenset = frozenset()) -> tuple[str
 
     A declared scenario brings its :func:`components` (an agent trained under a combined distribution has
     seen each part of it), and an entry that borrows a tuned law's gains (:attr:`Entry.borrows_from`) is
-    in-sample wherever that law is, transitively.
+    in-sample wherever that law is, transitively, among the scenarios the entry runs in (:func:`applies`).
     """
     if entry not in ENTRIES or entry in _seen:
         return ()
@@ -351,7 +351,7 @@ def in_sample_scenarios(entry: str, _seen: frozenset = frozenset()) -> tuple[str
     found = {c for s in record.in_sample for c in components(s)}
     for other in record.borrows_from:
         found.update(in_sample_scenarios(other, _seen | {entry}))
-    return tuple(s for s in SCENARIOS if s in found)
+    return tuple(s for s in SCENARIOS if s in found and applies(entry, s))
 
 
 def in_sample(entry: str, scenario: str) -> bool:
