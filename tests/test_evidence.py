@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from brhl_benchmarks.entries import ENTRIES, components, in_sample, in_sample_scenarios
+from brhl_benchmarks.entries import ENTRIES, applies, components, in_sample, in_sample_scenarios
 from brhl_benchmarks.scenarios import HELD_OUT, SCENARIOS
 
 pytestmark = pytest.mark.unit
@@ -27,7 +27,9 @@ def test_the_expansion_labels_memory_agents_and_borrowed_gains() -> None:
     assert ENTRIES["ppo_learned_gain"].borrows_from == ("open_closed_ilc",)
     assert in_sample("ppo_learned_gain", "nominal") and in_sample("ppo_learned_gain", "white_noise")
     assert in_sample("ppo_learned_gain__seed1", "nominal")  # a training seed inherits its agent's record
-    assert set(in_sample_scenarios("open_closed_ilc")) <= set(in_sample_scenarios("norm_optimal_ilc"))
+    # the lender's in-sample scenarios, where the borrower runs (norm-optimal ILC runs on Track-v0 only)
+    lent = {s for s in in_sample_scenarios("open_closed_ilc") if applies("norm_optimal_ilc", s)}
+    assert lent <= set(in_sample_scenarios("norm_optimal_ilc")) and "walk_nominal" in in_sample_scenarios("open_closed_ilc")
     assert not any(in_sample(e, s) for e in ENTRIES for s in HELD_OUT)
     assert all(set(in_sample_scenarios(e)) <= set(SCENARIOS) for e in ENTRIES)
 
