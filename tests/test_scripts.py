@@ -183,3 +183,27 @@ def test_bouc_wen_accuracy_compares_both_integrations_on_the_knee_inputs(tmp_pat
         assert 0.0 <= row["closed_form_turning_share"] < 0.05 and 0.0 < row["velocity_reversal_share"] < 1.0
         assert f"{workload}: closed_form" in proc.stdout
     assert "--repeats" in refused("physics/bouc_wen_accuracy", "--repeats", "0").stderr
+
+
+@pytest.mark.slow
+def test_perf_measures_every_ratio_in_one_run(tmp_path: Path) -> None:
+    out = tmp_path / "perf.json"
+    proc = run_module("perf/perf", "--episodes", "5", "--out", str(out))
+    data = json.loads(out.read_text())
+    assert data["rig"]["ratio_to_track"]["walk"] == pytest.approx(
+        data["rig"]["us_per_step"]["walk"] / data["rig"]["us_per_step"]["track"])
+    assert data["rig"]["ratio_to_track"]["walk"] > 1.0  # contacts cost: a walking step is never cheaper
+    assert data["memory"]["episodes"] == 5 and data["runner"]["seconds_2_workers"] > 0
+    assert "rig: a Walk-v0 step" in proc.stdout
+
+
+def test_walk_counts_flips_per_stride_and_runs_continuous_walking_over_five_seeds(tmp_path: Path) -> None:
+    out = tmp_path / "walk.json"
+    proc = run_module("walk/walk", "--strides", "2", "--runs", "same_start", "continuous_noise", "--out", str(out))
+    data = json.loads(out.read_text())
+    assert [r["stride"] for r in data["same_start"]["rows"]] == [1, 2]
+    assert all(len(r["saturated_sign_flips"]) == 3 for r in data["same_start"]["rows"])
+    seeds = data["continuous_noise"]["seeds"]
+    assert sorted(seeds) == ["0", "1", "2", "3", "4"] and all(len(rows) == 2 for rows in seeds.values())
+    assert data["continuous_noise"]["env_kwargs"] == {"continuous": True}
+    assert "one line per seed" in proc.stdout

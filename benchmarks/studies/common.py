@@ -7,11 +7,14 @@ A study is a script on the public API of brhl_gym, brhl_baselines and brhl_bench
 
 from __future__ import annotations
 
+import importlib.util
+import sys
 import time
 from collections import defaultdict
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from types import ModuleType
 
 import gymnasium as gym
 import numpy as np
@@ -23,10 +26,22 @@ from brhl_baselines.presets import make_ilc
 from brhl_benchmarks.report.intervals import resampled
 from brhl_benchmarks.scenarios import make_env
 
+STUDIES = Path(__file__).resolve().parent
+"""``benchmarks/studies``: this module's folder, one subfolder per kind of study."""
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 """``benchmarks/results``: where each study saves its latest output."""
 TRACKING_ITERATIONS = 5
 """Iterations of the tracking workload (:func:`tracking_trials`)."""
+
+
+def study(name: str) -> ModuleType:
+    """Another study, ``name`` as ``"perf/step_cost"``, imported for its functions (its ``main`` does not run)."""
+    key = "study_" + name.replace("/", "_")
+    if key not in sys.modules:
+        spec = importlib.util.spec_from_file_location(key, STUDIES / f"{name}.py")
+        sys.modules[key] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(sys.modules[key])
+    return sys.modules[key]
 
 
 def make_knee_env(model: str | None, brake: str = "hybrid", env_id: str = "BRHL/Track-v0", **kwargs):

@@ -28,12 +28,14 @@ import numpy as np
 
 import brhl_gym
 from brhl_baselines.presets import make_ilc
-from brhl_benchmarks import damper_brake, step_cost
 from brhl_benchmarks.execute import run_cells
 from brhl_benchmarks.protocol import Protocol
 from brhl_benchmarks.provenance import cpu_name, save_json
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/studies, for common.py
+from common import study  # noqa: E402, I001
+
+step_cost, damper_brake = study("perf/step_cost"), study("physics/damper_brake")
 
 
 def rss_mb() -> float:
