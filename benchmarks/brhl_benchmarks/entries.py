@@ -57,9 +57,10 @@ SEED_MARK = "__seed"
 FAMILIES = {"ILC": "tab:blue", "model-based ILC": "tab:purple", "feedback": "tab:gray", "RL": "tab:orange",
             "RL with memory": "tab:red", "RL + ILC": "tab:brown", "other": "tab:green"}
 """The families of entries, in the report's order, with the figures' colour of each."""
-TUNED_ILC = ("nominal", "white_noise", "walk_nominal", "walk_white_noise")
+TUNED_ILC = ("nominal", "white_noise", "walk_nominal", "walk_white_noise", "walk_continuous")
 """Where the tuned ILC presets were selected (``benchmarks/studies/tuning/tune_ilc.py``: nominal seed 1000,
-white_noise seeds 1001-1002, and with ``--env walk`` their walking twins on the same seeds)."""
+white_noise seeds 1001-1002, and with ``--env walk`` their walking twins on the same seeds, each run from the
+same start and continuous)."""
 
 
 @dataclass(frozen=True)
