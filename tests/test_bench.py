@@ -302,9 +302,11 @@ def test_cells_run_dearest_first_and_the_header_has_the_overhead_factor(tiny_run
     _, report = tiny_run
     physics = report["data"]["header"]["physics"]
     assert set(physics["raw_step_us"]) == {"BRHL/Track-v0"} and physics["raw_step_us"]["BRHL/Track-v0"] > 0
-    # 8 cells of 3 trials of 160 steps at the measured raw cost, against the cells' wall time on one worker
-    expected = 8 * 3 * 160 * physics["raw_step_us"]["BRHL/Track-v0"] * 1e-6
-    assert physics["cells_run"] == 8 and physics["physics_s"] == pytest.approx(expected, rel=1e-3)
+    # 8 cells of 3 trials of 160 steps at the measured raw cost, against the cells' wall time on one worker;
+    # the header rounds seconds to 1 ms and the raw step to 0.1 us: the two agree within those roundings
+    steps = 8 * 3 * 160
+    expected = steps * physics["raw_step_us"]["BRHL/Track-v0"] * 1e-6
+    assert physics["cells_run"] == 8 and physics["physics_s"] == pytest.approx(expected, abs=5e-4 + steps * 0.05e-6)
     # both parts rounded to 1 ms and the factor to 0.01: within 0.02
     assert physics["overhead_factor"] == pytest.approx(physics["cells_wall_s"] / physics["physics_s"], abs=0.02)
     assert "overhead factor" in report["markdown"]
@@ -313,7 +315,7 @@ def test_cells_run_dearest_first_and_the_header_has_the_overhead_factor(tiny_run
     replays = [json.loads(p.read_text()) for p in sorted((out / "cells").glob("*.physics.json"))]
     assert len(replays) == 8 == physics["replays"] == physics["replays_identical"]
     assert all(r["physics_identical"] is True for r in replays)
-    assert physics["physics_replayed_s"] == pytest.approx(sum(3 * 160 * r["physics_step_s"] for r in replays), rel=1e-3)
+    assert physics["physics_replayed_s"] == pytest.approx(sum(3 * 160 * r["physics_step_s"] for r in replays), abs=5e-4)
     assert physics["overhead_factor_replayed"] == pytest.approx(
         physics["cells_wall_s"] / physics["physics_replayed_s"], abs=0.02)
     assert f"overhead factor {physics['overhead_factor_replayed']}." in report["markdown"]
