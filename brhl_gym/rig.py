@@ -156,12 +156,12 @@ class Ground:
             self._normals[i].append(0.0)
             # PyBullet reports points within its contact margin too, at zero force: a foot bears load (stance)
             # only where the solver pushed
-            self._touching[i] = self._touching[i] or any(p[9] > 0.0 for p in points)
-            if not points:
-                continue
             loaded = [p for p in points if p[9] > 0.0]
             if loaded:
+                self._touching[i] = True
                 self._slip[i] += self._slip_speed(foot, loaded) * self.physics_dt
+            if not points:
+                continue
             imp, normal = self._impulse[i], 0.0
             for p in points:
                 # contact normal on the plane points from the plane to the foot: +z; friction directions are

@@ -18,6 +18,7 @@ import numpy as np
 
 from brhl_benchmarks.protocol import Cell
 from brhl_benchmarks.results import atomic_write, cell_path
+from brhl_benchmarks.scenarios import SCENARIOS, WALK
 
 FEET = ("robot", "prosthetic")
 """The feet, artificial (robot) leg first, as the trial's per-foot measures are ordered."""
@@ -52,7 +53,7 @@ def merge_gait(out: Path, cells: list[Cell]) -> list[dict]:
     rows = []
     for cell in cells:
         path = cell_path(out, cell, ".npz")
-        if not path.is_file():
+        if SCENARIOS[cell.scenario].env_id != WALK or not path.is_file():
             continue
         with np.load(path) as arrays:
             if f"gait_{GAIT_COLUMNS[0]}" not in arrays:

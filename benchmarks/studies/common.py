@@ -144,13 +144,14 @@ def tuning_records(make, runs, iterations: int, **env_kwargs) -> list[list]:
     return out
 
 
-def tuning_curves(make, runs, iterations: int) -> list[list[float]]:
-    """E_RMS per iteration of ``make(env)``'s controller on each (scenario, seed) of ``runs``.
+def curve(records) -> list[float]:
+    """E_RMS per iteration of one run's records; a trial that blew up scores infinity (never below a threshold)."""
+    return [r.rms_deg if r.status == "ok" else float("inf") for r in records]
 
-    A trial that blew up scores infinity, so that it never counts as below a threshold.
-    """
-    return [[r.rms_deg if r.status == "ok" else float("inf") for r in records]
-            for records in tuning_records(make, runs, iterations)]
+
+def tuning_curves(make, runs, iterations: int) -> list[list[float]]:
+    """E_RMS per iteration (:func:`curve`) of ``make(env)``'s controller on each (scenario, seed) of ``runs``."""
+    return [curve(records) for records in tuning_records(make, runs, iterations)]
 
 
 def board_curves(rows: list[dict]) -> dict[tuple[str, str, int], np.ndarray]:

@@ -69,7 +69,7 @@ from brhl_baselines.presets import tuned_config, tuned_path, write_preset
 from brhl_benchmarks.metrics import iterations_to
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/studies, for common.py
-from common import tuning_curves, tuning_records  # noqa: E402, I001
+from common import curve, tuning_curves, tuning_records  # noqa: E402, I001
 
 G0 = np.array([10.5, 5.2, 1.05])
 D0 = np.array([0.52, 0.17, 0.052])
@@ -119,27 +119,29 @@ def grid(scheme: str) -> list[ILCConfig]:
     raise ValueError(f"scheme must be one of open_closed, open_loop, closed_loop; got {scheme!r}")
 
 
+def _scored(config: ILCConfig, curves: list[list[float]], iterations: int) -> dict:
+    """The rig's measure of ``curves``: mean iterations to < 2 deg (K + 1 if never) and mean E_RMS at K."""
+    reached = [iterations_to(c) or iterations + 1 for c in curves]
+    return {"config": asdict(config), "iterations_to_2deg": float(np.mean(reached)),
+            "final_rms_deg": float(np.mean([c[-1] for c in curves])), "curves": curves}
+
+
 def score(config: ILCConfig, iterations: int) -> dict:
     """Run ``config`` on every tuning run; its score and curves."""
     curves = tuning_curves(lambda env: OpenClosedILC.for_env(env, config), TUNING_RUNS, iterations)
-    reached = [iterations_to(c) or iterations + 1 for c in curves]
-    final = [c[-1] for c in curves]
-    return {"config": asdict(config), "iterations_to_2deg": float(np.mean(reached)),
-            "final_rms_deg": float(np.mean(final)), "curves": curves}
+    return _scored(config, curves, iterations)
 
 
 def walk_score(config: ILCConfig, iterations: int) -> dict:
     """Run ``config`` on every walking tuning run, from the same start and continuous; score, curves, flips."""
-    make = lambda env: OpenClosedILC.for_env(env, config)  # noqa: E731
+    def make(env):
+        return OpenClosedILC.for_env(env, config)
     same = tuning_records(make, WALK_RUNS, iterations)
     continuous = tuning_records(make, WALK_RUNS, iterations, continuous=True)
-    curves = [[r.rms_deg if r.status == "ok" else float("inf") for r in run] for run in same]
-    flips = [[int(r.trial["saturated_sign_flips"].sum()) for r in run] for run in same + continuous]
-    reached = [iterations_to(c) or iterations + 1 for c in curves]
-    return {"config": asdict(config), "iterations_to_2deg": float(np.mean(reached)),
-            "final_rms_deg": float(np.mean([c[-1] for c in curves])), "curves": curves,
-            "continuous_curves": [[r.rms_deg if r.status == "ok" else float("inf") for r in run] for run in continuous],
-            "saturated_sign_flips": int(np.sum(flips)), "flips_per_run": [int(np.sum(f)) for f in flips]}
+    flips = [sum(int(r.trial["saturated_sign_flips"].sum()) for r in run) for run in same + continuous]
+    return _scored(config, [curve(run) for run in same], iterations) | {
+        "continuous_curves": [curve(run) for run in continuous], "saturated_sign_flips": sum(flips),
+        "flips_per_run": flips}
 
 
 def select(scores: list[dict], admissible: str = "inner_loop_stable") -> list[dict]:
@@ -191,7 +193,7 @@ def main(argv: list[str] | None = None) -> dict:
         env = gym.make("BRHL/Track-v0")
         model = identify(env, nominal_input(env))
         env.close()
-    admissible = "no_sign_flips" if walk else "inner_loop_stable"
+    admissible, count = ("no_sign_flips", "without_sign_flips") if walk else ("inner_loop_stable", "stable")
     everything = {}
     start = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as pool:
@@ -212,13 +214,21 @@ def main(argv: list[str] | None = None) -> dict:
             keys = ("config", admissible, "iterations_to_2deg", "final_rms_deg") + (("saturated_sign_flips",) if walk else ())
             result["schemes"][scheme] = {"best": best["config"], "iterations_to_2deg": best["iterations_to_2deg"],
                                          "final_rms_deg": best["final_rms_deg"], "searched": len(configs),
-                                         "without_sign_flips" if walk else "stable":
-                                             sum(s[admissible] for s in scores),
+                                         count: sum(s[admissible] for s in scores),
                                          "top5": [{k: s[k] for k in keys} for s in scores[:5]]}
             print(f"{scheme:12s} best: {best['iterations_to_2deg']:.2f} iterations to < 2 deg, "
                   f"final {best['final_rms_deg']:.3f} deg, {admissible} {best[admissible]} "
-                  f"({len(configs)} configurations, {result['schemes'][scheme]['without_sign_flips' if walk else 'stable']} "
-                  f"{admissible}, {time.perf_counter() - start:.0f} s)")
+                  f"({len(configs)} configurations, {result['schemes'][scheme][count]} {admissible}, "
+                  f"{time.perf_counter() - start:.0f} s)")
+            if walk:  # what the selection gave up: continuous tracking, beside the rig's preset in the same grid
+                rig = replace(tuned_config(scheme), initial_input=args.initial_input)
+                same = next((s for s in scores if ILCConfig.from_dict(s["config"]) == rig), None)
+                for label, s in (("selected", best), ("rig preset", same)):
+                    if s is not None:
+                        tail = [f"{np.mean(c[-5:]):.2f}" for c in s["continuous_curves"]]
+                        print(f"{'':12s} {label}: continuous E_RMS over the last 5 strides {' / '.join(tail)} deg "
+                              f"(runs {WALK_RUNS}), {s['saturated_sign_flips']} sign flips (per run, same start then "
+                              f"continuous: {s['flips_per_run']})")
     write_preset("tuned_walk" if walk else "tuned" if args.initial_input == "zero" else "tuned_model_input",
                  result, args.out)
     args.all_out.parent.mkdir(parents=True, exist_ok=True)

@@ -27,25 +27,19 @@ from pathlib import Path
 
 from brhl_baselines.contract import evaluate
 from brhl_baselines.ilc import OpenClosedILC
-from brhl_baselines.presets import make_ilc, tuned_config
+from brhl_baselines.presets import tuned_config
 from brhl_benchmarks.provenance import save_json
 from brhl_benchmarks.scenarios import make_env
 from brhl_gym.master import MasterLearning
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/studies, for common.py
 
-RUNS = {"same_start": ("walk_nominal", {}, (0,)), "continuous": ("walk_nominal", {"continuous": True}, (0,)),
-        "mr_damper": ("walk_mr_damper", {}, (0,)),
-        "continuous_noise": ("walk_white_noise", {"continuous": True}, (0, 1, 2, 3, 4)),
-        "continuous_rig_preset": ("walk_nominal", {"continuous": True}, (0,))}
-"""Run name -> (scenario, env arguments, seeds). ``continuous_rig_preset`` runs the Track-v0 preset instead."""
-
-
-def controller(name: str, env) -> OpenClosedILC:
-    """The run's tuned open-closed ILC: Walk-v0's preset, or for ``continuous_rig_preset`` the rig's."""
-    if name == "continuous_rig_preset":
-        return OpenClosedILC.for_env(env, tuned_config("open_closed"))
-    return make_ilc(env, "open_closed", "tuned")
+RUNS = {"same_start": ("walk_nominal", {}, (0,), True), "continuous": ("walk_nominal", {"continuous": True}, (0,), True),
+        "mr_damper": ("walk_mr_damper", {}, (0,), True),
+        "continuous_noise": ("walk_white_noise", {"continuous": True}, (0, 1, 2, 3, 4), True),
+        "continuous_rig_preset": ("walk_nominal", {"continuous": True}, (0,), False)}
+"""Run name -> (scenario, env arguments, seeds, whether the tuned open-closed ILC takes Walk-v0's preset or
+the rig's, :func:`brhl_baselines.presets.tuned_config`)."""
 
 
 def stride_rows(records) -> list[dict]:
@@ -111,10 +105,11 @@ def main(argv: list[str] | None = None) -> dict:
     extra = env_kwargs(args.env_kwargs)
     result: dict = {"strides": args.strides, "env_kwargs": json.loads(args.env_kwargs)}
     for name in args.runs:
-        scenario, kwargs, seeds = RUNS[name]
+        scenario, kwargs, seeds, ground = RUNS[name]
+        config = tuned_config("open_closed", ground=ground)
         env = make_env(scenario, **kwargs, **extra)
         try:
-            per_seed = [stride_rows(evaluate(controller(name, env), env, args.strides, seed=seed))
+            per_seed = [stride_rows(evaluate(OpenClosedILC.for_env(env, config), env, args.strides, seed=seed))
                         for seed in seeds]
             fitted = env.unwrapped.fitted
             result[name] = {"scenario": scenario, "env_kwargs": kwargs, "gait_speed_m_s": env.unwrapped.gait_speed,
