@@ -16,6 +16,8 @@ import numpy as np
 from brhl_gym.envs.track import OBS_INDEX
 from brhl_gym.errors import expect
 
+_REFERENCE_Q, _BIONIC_Q = OBS_INDEX["reference_q"], OBS_INDEX["bionic_q"]
+
 ERROR_BOUND = 2.0 * math.pi
 """Bound of a tracking error in the observation (rad): the difference of two angles within +-pi."""
 
@@ -67,7 +69,9 @@ class TrialMemory:
     def record_action(self, action: np.ndarray) -> None:
         """The bionic action applied at the current step (clipped to +-1); the trial moves one step on."""
         if self.step < self.n_steps:
-            self._actions[self.step] = np.asarray(action, dtype=float).reshape(-1)[:3].clip(-1.0, 1.0)
+            values = action.tolist() if type(action) is np.ndarray and action.ndim == 1 else \
+                np.asarray(action, dtype=float).reshape(-1).tolist()
+            self._actions[self.step] = [min(max(x, -1.0), 1.0) for x in values[:3]]  # numpy's clip, NaN kept
         self.step += 1
 
     def finish(self) -> None:
@@ -120,8 +124,11 @@ def memory_observation_space(base: gym.spaces.Box, leads: Sequence[int]) -> gym.
 
 def bionic_error(observation: np.ndarray) -> np.ndarray:
     """Reference minus measured bionic angle (rad, 3) of an environment observation."""
+    if type(observation) is np.ndarray and observation.ndim == 1:  # per step: plain floats, the same float64 maths
+        o = observation.tolist()
+        return np.array([r - q for r, q in zip(o[_REFERENCE_Q], o[_BIONIC_Q], strict=True)])
     o = np.asarray(observation, dtype=float)
-    return o[OBS_INDEX["reference_q"]] - o[OBS_INDEX["bionic_q"]]
+    return o[_REFERENCE_Q] - o[_BIONIC_Q]
 
 
 class PreviousTrial(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):

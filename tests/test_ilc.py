@@ -564,3 +564,22 @@ def test_an_initial_policy_needs_a_controller_and_the_zero_initial_input() -> No
     with pytest.raises(ArgumentError, match="initial_input.*'zero'"):
         OpenClosedILC(model_start, LIMITS, env.control_dt, N_STEPS, initial_feedforward=np.zeros((N_STEPS, 3)),
                       initial_policy=ConstantPolicy([0.0, 0.0, 0.0]))
+
+
+def test_the_plain_float_step_equals_the_matrix_step_bit_for_bit() -> None:
+    """Diagonal gains take the per-step float path; it must give the matrix path's action and records exactly."""
+    config = ILCConfig(gamma=(2.0, 0.7, 0.3), gamma_d=(0.05, 0.17, 0.01), saturation=None)
+    fast, slow = (OpenClosedILC(config, (150.0, 100.0, 30.0), 0.005, 40) for _ in range(2))
+    slow._diagonal = None  # the matrix form
+    assert fast._diagonal is not None
+    rng = np.random.default_rng(3)
+    for c in (fast, slow):
+        c.feedforward = np.random.default_rng(4).normal(0.0, 60.0, (40, 3))
+    for step in range(40):
+        obs = rng.normal(0.0, 2.0, 32)
+        if step == 7:
+            obs[7] = np.nan  # a non-finite error goes the matrix way on both
+        a, b = fast.act(obs, step), slow.act(obs, step)
+        assert a.tobytes() == b.tobytes(), step
+    for name in ("_u", "_e", "_de"):
+        assert np.array_equal(getattr(fast, name), getattr(slow, name), equal_nan=True), name

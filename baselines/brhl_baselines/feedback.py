@@ -46,11 +46,13 @@ class PDController(TrialController):
         Per joint in plain floats (the same float64 operations as on arrays): numpy's per-call overhead on
         three values would cost more than the arithmetic, every control step.
         """
-        o = observation.tolist()
-        out = []
-        for (kp, kd, limit), q, qd, ref, ref_d in zip(self._per_joint, o[_Q], o[_QD], o[_REF], o[_REF_D], strict=True):
-            out.append(min(max((kp * (ref - q) + kd * (ref_d - qd)) / limit, -1.0), 1.0))
-        return np.array(out)
+        return np.array(self.act_list(observation.tolist()))
+
+    def act_list(self, o: list[float]) -> list[float]:
+        """:meth:`act` on the observation as a list of floats, returning a list: the per-step form."""
+        return [min(max((kp * (ref - q) + kd * (ref_d - qd)) / limit, -1.0), 1.0)
+                for (kp, kd, limit), q, qd, ref, ref_d in zip(self._per_joint, o[_Q], o[_QD], o[_REF], o[_REF_D],
+                                                              strict=True)]
 
 
 class ComputedTorqueController(TrialController):

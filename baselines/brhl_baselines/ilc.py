@@ -21,6 +21,7 @@ symmetric positive definite 3 x 3 matrix; a zero gain switches its term off. The
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import replace
 
@@ -61,6 +62,7 @@ class OpenClosedILC(TrialController):
                  initial_policy: Controller | None = None) -> None:
         self.config = config
         self.limits = np.asarray(torque_limits, dtype=float)
+        self._limit_list = self.limits.tolist()
         expect(self.limits.shape == (3,) and bool(np.all(self.limits > 0)), "torque_limits", torque_limits,
                "three positive torques in N m")
         self.n_steps, self.control_dt = n_steps, control_dt
@@ -68,6 +70,9 @@ class OpenClosedILC(TrialController):
         self._gd = gain_matrix("gamma_d", config.gamma_d) * DEG_PER_RAD
         self._gp = gain_matrix("gamma_prime", config.gamma_prime) * DEG_PER_RAD
         self._gpd = gain_matrix("gamma_prime_d", config.gamma_prime_d) * DEG_PER_RAD
+        diagonal = all(np.array_equal(m, np.diag(np.diag(m))) for m in (self._g, self._gd))
+        self._diagonal = (np.diag(self._g).tolist(), np.diag(self._gd).tolist()) if diagonal else None
+        """G's and Gd's diagonals where both are diagonal: :meth:`act` then works in plain floats."""
         if config.q_filter_hz is not None:
             nyquist = 0.5 / control_dt
             expect(config.q_filter_hz < nyquist, "q_filter_hz", config.q_filter_hz, f"below Nyquist ({nyquist} Hz)")
@@ -137,6 +142,10 @@ class OpenClosedILC(TrialController):
             raise ArgumentError(f"step {step} is past this controller's {self.n_steps} steps per trial: build it "
                                 "with OpenClosedILC.for_env(env, config) for the env's trial length, and call "
                                 "begin_trial() before each trial")
+        if self._diagonal is not None and not self._policy_trial:
+            fast = self._act_diagonal(observation.tolist(), step)
+            if fast is not None:
+                return fast
         e = observation[OBS_INDEX["reference_q"]] - observation[OBS_INDEX["bionic_q"]]
         de = observation[OBS_INDEX["reference_qd"]] - observation[OBS_INDEX["bionic_qd"]]
         if self._policy_trial:
@@ -150,6 +159,24 @@ class OpenClosedILC(TrialController):
             self.feedforward[step] = u  # u_1 is the first trial's whole input, the base of f_2 either way
         self._u[step], self._e[step], self._de[step] = u, e, de
         return u / self.limits
+
+    def _act_diagonal(self, o: list[float], step: int) -> np.ndarray | None:
+        """:meth:`act` with diagonal G and Gd in plain floats (the per-step form), or None for a non-finite error.
+
+        The same float64 operations as the matrix form: each row of G e adds exact zeros to g_ii e_i, which a
+        non-finite e would turn into NaN, so that case goes the matrix way.
+        """
+        (g0, g1, g2), (d0, d1, d2) = self._diagonal
+        e0, e1, e2 = o[6] - o[0], o[7] - o[1], o[8] - o[2]
+        v0, v1, v2 = o[9] - o[3], o[10] - o[4], o[11] - o[5]
+        if not math.isfinite(e0 + e1 + e2 + v0 + v1 + v2):
+            return None
+        f0, f1, f2 = self.feedforward[step].tolist()
+        l0, l1, l2 = self._limit_list
+        u = [min(max(f0 + g0 * e0 + d0 * v0, -l0), l0), min(max(f1 + g1 * e1 + d1 * v1, -l1), l1),
+             min(max(f2 + g2 * e2 + d2 * v2, -l2), l2)]
+        self._u[step], self._e[step], self._de[step] = u, (e0, e1, e2), (v0, v1, v2)
+        return np.array([u[0] / l0, u[1] / l1, u[2] / l2])
 
     def end_trial(self, trial: dict) -> None:
         """Learn the next trial's feed-forward f_{k+1} from this trial's error and input."""

@@ -119,9 +119,20 @@ class ResidualPD:
         self.pd = PDController(torque_limits)
 
     def __call__(self, observation: np.ndarray, residual: np.ndarray) -> np.ndarray:
-        """The combined normalized action."""
-        base = self.pd.act(np.asarray(observation, dtype=np.float64), 0)
-        return (base + RESIDUAL_SCALE * np.asarray(residual, dtype=np.float64)).clip(-1.0, 1.0).astype(np.float32)
+        """The combined normalized action.
+
+        In plain floats, the same float64 operations as on arrays: this runs every control step.
+        """
+        base = self.pd.act_list(_floats(observation))
+        return np.array([min(max(b + RESIDUAL_SCALE * r, -1.0), 1.0) for b, r in zip(base, _floats(residual), strict=True)],
+                        dtype=np.float32)
+
+
+def _floats(values) -> list[float]:
+    """A 1-D array (or a batch of one) as a list of Python floats, exactly (float32 -> float64 is exact)."""
+    if type(values) is np.ndarray and values.ndim == 1:
+        return values.tolist()
+    return np.asarray(values, dtype=np.float64).reshape(-1).tolist()
 
 
 class AgentAction:
@@ -145,6 +156,7 @@ class AgentAction:
                 raise ArgumentError(f"torque_limits must be given for variant={variant!r}")
             self.residual = ResidualPD(torque_limits)
             self.gain = np.asarray(GAIN_SCALE_NM_PER_RAD) / np.asarray(torque_limits, dtype=float)[:3]
+            self._gain = self.gain.tolist()
         self.n_steps = n_steps
         self.forget()
 
@@ -164,16 +176,20 @@ class AgentAction:
         if is_residual(self.variant):
             return self.residual(observation, action)
         if self.variant in FEEDFORWARD_VARIANTS:
+            # plain floats, the same float64 operations (and NaN propagation) as numpy's clip on arrays
             n = min(self.step, self.n_steps - 1)
-            r = np.asarray(action, dtype=np.float64).reshape(-1)[:3].clip(-1.0, 1.0)
+            r = [min(max(x, -1.0), 1.0) for x in _floats(action)[:3]]
             if self.variant == "increment":
-                change = INCREMENT_SCALE * r
+                change = [INCREMENT_SCALE * x for x in r]
             else:
-                change = r * self.gain * memory.previous_error(MEMORY_LEADS[1])
-            self._next[n] = (self.feedforward[n] + change).clip(-1.0, 1.0)
+                error = memory.previous_error(MEMORY_LEADS[1]).tolist()
+                change = [x * g * e for x, g, e in zip(r, self._gain, error, strict=True)]
+            following = [min(max(f + c, -1.0), 1.0) for f, c in zip(self.feedforward[n].tolist(), change, strict=True)]
+            self._next[n] = following
             self.step += 1
-            base = self.residual.pd.act(np.asarray(observation, dtype=np.float64), 0)
-            return (base + self._next[n]).clip(-1.0, 1.0).astype(np.float32)
+            base = self.residual.pd.act_list(_floats(observation))
+            return np.array([min(max(b + v, -1.0), 1.0) for b, v in zip(base, following, strict=True)],
+                            dtype=np.float32)
         return np.asarray(action, dtype=np.float32)
 
 
