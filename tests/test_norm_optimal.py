@@ -245,3 +245,17 @@ def test_the_leaderboards_norm_optimal_ilc_is_the_one_selected_on_tuning_seeds()
     scores = [{"iterations_to_settle": 3.0, "final_rms_deg": 0.1}, {"iterations_to_settle": 2.0, "final_rms_deg": 0.5},
               {"iterations_to_settle": 2.0, "final_rms_deg": 0.2}]
     assert [s["final_rms_deg"] for s in select(scores)] == [0.2, 0.5, 0.1]
+
+
+def test_the_design_is_computed_once_per_model_and_configuration() -> None:
+    env = ToyLiftedEnv()
+    config = NormOptimalConfig(r_weight=1e-3)
+    a = NormOptimalILC(config, toy_model(env), env.limits, env.control_dt)
+    b = NormOptimalILC(config, toy_model(env), env.limits, env.control_dt)  # an equal model, loaded again
+    c = NormOptimalILC(NormOptimalConfig(r_weight=2e-3), toy_model(env), env.limits, env.control_dt)
+    assert a.learning is b.learning and a.lifted is b.lifted
+    assert c.learning is not a.learning and not np.array_equal(c.learning, a.learning)
+    assert not a.learning.flags.writeable  # shared, so read-only
+    other = toy_model(env)
+    other.p[0, 0] *= 1.5  # a different plant: a design of its own
+    assert NormOptimalILC(config, other, env.limits, env.control_dt).learning is not a.learning

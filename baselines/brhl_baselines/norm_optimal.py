@@ -14,15 +14,18 @@ mode of singular value s, by Rw / (Rw + Qw s^2) per trial (Qw = q I, Rw = r I).
 Robustness to the gap between the identified model and the plant: the feedback loop inside the model
 and a zero-phase Q-filter on the learned input, not re-identification. The model is linearized about
 the computed-torque trial, close to every converged trial, so what remains is the gap in the model's
-fast modes. Without the filter, learning on a plant with 10 % mass and 3 % length mismatch wanders
-between 0.08 and 0.87 deg over 30 trials; with a 30 Hz filter it ends at 0.028 deg
-(``benchmarks/brhl_benchmarks/design_ilc.py``). Re-identifying would cost about 10 s of simulation (some 240 trials'
-worth of steps) each time, and it would need the plant's state to be saved and restored, which a real
-prosthesis cannot do.
+fast modes, which the filter keeps from being learned: under the leaderboard's plant mismatch, learning
+without it wanders from trial to trial and with it settles (``python benchmarks/studies/tuning/design_ilc.py``
+measures both). Re-identifying would cost some 240 trials' worth of simulation each time, and it would
+need the plant's state to be saved and restored, which a real prosthesis cannot do.
+
+The design (the lifted feedback map and the gain L) depends only on the model's arrays and the
+configuration; it is computed once per process for each pair (:func:`design`), as a preset is loaded once.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 
@@ -101,6 +104,37 @@ class NormOptimalConfig:
                          q_filter_order=self.q_filter_order, accumulate_feedback=False, saturation=self.saturation)
 
 
+_DESIGNS: dict[tuple, tuple[LiftedILC, np.ndarray]] = {}
+"""Designs of this process by (model digest, configuration), the most recent :data:`_DESIGNS_KEPT`."""
+_DESIGNS_KEPT = 16
+
+
+def design(config: NormOptimalConfig, model: LiftedModel) -> tuple[LiftedILC, np.ndarray]:
+    """The lifted law of ``config``'s feedback on ``model`` and the learning gain L (3N, 3N), computed once.
+
+    Keyed by a digest of the model's arrays and by ``config`` (frozen), so an equal model loaded again
+    shares the design; both are read-only to the controllers that hold them.
+    """
+    digest = hashlib.sha256()
+    for name in ("p", "pv", "u0", "y0", "v0", "r", "rv", "grid"):
+        digest.update(np.ascontiguousarray(getattr(model, name)).tobytes())
+    key = (digest.hexdigest(), model.control_dt, config)
+    try:
+        found = _DESIGNS.get(key)
+    except TypeError:  # a configuration holding a list: not hashable, designed afresh
+        key, found = None, None
+    if found is None:
+        lifted = LiftedILC(model, config.feedback())
+        qw = np.tile(np.asarray(config.q_weight, dtype=float), model.n_steps)
+        found = lifted, config.learning_gain * norm_optimal_gain(lifted.feedforward_map(), qw, config.r_weight)
+        found[1].setflags(write=False)
+        if key is not None:
+            while len(_DESIGNS) >= _DESIGNS_KEPT:
+                _DESIGNS.pop(next(iter(_DESIGNS)))
+            _DESIGNS[key] = found
+    return found
+
+
 class NormOptimalILC(OpenClosedILC):
     """Norm-optimal ILC: the feedback of :class:`~brhl_baselines.ilc.OpenClosedILC`, a model-computed learning.
 
@@ -116,10 +150,7 @@ class NormOptimalILC(OpenClosedILC):
         self.no_config = config
         feedback = config.feedback()
         super().__init__(feedback, torque_limits, control_dt, model.n_steps)
-        self.lifted = LiftedILC(model, feedback)
-        t = self.lifted.feedforward_map()
-        qw = np.tile(np.asarray(config.q_weight, dtype=float), model.n_steps)
-        self.learning = config.learning_gain * norm_optimal_gain(t, qw, config.r_weight)
+        self.lifted, self.learning = design(config, model)
 
     @classmethod
     def for_env(cls, env, config: NormOptimalConfig, model: LiftedModel | None = None) -> NormOptimalILC:
