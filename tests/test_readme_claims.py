@@ -1,4 +1,4 @@
-"""The README's headline numbers are the committed headline board's: every value is read back from its JSON."""
+"""The READMEs' headline numbers are the committed headline board's: every value is read back from its JSON."""
 
 from __future__ import annotations
 
@@ -49,7 +49,7 @@ def test_the_headline_table_is_the_boards() -> None:
 
 
 def test_the_headline_comparisons_are_the_boards() -> None:
-    path, rows = _block((REPO / "README.md").read_text(), "comparisons")
+    path, rows = _block((REPO / "benchmarks" / "README.md").read_text(), "comparisons")
     board = json.loads(path.read_text())["across_scenarios"]
     assert rows
     for row in rows:

@@ -151,6 +151,8 @@ _RECORDS = (
     Scenario("walk_nominal", "none, on BRHL/Walk-v0 (the robot walking on the ground)", env_id=WALK),
     Scenario("walk_white_noise", "as white_noise, on BRHL/Walk-v0", (_TORQUE,), env_id=WALK, repetitive="no"),
     Scenario("walk_mr_damper", "as mr_damper, on BRHL/Walk-v0", env_id=WALK, env_kwargs=DAMPER),
+    Scenario("walk_initial_error", "as initial_error, on BRHL/Walk-v0: every stride starts off the planned state",
+             (_INITIAL,), env_id=WALK, repetitive="no"),
     Scenario("walk_continuous", "as walk_white_noise, each stride starting where the last ended (continuous=True)",
              (_TORQUE,), env_id=WALK, env_kwargs={"continuous": True}, repetitive="no"),
     Scenario("heldout_period", "as mismatch, with a gait period of 1.0 s instead of 0.8 s (200 steps a trial); "
