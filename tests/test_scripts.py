@@ -207,3 +207,15 @@ def test_walk_counts_flips_per_stride_and_runs_continuous_walking_over_five_seed
     assert sorted(seeds) == ["0", "1", "2", "3", "4"] and all(len(rows) == 2 for rows in seeds.values())
     assert data["continuous_noise"]["env_kwargs"] == {"continuous": True}
     assert "one line per seed" in proc.stdout
+
+
+def test_walk_figures_draws_the_strip_the_cycles_and_the_animation(tmp_path: Path) -> None:
+    proc = run_module("walk/walk_figures", "--strides", "1", "--continuous", "5", "--gif-strides", "1",
+                      "--out", str(tmp_path))
+    data = json.loads((tmp_path / "walk_figures.json").read_text())
+    for name in ("fig_walk_stride.png", "fig_walk_grf.png", "walk.gif"):
+        assert (tmp_path / name).stat().st_size > 1000, name
+    assert data["cycles"] == len(data["cycle_peaks_bw"]) >= 1  # continuous strides 3-5: cycles cut at touchdown
+    assert len(data["touchdown_percent_of_stride"]) == data["cycles"] + 1
+    assert all(-50.0 < p <= 50.0 for p in data["touchdown_percent_of_stride"])
+    assert "touchdowns at" in proc.stdout

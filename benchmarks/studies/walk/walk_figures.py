@@ -1,18 +1,26 @@
-"""Figures of one ``BRHL/Walk-v0`` stride: a strip of stick figures, and the vertical ground reaction.
+"""Figures of ``BRHL/Walk-v0`` walking: a stride strip, an animation, the vertical ground reaction.
 
-The tuned open-closed ILC walks ``--strides`` strides from the same start (the master learning too);
-the last one is drawn:
+The walking preset of the tuned open-closed ILC (the master learning too) walks two experiments:
 
-- ``fig_walk_stride.png``: the robot every 10 control steps (50 ms), artificial leg blue, bionic leg
-  orange, as it moves along x;
-- ``fig_walk_grf.png``: each foot's vertical ground reaction over the stride in body weights (the
-  weight the ground carries), beside the landmarks of human level walking from Perry and Burnfield
-  (2010), *Gait Analysis*, 2nd ed., as summarized in ``data/README.md`` section 6: a first peak of
-  1.1-1.2 at 12-18 % of the cycle, a trough of 0.7-0.8 near 30 %, a second peak of about 1.1 at 45-50 %,
-  toe-off at 60-62 %. It also prints the artificial foot's heel-strike impact, first peak, trough and
-  second peak (:func:`landmarks`).
+- ``--strides`` strides from the same start; the last one is ``fig_walk_stride.png``: one panel per leg
+  (artificial, bionic), the leg every 40 ms fading in from the stride's start, the foot drawn through its
+  heel and ball contact spheres' lowest points (:meth:`brhl_gym.rig.Ground.sole_points`), a dot on the
+  ground where a foot bears load;
+- ``--continuous`` continuous strides (``continuous=True``: each stride where the last ended), of which
+  the last ``--gif-strides`` are ``walk.gif`` (both legs every 20 ms, the view following the crotch,
+  shown at half speed), and all but the first two give ``fig_walk_grf.png``: each foot's vertical
+  ground reaction in body weights (the weight the ground carries) over gait cycles cut at the artificial
+  foot's touchdowns (its first load after at least a fifth of a stride without, so that a bounce or
+  a flicker within stance is not one), each cycle on 0-100 % of its own length, their mean beside the landmarks
+  of human level walking from Perry and Burnfield (2010), *Gait Analysis*, 2nd ed., as summarized in
+  ``data/README.md`` section 6: a first peak of 1.1-1.2 at 12-18 % of the cycle, a trough of 0.7-0.8
+  near 30 %, a second peak of about 1.1 at 45-50 %, toe-off at 60-62 %.
 
-    python benchmarks/studies/walk/walk_figures.py [--strides 20] [--out benchmarks/results/walk]
+It prints and saves (``walk_figures.json``) the mean cycle's landmarks (:func:`landmarks`) and where the
+touchdowns fell in the planned stride (% of the stride; the plan's heel strike is at 0 %).
+
+    python benchmarks/studies/walk/walk_figures.py [--strides 20] [--continuous 12] [--gif-strides 3]
+        [--out benchmarks/results/walk]
 """
 
 from __future__ import annotations
@@ -25,7 +33,6 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 
-from brhl_baselines.contract import evaluate
 from brhl_baselines.presets import make_ilc
 from brhl_benchmarks.provenance import save_json
 from brhl_benchmarks.scenarios import make_env
@@ -36,143 +43,216 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/studi
 HUMAN = {"first_peak": ((12, 18), (1.1, 1.2)), "trough": ((28, 32), (0.7, 0.8)),
          "second_peak": ((45, 50), (1.1, 1.1)), "toe_off": ((60, 62), (0.0, 0.0))}
 """Landmarks of the human vertical ground reaction: (% of the cycle range, body-weight range)."""
+COLOUR = {"artificial": "tab:blue", "bionic": "tab:orange"}
+CYCLE = np.linspace(0.0, 100.0, 201)
+"""The % of the gait cycle on which every cut cycle is resampled."""
 
 
 def leg_points(env) -> dict[str, list[tuple[float, float]]]:
-    """World (x, z) of hip, knee, ankle, heel and toe of each leg, read back from PyBullet."""
+    """World (x, z) of hip, knee, ankle, heel, ball and ankle again of each leg, read back from PyBullet.
+
+    The heel and ball are the lowest points of the foot's contact spheres, the points that touch the ground.
+    """
     sim = env.unwrapped.sim
     params = env.unwrapped.params
+    soles = sim.ground.sole_points()
     out = {}
-    for leg in params.legs:
+    for leg, (heel, ball) in zip(params.legs, soles, strict=True):
         p = PREFIX[leg.name]
         thigh, foot = (pb.getLinkState(sim.body, sim.link[f"{p}{name}"], computeForwardKinematics=1,
                                        physicsClientId=sim.client) for name in ("thigh", "foot"))
         (hx, _, hz), tq = thigh[4], thigh[5]
-        (ax, _, az), fq = foot[4], foot[5]
-        t_pitch, f_pitch = 2 * math.atan2(tq[1], tq[3]), 2 * math.atan2(fq[1], fq[3])
-
-        def at(x0, z0, pitch, dx, dz):  # a point (dx, dz) of a link frame turned by pitch about +y
-            return (x0 + math.cos(pitch) * dx + math.sin(pitch) * dz, z0 - math.sin(pitch) * dx + math.cos(pitch) * dz)
-
-        knee = at(hx, hz, t_pitch, 0.0, -leg.thigh.length)
-        heel = at(ax, az, f_pitch, -leg.heel_offset, -leg.ankle_height)
-        toe = at(ax, az, f_pitch, leg.foot.length - leg.heel_offset, -leg.ankle_height)
-        out[leg.name] = [(hx, hz), knee, (ax, az), heel, toe, (ax, az)]
+        ankle = foot[4][0], foot[4][2]
+        t_pitch = 2 * math.atan2(tq[1], tq[3])
+        knee = (hx - math.sin(t_pitch) * leg.thigh.length, hz - math.cos(t_pitch) * leg.thigh.length)
+        out[leg.name] = [(hx, hz), knee, ankle, heel[:2], ball[:2], ankle]
     return out
 
 
-def landmarks(grf_bw: np.ndarray, start: int) -> dict:
-    """Impact, first peak, trough and second peak (body weights, % of the stride) of a stance starting at ``start``.
+def run_strides(env, controller, strides: int, keep_from: int, every: int) -> list[list[dict]]:
+    """Walk ``strides`` strides of one experiment (seed 0); of strides ``keep_from`` on, every step's ground
+    reaction (N, per foot), stance flags and crotch x, and every ``every``-th step's figure (:func:`leg_points`)."""
+    controller.forget()
+    obs, _ = env.reset(seed=0)
+    kept = []
+    for k in range(1, strides + 1):
+        controller.begin_trial()
+        steps, n = [], 0
+        while True:
+            action, _ = controller.predict(obs)
+            obs, _, terminated, truncated, info = env.step(action)
+            n += 1
+            if k >= keep_from:
+                steps.append({"grf": info["grf"][:, 0].copy(), "stance": info["stance"].copy(),
+                              "x": float(info["crotch"][0]), "frame": leg_points(env) if n % every == 0 else None})
+            if terminated or truncated:
+                break
+        controller.end_trial(info["trial"])
+        if terminated:
+            raise RuntimeError(f"stride {k} ended early: {info.get('termination_reason')}")
+        if k >= keep_from:
+            kept.append(steps)
+        obs, _ = env.reset()
+    return kept
 
-    Windows (% of the stride from heel strike): the heel strike's impact transient 0-15, the first peak
-    15-25, the trough 25-40, the second peak 40-60.
+
+def touchdowns(stance: np.ndarray, min_swing: int) -> np.ndarray:
+    """Steps where a foot touches down after a swing: a rising edge of the stance flags after at least
+    ``min_swing`` steps without load (so that a bounce or a flicker within stance is not a touchdown)."""
+    on = np.asarray(stance, dtype=bool)
+    out, off = [], 0
+    for n, loaded in enumerate(on):
+        if loaded:
+            if off >= min_swing:
+                out.append(n)
+            off = 0
+        else:
+            off += 1
+    return np.array(out, dtype=int)
+
+
+def cycles(values: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """``values`` (steps, ...) cut at ``starts`` into cycles, each resampled on :data:`CYCLE` (% of its length)."""
+    out = []
+    for a, b in zip(starts[:-1], starts[1:], strict=True):
+        pct = np.arange(b - a) * 100.0 / (b - a)
+        chunk = values[a:b]
+        out.append(np.stack([np.interp(CYCLE, pct, chunk[:, j], period=None) for j in range(chunk.shape[1])], 1))
+    return np.array(out)
+
+
+def landmarks(grf_bw: np.ndarray) -> dict:
+    """Impact, first peak, trough and second peak (body weights, % of the cycle) of a cycle on :data:`CYCLE`.
+
+    Windows (% of the cycle from touchdown): the impact transient 0-15, the first peak 15-25, the trough
+    25-40, the second peak 40-60.
     """
-    n = len(grf_bw)
-    pct = (np.arange(n) - start) % n * 100.0 / n
     windows = {"impact": (0, 15, np.argmax), "first_peak": (15, 25, np.argmax), "trough": (25, 40, np.argmin),
                "second_peak": (40, 60, np.argmax)}
     out = {}
     for name, (lo, hi, pick) in windows.items():
-        idx = np.flatnonzero((pct >= lo) & (pct < hi))
+        idx = np.flatnonzero((CYCLE >= lo) & (CYCLE < hi))
         k = idx[pick(grf_bw[idx])]
-        out[name] = {"bw": float(grf_bw[k]), "percent": float(pct[k])}
+        out[name] = {"bw": float(grf_bw[k]), "percent": float(CYCLE[k])}
     return out
 
 
-def heel_strike(on: np.ndarray) -> int:
-    """The step where the stride's longest stance begins (cyclically: a stance may run over the stride's end).
-
-    The longest, so that a brief touch in swing (the swing foot grazing the ground) is not taken for it.
-    """
-    on = np.asarray(on, dtype=bool)
-    n = len(on)
-    if on.all() or not on.any():
-        return 0
-    starts = np.flatnonzero(on & ~np.roll(on, 1))
-
-    def length(k: int) -> int:
-        m = 0
-        while m < n and on[(k + m) % n]:
-            m += 1
-        return m
-
-    return int(max(starts, key=length))
+def draw_legs(ax, frame: dict, legs, alpha: float = 1.0, lw: float = 1.5) -> None:
+    """One figure of :func:`leg_points` on ``ax``."""
+    for leg in legs:
+        x, z = zip(*frame[leg], strict=True)
+        ax.plot(x, z, "-", color=COLOUR[leg], lw=lw, alpha=alpha, solid_capstyle="round")
 
 
 def main(argv: list[str] | None = None) -> dict:
-    parser = argparse.ArgumentParser(description="figures of one BRHL/Walk-v0 stride")
-    parser.add_argument("--strides", type=int, default=20)
+    parser = argparse.ArgumentParser(description="figures of BRHL/Walk-v0 walking")
+    parser.add_argument("--strides", type=int, default=20, help="same-start strides; the last is drawn")
+    parser.add_argument("--continuous", type=int, default=12, help="continuous strides for the GRF and the GIF")
+    parser.add_argument("--gif-strides", type=int, default=3)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/walk"))
     args = parser.parse_args(argv)
+    if args.continuous < 4 or not 1 <= args.gif_strides <= args.continuous or args.strides < 1:
+        parser.error("need --strides >= 1, --continuous >= 4 and 1 <= --gif-strides <= --continuous")
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
 
-    env = make_env("walk_nominal")
-    controller = make_ilc(env, "open_closed", "tuned")
-    evaluate(controller, env, args.strides - 1, seed=0)
-    # the last stride, recorded step by step
-    obs, _ = env.reset()
-    controller.begin_trial()
-    frames, grf, stance = [leg_points(env)], [], []
-    while True:
-        action, _ = controller.predict(obs)
-        obs, _, terminated, truncated, info = env.step(action)
-        frames.append(leg_points(env))
-        grf.append(info["grf"][:, 0])
-        stance.append(info["stance"])
-        if terminated or truncated:
-            break
-    controller.end_trial(info["trial"])
-    ground = env.unwrapped.sim.ground
-    weight = ground.weight - ground.support_force
-    env.close()
-    grf_bw, stance = np.array(grf) / weight, np.array(stance)
     args.out.mkdir(parents=True, exist_ok=True)
+    legs = ("artificial", "bionic")
 
-    fig, ax = plt.subplots(figsize=(12, 3.2))
-    colour = {"artificial": "tab:blue", "bionic": "tab:orange"}
-    for k in range(0, len(frames), 10):
-        for leg, pts in frames[k].items():
-            x, z = zip(*pts, strict=True)
-            ax.plot(x, z, "-", color=colour[leg], lw=1.5, alpha=0.9)
-    ax.axhline(0.0, color="0.3", lw=1)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("z (m)")
-    ax.set_title(f"BRHL/Walk-v0, stride {args.strides}: every 50 ms (artificial leg blue, bionic orange)")
+    # the same-start stride strip
+    env = make_env("walk_nominal")
+    steps = run_strides(env, make_ilc(env, "open_closed", "tuned"), args.strides, args.strides, every=8)[0]
+    env.close()
+    frames = [s for s in steps if s["frame"] is not None]
+    fig, axes = plt.subplots(2, 1, figsize=(12, 5.2), sharex=True)
+    for ax, (i, leg) in zip(axes, enumerate(legs), strict=True):
+        for k, s in enumerate(frames):
+            draw_legs(ax, s["frame"], (leg,), alpha=0.2 + 0.8 * k / max(len(frames) - 1, 1))
+            if s["stance"][i]:
+                heel, ball = s["frame"][leg][3], s["frame"][leg][4]
+                ax.plot([heel[0], ball[0]], [0.0, 0.0], "o", color="k", ms=2.5)
+        ax.axhline(0.0, color="0.3", lw=1)
+        ax.set_aspect("equal")
+        ax.set_ylim(-0.05, 0.95)
+        ax.set_ylabel("z (m)")
+        ax.set_title(f"{leg} leg", fontsize=9, loc="left")
+    axes[-1].set_xlabel("x (m)")
+    fig.suptitle(f"BRHL/Walk-v0, stride {args.strides} from the same start: every 40 ms, fading in; "
+                 "dots: the loaded foot's heel and ball on the ground", fontsize=10)
     fig.tight_layout()
     stride_png = args.out / "fig_walk_stride.png"
     fig.savefig(stride_png, dpi=110)
     plt.close(fig)
 
-    start = heel_strike(stance[:, 0])
-    n = len(grf_bw)
-    pct = (np.arange(n) - start) % n * 100.0 / n
-    order = np.argsort(pct)
+    # continuous walking: the GRF over cycles cut at touchdown, and the animation
+    env = make_env("walk_nominal", continuous=True)
+    raw = env.unwrapped
+    ground, n_steps = raw.sim.ground, raw.n_steps
+    weight = ground.weight - ground.support_force
+    kept = run_strides(env, make_ilc(env, "open_closed", "tuned"), args.continuous, 3, every=4)
+    env.close()
+    flat = [s for stride in kept for s in stride]
+    grf_bw = np.array([s["grf"] for s in flat]) / weight
+    stance = np.array([s["stance"] for s in flat])
+    starts = touchdowns(stance[:, 0], min_swing=n_steps // 5)
+    cut = cycles(grf_bw, starts)
+    mean = cut.mean(axis=0)
+    in_stride = (starts % n_steps) * 100.0 / n_steps  # where each touchdown fell in its planned stride
+    in_stride = np.where(in_stride > 50.0, in_stride - 100.0, in_stride)  # before the plan's 0 % is negative
+
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(pct[order], grf_bw[order, 0], color=colour["artificial"], label="artificial foot")
-    ax.plot(pct[order], grf_bw[order, 1], color=colour["bionic"], label="bionic foot", alpha=0.7)
+    for j, leg in enumerate(legs):
+        for c in cut:
+            ax.plot(CYCLE, c[:, j], color=COLOUR[leg], lw=0.6, alpha=0.25)
+        ax.plot(CYCLE, mean[:, j], color=COLOUR[leg], lw=2, label=f"{leg} foot, mean of {len(cut)} cycles")
     for name, ((p0, p1), (b0, b1)) in HUMAN.items():
         ax.add_patch(plt.Rectangle((p0, b0 - 0.02), p1 - p0, b1 - b0 + 0.04, color="0.5", alpha=0.5))
         ax.annotate(name.replace("_", " "), (p1, b1), fontsize=8, color="0.3")
-    ax.set_xlabel("% of the stride from the artificial foot's heel strike")
+    ax.set_xlabel("% of the gait cycle from the artificial foot's touchdown")
     ax.set_ylabel("vertical ground reaction (body weights)")
-    ax.set_title("Vertical ground reaction; grey: human landmarks (Perry and Burnfield 2010)")
-    ax.legend()
+    ax.set_title(f"Continuous walking, strides 3-{args.continuous}; grey: human landmarks (Perry and Burnfield 2010)",
+                 fontsize=9)
+    ax.legend(fontsize=8)
     fig.tight_layout()
     grf_png = args.out / "fig_walk_grf.png"
     fig.savefig(grf_png, dpi=110)
     plt.close(fig)
 
-    marks = landmarks(grf_bw[:, 0], start)
-    print("artificial foot, vertical ground reaction (body weights, % of the stride): "
+    shown = [s for stride in kept[-args.gif_strides:] for s in stride if s["frame"] is not None]
+    fig, ax = plt.subplots(figsize=(5, 3.2))
+
+    def draw(k: int) -> None:
+        ax.clear()
+        s = shown[k]
+        draw_legs(ax, s["frame"], legs, lw=2.0)
+        x = s["x"]
+        ax.axhline(0.0, color="0.3", lw=1)
+        for i, leg in enumerate(legs):
+            if s["stance"][i]:
+                ax.plot([s["frame"][leg][3][0], s["frame"][leg][4][0]], [0.0, 0.0], "o", color="k", ms=3)
+        ax.set_xlim(x - 0.7, x + 0.7)
+        ax.set_ylim(-0.05, 1.0)
+        ax.set_aspect("equal")
+        ax.set_title("BRHL/Walk-v0, continuous walking (half speed)", fontsize=9)
+
+    animation = FuncAnimation(fig, draw, frames=len(shown))
+    gif = args.out / "walk.gif"
+    animation.save(gif, writer=PillowWriter(fps=25), dpi=80)
+    plt.close(fig)
+
+    marks = landmarks(mean[:, 0])
+    print("artificial foot, vertical ground reaction over continuous cycles (body weights, % of the cycle): "
           + ", ".join(f"{k} {v['bw']:.2f} at {v['percent']:.0f} %" for k, v in marks.items()))
-    print(f"peak over the stride {grf_bw[:, 0].max():.2f}; stance fraction {stance[:, 0].mean():.2f}; "
-          f"wrote {stride_png}, {grf_png}")
-    result = {"strides": args.strides, "landmarks": marks, "peak_bw": float(grf_bw[:, 0].max()),
-              "stance_fraction": float(stance[:, 0].mean()), "heel_strike_step": start}
+    print(f"{len(cut)} cycles; touchdowns at {np.mean(in_stride):+.1f} % of the planned stride "
+          f"(min {in_stride.min():+.1f}, max {in_stride.max():+.1f}); peak of the mean cycle "
+          f"{mean[:, 0].max():.2f} BW; wrote {stride_png}, {grf_png}, {gif}")
+    result = {"strides": args.strides, "continuous_strides": args.continuous, "cycles": len(cut),
+              "landmarks": marks, "mean_cycle_peak_bw": float(mean[:, 0].max()),
+              "cycle_peaks_bw": cut[:, :, 0].max(axis=1).tolist(),
+              "touchdown_percent_of_stride": in_stride.tolist(), "stance_fraction": float(stance[:, 0].mean())}
     save_json(args.out / "walk_figures.json", result)
     return result
 
