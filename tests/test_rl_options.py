@@ -283,6 +283,26 @@ def test_the_training_env_adds_the_penalty_only_when_asked() -> None:
         EarlyEndPenalty(gym.make("BRHL/Track-v0"), worst_reward=math.nan)
 
 
+def test_domain_randomization_trains_under_a_tuning_condition_with_a_new_plant_every_experiment() -> None:
+    from brhl_gym.wrappers import ExperimentCycle
+
+    env = make_training_env("torque", domain_randomization="combined")
+    assert isinstance(env, ExperimentCycle) and env.unwrapped.disturbances == TUNING_CONDITIONS["combined"]
+    env.reset(seed=10_000)
+    plants = [env.unwrapped._plant]
+    for _ in range(2 * 30 - 1):  # two experiments of 30 trials: the mismatched plant is drawn per experiment
+        env.reset()
+        plants.append(env.unwrapped._plant)
+    assert len(set(plants[:30])) == 1 and len(set(plants[30:])) == 1 and plants[0] != plants[30]
+    assert make_training_env("torque").unwrapped.disturbances == ()
+    with pytest.raises(ArgumentError, match="domain_randomization"):
+        make_training_env("torque", domain_randomization="walk_nominal")
+    dr = hyperparameters("ppo", "torque", preset="dr")
+    assert (dr["domain_randomization"], dr["normalize"], dr["early_end_penalty"]) == ("combined", True, "observed")
+    assert dr["policy_kwargs"]["log_std_init"] < 0 and dr["learning_rate"].startswith("lin_")
+    assert "domain_randomization" not in split_options(dr)[0]  # a training option, not an SB3 argument
+
+
 # -- presets and flatness ------------------------------------------------------------------------------------------
 def test_the_zoo_preset_is_rl_zoo3s_pybullet_settings() -> None:
     sac, td3 = hyperparameters("sac", "torque", preset="zoo"), hyperparameters("td3", "memory", preset="zoo")

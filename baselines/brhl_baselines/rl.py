@@ -285,20 +285,29 @@ class EarlyEndPenalty(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-def make_training_env(variant: str, *, early_end_penalty: float | str | None = None, **env_kwargs) -> gym.Env:
+def make_training_env(variant: str, *, early_end_penalty: float | str | None = None,
+                       domain_randomization: str | None = None, **env_kwargs) -> gym.Env:
     """``BRHL/Track-v0`` as the agent of ``variant`` sees it.
 
     The memory variants train under :data:`MEMORY_TRAINING_DISTURBANCES` unless ``disturbances`` is
-    given, in experiments of :data:`MEMORY_ITERATIONS` iterations. ``early_end_penalty``, a number (the
-    lower bound r_worst) or ``"observed"`` (the lowest reward seen), adds :class:`EarlyEndPenalty`
-    outermost; None (the default) leaves terminations unpenalized, as the shipped models trained.
+    given, in experiments of :data:`MEMORY_ITERATIONS` iterations. ``domain_randomization``, the name of a
+    tuning condition (:data:`TUNING_CONDITIONS`), trains any variant under that condition's disturbances,
+    in experiments of :data:`MEMORY_ITERATIONS` iterations too, so that a plant mismatch is drawn anew
+    every experiment. ``early_end_penalty``, a number (the lower bound r_worst) or ``"observed"`` (the
+    lowest reward seen), adds :class:`EarlyEndPenalty` outermost; None (the default) leaves terminations
+    unpenalized, as the shipped models trained.
     """
     check_choice("variant", variant, VARIANTS)
-    if uses_memory(variant):
+    if domain_randomization is not None:
+        check_choice("domain_randomization", domain_randomization, tuple(TUNING_CONDITIONS))
+        env_kwargs.setdefault("disturbances", TUNING_CONDITIONS[domain_randomization])
+    elif uses_memory(variant):
         env_kwargs.setdefault("disturbances", MEMORY_TRAINING_DISTURBANCES)
     env = gym.make("BRHL/Track-v0", **env_kwargs)
     if uses_memory(variant):
         env = PreviousTrial(ExperimentCycle(env, MEMORY_ITERATIONS), MEMORY_LEADS)
+    elif domain_randomization is not None:
+        env = ExperimentCycle(env, MEMORY_ITERATIONS)
     if variant not in ("torque", "memory"):
         env = AgentActionWrapper(env, variant)
     if early_end_penalty is None:

@@ -15,6 +15,8 @@
 # - `early_end_penalty`: a number (a lower bound of the per-step reward) or "observed" (the lowest reward
 #   seen): at a blow-up, that reward times the steps left (brhl_baselines.rl.EarlyEndPenalty).
 # - `policy_kwargs.log_std_init` (PPO): the initial log-std of the Gaussian policy (SB3's own key).
+# - `domain_randomization`: a tuning condition's name (`combined`): train under its disturbances, a new
+#   plant every 30 episodes, on seeds apart from the benchmark's.
 # The entries under `presets` are used with `train_rl --preset NAME`, the same for every variant.
 ppo:
   torque:
@@ -208,6 +210,23 @@ td3:
     action_noise_std: 0.1
     policy_kwargs: {net_arch: [64, 64]}
 presets:
+  # Torque PPO as the field trains a policy that is scored under disturbance: the torque variant's
+  # settings with domain randomization over the combined scenario's disturbances, VecNormalize, an initial
+  # log-std below 0, a linear learning-rate decay and a blow-up that never pays. Fixed before any run.
+  dr:
+    ppo:
+      learning_rate: lin_3e-4
+      n_steps: 1600          # 10 trials per rollout
+      batch_size: 160
+      n_epochs: 10
+      gamma: 0.98
+      gae_lambda: 0.95
+      clip_range: 0.2
+      ent_coef: 0.0
+      normalize: true
+      early_end_penalty: observed
+      domain_randomization: combined
+      policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
   # rl-zoo3's settings for the PyBullet locomotion tasks (hyperparams/sac.yml and td3.yml of rl-zoo3 2.9:
   # HalfCheetahBulletEnv-v0's defaults, with Walker2DBulletEnv-v0's linear learning rate for SAC); rl-zoo3
   # trains them for 1 M steps. Not what the shipped models used.

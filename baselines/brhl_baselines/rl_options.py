@@ -7,7 +7,7 @@ so the shipped models' entries build the models they built:
   value to 0 (:class:`LinearSchedule`);
 - ``normalize: true`` or a mapping of :class:`Normalization`'s fields: train on SB3's ``VecNormalize``;
 - ``action_noise_std``: Gaussian exploration noise (TD3);
-- ``early_end_penalty``: read by :func:`brhl_baselines.rl.make_training_env`, not here.
+- ``early_end_penalty``, ``domain_randomization``: read by :func:`brhl_baselines.rl.make_training_env`, not here.
 
 :func:`flatness` is the issue's test of a finished curve: its last 20 % improved less than 5 %.
 """
@@ -24,7 +24,7 @@ from brhl_gym.errors import ArgumentError
 
 SCHEDULED = ("learning_rate", "clip_range", "clip_range_vf")
 """Hyperparameters that may be a ``lin_<value>`` schedule."""
-OPTIONS = ("normalize", "early_end_penalty", "action_noise_std")
+OPTIONS = ("normalize", "early_end_penalty", "domain_randomization", "action_noise_std")
 """Table keys that set up the training rather than the SB3 constructor."""
 FLAT_TOLERANCE = 0.05
 """A curve is flat when its last fifth improved less than this fraction on the fifth before (issue 30)."""

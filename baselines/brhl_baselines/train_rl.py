@@ -18,6 +18,8 @@ header lists the YAML keys; ``--set KEY=VALUE`` overrides one, the value read as
 - ``learning_rate: lin_3e-4`` (also ``clip_range``): a linear schedule to 0
   (:class:`~brhl_baselines.rl_options.LinearSchedule`).
 - ``early_end_penalty``: :class:`~brhl_baselines.rl.EarlyEndPenalty` on the training env.
+- ``domain_randomization``: a tuning condition's name (``combined``): train under its disturbances, a new
+  plant every experiment (:func:`~brhl_baselines.rl.make_training_env`).
 - ``--preset zoo``: rl-zoo3's SAC / TD3 settings for PyBullet tasks instead of the table's entry.
 - ``--eval-conditions`` and ``--keep-best``: evaluate on named tuning conditions
   (:data:`~brhl_baselines.rl.TUNING_CONDITIONS`) and ship the checkpoint with the lowest mean E_RMS
@@ -238,8 +240,11 @@ def main(args: Settings | list[str] | None = None) -> dict:
     # environments: one to train on, one per evaluation condition (never stepped by the agent)
     table = hyperparameters(settings.algo, settings.variant, preset=settings.preset)
     params = table | settings.extra
-    env = make_env(settings.variant, early_end_penalty=params.get("early_end_penalty"))
-    env.reset(seed=MEMORY_TRAINING_SEED + 1000 * settings.seed if uses_memory(settings.variant) else settings.seed)
+    randomized = params.get("domain_randomization")
+    env = make_env(settings.variant, early_end_penalty=params.get("early_end_penalty"), domain_randomization=randomized)
+    # disturbed training experiments draw from seeds apart from the benchmark's
+    disturbed = uses_memory(settings.variant) or randomized is not None
+    env.reset(seed=MEMORY_TRAINING_SEED + 1000 * settings.seed if disturbed else settings.seed)
     env.action_space.seed(settings.seed)
     eval_envs = make_eval_envs(settings)
     steps_per_episode = env.unwrapped.n_steps
