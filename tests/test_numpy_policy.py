@@ -50,16 +50,18 @@ def test_every_shipped_model_has_its_numpy_export() -> None:
 @pytest.mark.parametrize("zip_path", SHIPPED, ids=lambda p: p.stem)
 def test_the_numpy_policy_acts_as_sb3_predict(zip_path: Path) -> None:
     pytest.importorskip("stable_baselines3")
-    from brhl_baselines.rl import algorithm_class
+    from brhl_baselines.rl import NormalizedPolicy, algorithm_class, normalizer_path
 
     model = algorithm_class(zip_path.stem.split("_")[0]).load(zip_path, device="cpu")
+    space = model.observation_space
+    if normalizer_path(zip_path).is_file():  # trained on VecNormalize: SB3 acts on the normalized observation
+        model = NormalizedPolicy.load(model, normalizer_path(zip_path))
     policy = NumpyPolicy(zip_path.with_suffix(".npz"))
     obs = trial_observations()
     rng = np.random.default_rng(0)
     obs = np.concatenate([obs, obs + rng.normal(0.0, 0.3, obs.shape).astype(np.float32)])
-    extra = model.observation_space.shape[0] - obs.shape[1]
+    extra = space.shape[0] - obs.shape[1]
     if extra:  # a memory agent: the previous trial's part, drawn within its bounds
-        space = model.observation_space
         low, high = np.maximum(space.low[-extra:], -1.0), np.minimum(space.high[-extra:], 1.0)
         obs = np.concatenate([obs, rng.uniform(low, high, (len(obs), extra)).astype(np.float32)], axis=1)
     expected = np.array([model.predict(o, deterministic=True)[0] for o in obs])
@@ -74,7 +76,8 @@ def test_every_shipped_export_acts_bit_for_bit_as_before_normalization_existed()
     assert {str(p.relative_to(MODELS).with_suffix("")) + "/action" for p in exports} == set(golden.files)
     for path in exports:
         policy = NumpyPolicy(path)
-        normalized = json.loads(path.with_suffix(".json").read_text()).get("normalize")
+        record = json.loads(path.with_suffix(".json").read_text())  # train_law's top level, train_rl's table
+        normalized = record.get("normalize", record.get("hyperparameters", {}).get("normalize"))
         assert (policy.normalization is not None) == bool(normalized), path  # statistics exactly where trained so
         obs = np.random.default_rng(2026).normal(0.0, 0.5, (64, policy.obs_dim)).astype(np.float32)
         expected = golden[str(path.relative_to(MODELS).with_suffix("")) + "/action"]

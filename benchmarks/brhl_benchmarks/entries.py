@@ -126,18 +126,38 @@ def _ilc(scheme: str, preset: str) -> Callable:
     return lambda env: make_ilc(env, scheme, preset)
 
 
+AGENT_MODELS = {"ppo_dr": ("ppo_torque_dr", "torque")}
+"""Agents whose name is not ``<algo>[_<variant>]``: agent -> (model file stem, variant)."""
+
+
+def _agent_model(name: str) -> tuple[str, str]:
+    """(model file stem, variant) of an RL agent (a seed name allowed): ``ppo`` -> ``ppo_torque``, torque."""
+    base = name.partition(SEED_MARK)[0]
+    if base in AGENT_MODELS:
+        return AGENT_MODELS[base]
+    algo, _, variant = base.partition("_")
+    return f"{algo}_{variant or 'torque'}", variant or "torque"
+
+
+def _agent_of_stem(stem: str) -> str:
+    """The agent a model file stem belongs to (the inverse of :func:`_agent_model`)."""
+    for agent, (agent_stem, _) in AGENT_MODELS.items():
+        if agent_stem == stem:
+            return agent
+    algo, _, variant = stem.partition("_")
+    return algo if variant == "torque" else stem
+
+
 def _model_file(name: str) -> Path:
     """The shipped model (``.zip``) of an RL entry: ``ppo`` -> ``ppo_torque.zip``, with ``seeds/`` for seed k."""
-    base, _, k = name.partition(SEED_MARK)
-    algo, _, variant = base.partition("_")
-    stem = f"{algo}_{variant or 'torque'}"
+    k = name.partition(SEED_MARK)[2]
+    stem = _agent_model(name)[0]
     return MODELS / "seeds" / f"{stem}{SEED_MARK}{k}.zip" if k else MODELS / f"{stem}.zip"
 
 
 def _rl(name: str) -> Callable:
     def make(env):
-        variant = name.partition(SEED_MARK)[0].partition("_")[2] or "torque"
-        return RLController.load(_model_file(name), variant, env)
+        return RLController.load(_model_file(name), _agent_model(name)[1], env)
     return make
 
 
@@ -213,15 +233,21 @@ def design_effort(name: str) -> tuple[tuple[str, Effort], ...]:
     return tuple(out)
 
 
-def _rl_entry(name: str, summary: str, memory: bool = False, borrows_from: tuple[str, ...] = ()) -> Entry:
+def _rl_entry(name: str, summary: str, memory: bool = False, borrows_from: tuple[str, ...] = (),
+              in_sample: tuple[str, ...] | None = None) -> Entry:
     # the memory agents trained under combined's disturbances (seeds >= 10 000), the others on the nominal env
+    if in_sample is None:
+        in_sample = ("combined",) if memory else ("nominal",)
     return Entry(name, _rl(name), "RL with memory" if memory else "RL", summary,
-                 in_sample=("combined",) if memory else ("nominal",), track_only=True, borrows_from=borrows_from,
+                 in_sample=in_sample, track_only=True, borrows_from=borrows_from,
                  agent=name, from_agent=_rl, effort=_training_effort(name))
 
 
 _AGENTS = (
     _rl_entry("ppo", "PPO, torque actions"),
+    # trained under combined's disturbances, its checkpoint chosen on four tuning conditions (seeds 100-102)
+    _rl_entry("ppo_dr", "PPO, torque actions, trained with domain randomization over combined's disturbances",
+              in_sample=("nominal", "white_noise", "mismatch", "combined")),
     _rl_entry("sac", "SAC, torque actions"),
     _rl_entry("td3", "TD3, torque actions"),
     _rl_entry("ppo_residual", "PPO, a residual added to PD's action"),
@@ -284,8 +310,7 @@ def _seed_entries(records) -> tuple[Entry, ...]:
     out = []
     for path in sorted((MODELS / "seeds").glob(f"*{SEED_MARK}*.npz")):
         stem, _, k = path.stem.partition(SEED_MARK)
-        algo, _, variant = stem.partition("_")
-        base = algo if variant == "torque" else stem
+        base = _agent_of_stem(stem)
         seed_agent = f"{base}{SEED_MARK}{k}"
         out.extend(replace(r, name=f"{r.name}{SEED_MARK}{k}", make=r.from_agent(seed_agent), training_seed_of=r.name)
                    for r in records if r.agent == base)
