@@ -425,7 +425,8 @@ def test_the_field_recipe_builds_its_models_and_chooses_on_tuning_seeds_only() -
         assert params["early_end_penalty"] == "observed"
         env = make_training_env(variant, early_end_penalty=params["early_end_penalty"])
         model = make_model(algo, params, env, 0)
-        if algo == "ppo":
+        if algo == "ppo":  # the table's dr preset, as the shipped ppo_dr trained
+            assert params["domain_randomization"] == "combined" and settings.preset == "dr"
             assert model.get_vec_normalize_env() is not None and model.learning_rate == LinearSchedule(3e-4)
             np.testing.assert_array_equal(model.policy.log_std.detach().numpy(), -np.ones(3, np.float32))
         env.close()

@@ -7,8 +7,9 @@ Each model is trained by :func:`brhl_baselines.train_rl.main` with seed 0 and th
 ``baselines/brhl_baselines/models/<algo>_<variant>.zip`` with its record (command, budget, learning curve on the ILC
 axis, throughput) in the ``.json`` beside it.
 
-``--recipe field`` trains instead as the field trains (issue 30): PPO with normalized observations, a linearly
-decaying learning rate and an initial log-std of -1; SAC and TD3 with rl-zoo3's PyBullet settings (the table's
+``--recipe field`` trains instead as the field trains (issue 30): PPO with the table's ``dr`` preset (domain
+randomization over the combined scenario's disturbances, normalized observations, a linearly decaying learning
+rate, an initial log-std of -1); SAC and TD3 with rl-zoo3's PyBullet settings (the table's
 ``zoo`` preset) for 1 M steps; every one with the blow-up penalty, and the checkpoint chosen on the tuning seeds
 and conditions (:data:`FIELD_EVALUATION`). It saves to ``--out`` (default ``runs/field``), never over the
 shipped models.
@@ -20,7 +21,7 @@ import argparse
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from brhl_baselines.rl import MODELS, TUNING_SEEDS
+from brhl_baselines.rl import MODELS
 from brhl_baselines.train_rl import Settings, main
 
 MEMORY = {"steps": 1_000_000, "eval_every": 200, "eval_iterations": 10, "eval_seeds": (100, 101, 102)}
@@ -39,19 +40,17 @@ BUDGETS: dict[tuple[str, str], dict] = {
 }
 """The training settings of each shipped model (:class:`~brhl_baselines.train_rl.Settings` fields; the
 budget in episodes of 160 steps, or in steps)."""
-FIELD_EVALUATION = {"eval_every": 200, "eval_seeds": TUNING_SEEDS, "eval_conditions": ("nominal", "white_noise",
-                                                                                        "mismatch"),
-                    "keep_best": True}
-"""How the field recipe evaluates and chooses: every 200 episodes, on the tuning seeds and three tuning conditions."""
-PPO_FIELD = {"normalize": True, "learning_rate": "lin_3e-4", "early_end_penalty": "observed",
-             "policy_kwargs": {"net_arch": [64, 64], "log_std_init": -1.0}}
-"""What the field recipe changes in PPO's table entry."""
+FIELD_EVALUATION = {"eval_every": 200, "eval_seeds": (100, 101, 102),
+                    "eval_conditions": ("nominal", "white_noise", "mismatch", "combined"), "keep_best": True}
+"""How the field recipe evaluates and chooses: every 200 episodes, on seeds the benchmark does not use and four
+tuning conditions (what the shipped ``ppo_dr`` used)."""
 FIELD: dict[tuple[str, str], dict] = {
-    **{("ppo", v): FIELD_EVALUATION | {"steps": 1_000_000, "extra": PPO_FIELD} for v in ("torque", "residual")},
+    **{("ppo", v): FIELD_EVALUATION | {"steps": 1_000_000, "preset": "dr"} for v in ("torque", "residual")},
     **{(a, v): FIELD_EVALUATION | {"steps": 1_000_000, "preset": "zoo", "extra": {"early_end_penalty": "observed"}}
        for a in ("sac", "td3") for v in ("torque", "residual")},
 }
-"""The field recipe's settings per model (the issue's "training as the field trains"; not yet trained)."""
+"""The field recipe's settings per model (the issue's "training as the field trains"). Its PPO torque model is the
+shipped ``ppo_dr`` (``models/ppo_torque_dr``, trained by ``train_rl --preset dr`` with these settings)."""
 RECIPES = {"shipped": BUDGETS, "field": FIELD}
 
 
