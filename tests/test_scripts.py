@@ -124,7 +124,12 @@ def test_step_split_parts_nest_inside_the_step_and_the_cell(tmp_path: Path) -> N
         assert 0.0 < parts["step_simulation_us"] < parts["env_step_us"]
         assert 0.0 < parts["rest_us"] < parts["env_step_us"]
     assert data["obs_after_physics_us"] > 0.0 and data["obs_again_us"] > 0.0
+    # the cell's PyBullet calls, in its trials and replayed, are parts of the cell's time
+    calls = data["physics_in_trial"]["pd"]
+    assert 0.0 < calls["in_trial_us"] < calls["cell_us"] and 0.0 < calls["replayed_us"] < calls["cell_us"]
+    assert data["raw_step_us"] > 0.0
     assert "damper bouc_wen: env.step" in proc.stdout and "pd: evaluate_us" in proc.stdout
+    assert "pd: PyBullet calls" in proc.stdout
 
 
 def test_step_split_rejects_a_bad_count() -> None:

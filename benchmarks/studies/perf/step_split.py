@@ -12,7 +12,9 @@ well under a microsecond per call):
   calls inside it, in us per control step, the median over rounds.
 
 Also how much slower the observation is right after the physics of a step than when called again at once
-(``obs_after_physics_us`` / ``obs_again_us``): the caches that ``stepSimulation`` evicted.
+(``obs_after_physics_us`` / ``obs_again_us``): the caches that ``stepSimulation`` evicted; and for each
+entry's cell the PyBullet calls timed inside its trials against their replay (:func:`physics_in_trial`),
+with the raw Track-v0 step of the same run (``raw_step_us``).
 
     python benchmarks/studies/perf/step_split.py [--entries pd,open_closed_ilc,ppo,ppo_learned_gain]
         [--rounds 5] [--out benchmarks/results/step_split.json]
@@ -28,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brhl_benchmarks.overhead import raw_step_seconds
 from brhl_benchmarks.provenance import cpu_name, save_json
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/studies, for common.py
@@ -59,6 +62,52 @@ def cell_split(entry: str, iterations: int = 30, scenario: str = "nominal", seed
     env.close()
     steps = sum(r.trial["steps"] for r in records)
     return {"steps": steps, "evaluate_us": wall / steps * 1e6} | {k: v / steps * 1e6 for k, v in totals.items()}
+
+
+def physics_in_trial(entry: str, iterations: int = 30, scenario: str = "nominal", seed: int = 0) -> dict:
+    """One board cell (:func:`brhl_benchmarks.execute.run_cell`) with every PyBullet call it records timed.
+
+    ``in_trial_us``: the recorded calls' time inside the cell's trials, per control step; ``replayed_us``: the
+    same calls replayed raw after the last trial (the board's measure of the cell's own physics, through the
+    same timers); ``cell_us``: the whole cell's time per control step. In-trial above replayed is physics
+    slowed by the Python between the calls; the cell above in-trial is the Python itself.
+    """
+    import pybullet as pb
+
+    from brhl_benchmarks.execute import run_cell
+    from brhl_benchmarks.overhead import RECORDED
+    from brhl_benchmarks.protocol import Cell
+
+    cell = Cell(entry, scenario, seed, iterations)
+    run_cell(cell)  # warm: imports, caches
+    originals = {name: getattr(pb, name) for name in RECORDED}
+    spent = [0.0]
+
+    def timer(function):
+        clock = time.perf_counter
+
+        def call(*args, **kwargs):
+            start = clock()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                spent[0] += clock() - start
+        return call
+
+    for name, function in originals.items():
+        setattr(pb, name, timer(function))
+    try:
+        start = time.perf_counter()
+        _, arrays, physics = run_cell(cell)
+        wall = time.perf_counter() - start
+    finally:
+        for name, function in originals.items():
+            setattr(pb, name, function)
+    steps_per_trial = len(arrays["first_time"])
+    replayed = physics["physics_step_s"]
+    in_trial = (spent[0] - replayed * steps_per_trial) / (iterations * steps_per_trial)
+    return {"in_trial_us": in_trial * 1e6, "replayed_us": replayed * 1e6,
+            "cell_us": wall / (iterations * steps_per_trial) * 1e6}
 
 
 def damper_split(rounds: int = 5) -> dict:
@@ -124,11 +173,21 @@ def main(argv: list[str] | None = None) -> dict:
     if not entries or args.iterations < 1 or args.rounds < 1:
         parser.error("--entries must name at least one entry; --iterations and --rounds must be positive")
     after, again = observation_after_physics()
-    result = {"machine": {"cpu": cpu_name()}, "iterations": args.iterations,
-              "cells": {e: cell_split(e, args.iterations) for e in entries}, "damper": damper_split(args.rounds),
-              "obs_after_physics_us": after, "obs_again_us": again}
+    import gymnasium as gym
+
+    raw_env = gym.make("BRHL/Track-v0")
+    raw_us = raw_step_seconds(raw_env) * 1e6
+    raw_env.close()
+    result = {"machine": {"cpu": cpu_name()}, "raw_step_us": raw_us, "iterations": args.iterations,
+              "cells": {e: cell_split(e, args.iterations) for e in entries},
+              "physics_in_trial": {e: physics_in_trial(e, args.iterations) for e in entries},
+              "damper": damper_split(args.rounds), "obs_after_physics_us": after, "obs_again_us": again}
+    print(f"raw Track-v0 step {raw_us:.1f} us")
     for entry, parts in result["cells"].items():
         print(f"{entry}: " + ", ".join(f"{k} {v:.1f}" for k, v in parts.items() if k != "steps") + " us/step")
+    for entry, parts in result["physics_in_trial"].items():
+        print(f"{entry}: PyBullet calls {parts['in_trial_us']:.1f} us/step in the trials, {parts['replayed_us']:.1f} "
+              f"replayed; the cell {parts['cell_us']:.1f} us/step")
     for name, parts in result["damper"].items():
         print(f"damper {name}: env.step {parts['env_step_us']:.1f} us, stepSimulation "
               f"{parts['step_simulation_us']:.1f} us, rest {parts['rest_us']:.1f} us per control step")
