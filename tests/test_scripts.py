@@ -224,3 +224,24 @@ def test_walk_figures_draws_the_strip_the_cycles_and_the_animation(tmp_path: Pat
     assert len(data["touchdown_percent_of_stride"]) == data["cycles"] + 1
     assert all(-50.0 < p <= 50.0 for p in data["touchdown_percent_of_stride"])
     assert "touchdowns at" in proc.stdout
+
+
+def test_pooled_iqm_reads_the_board_and_refuses_an_unknown_entry(tmp_path: Path) -> None:
+    import csv
+
+    from scipy.stats import trim_mean
+
+    out = tmp_path / "pooled.json"
+    proc = run_module("evaluation/pooled_iqm", "--entries", "pd", "--out", str(out))
+    result = json.loads(out.read_text())
+    board = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "leaderboard" / "results.csv"
+    with board.open() as f:
+        rows = [r for r in csv.DictReader(f) if r["entry"] == "pd" and r["iteration"] == "30"]
+    for where in ("track", "held_out"):
+        values = [float(r["rms_deg"]) for r in rows if r["scenario"] in result[where]]
+        assert result["entries"]["pd"][where]["runs"] == len(values) == 5 * len(result[where])
+        assert result["entries"]["pd"][where]["iqm_deg"] == trim_mean(values, 0.25)
+    assert "pd " in proc.stdout
+    refused_proc = subprocess.run([sys.executable, str(script("evaluation/pooled_iqm")), "--entries", "nobody",
+                                   "--out", str(tmp_path / "x.json")], capture_output=True, text=True)
+    assert refused_proc.returncode == 2 and "--entries: 'nobody' has no rows" in refused_proc.stderr
