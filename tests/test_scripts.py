@@ -245,3 +245,14 @@ def test_pooled_iqm_reads_the_board_and_refuses_an_unknown_entry(tmp_path: Path)
     refused_proc = subprocess.run([sys.executable, str(script("evaluation/pooled_iqm")), "--entries", "nobody",
                                    "--out", str(tmp_path / "x.json")], capture_output=True, text=True)
     assert refused_proc.returncode == 2 and "--entries: 'nobody' has no rows" in refused_proc.stderr
+
+
+def test_damping_profile_runs_each_setting_and_keeps_the_brake_only(tmp_path: Path) -> None:
+    out = tmp_path / "damping.json"
+    proc = run_module("physics/damping_profile", "--scenarios", "mr_damper", "--iterations", "2", "--out", str(out))
+    data = json.loads(out.read_text())
+    curves = data["scenarios"]["mr_damper"]
+    assert set(curves) == set(data["runs"]) and all(len(c) == 2 for c in curves.values())
+    # the first trial of every setting with the same b_1 is the same trial: learning only acts after it
+    assert curves["learned, s = -1"][0] == curves["learned, s = +1"][0]
+    assert "mr_damper       no knee command" in proc.stdout
