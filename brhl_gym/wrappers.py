@@ -69,9 +69,8 @@ class TrialMemory:
     def record_action(self, action: np.ndarray) -> None:
         """The bionic action applied at the current step (clipped to +-1); the trial moves one step on."""
         if self.step < self.n_steps:
-            values = action.tolist() if type(action) is np.ndarray and action.ndim == 1 else \
-                np.asarray(action, dtype=float).reshape(-1).tolist()
-            self._actions[self.step] = [min(max(x, -1.0), 1.0) for x in values[:3]]  # numpy's clip, NaN kept
+            # numpy's clip in plain floats, NaN kept
+            self._actions[self.step] = [min(max(x, -1.0), 1.0) for x in float_list(action)[:3]]
         self.step += 1
 
     def finish(self) -> None:
@@ -120,6 +119,17 @@ def memory_observation_space(base: gym.spaces.Box, leads: Sequence[int]) -> gym.
     extra_low = np.concatenate([-extra_high[:-1], np.zeros(1)])
     return gym.spaces.Box(np.concatenate([base.low, extra_low]).astype(np.float32),
                           np.concatenate([base.high, extra_high]).astype(np.float32), dtype=np.float32)
+
+
+def float_list(values) -> list[float]:
+    """A 1-D array (or a batch of one) as a list of Python floats, exactly (float32 -> float64 is exact).
+
+    The per-step form of ``np.asarray(values, dtype=float).reshape(-1)``: plain floats do the same float64
+    operations as arrays without numpy's per-call overhead on three values.
+    """
+    if type(values) is np.ndarray and values.ndim == 1:
+        return values.tolist()
+    return np.asarray(values, dtype=np.float64).reshape(-1).tolist()
 
 
 def bionic_error(observation: np.ndarray) -> np.ndarray:

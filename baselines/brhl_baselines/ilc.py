@@ -33,6 +33,8 @@ from brhl_baselines.feedback import model_feedforward
 from brhl_baselines.ilc_config import DEG_PER_RAD, ILCConfig, gain_matrix
 from brhl_baselines.lifted import paper_condition
 from brhl_gym.envs.track import OBS_INDEX
+
+_Q, _QD, _REF, _REF_D = (OBS_INDEX[k] for k in ("bionic_q", "bionic_qd", "reference_q", "reference_qd"))
 from brhl_gym.errors import ArgumentError, expect
 
 
@@ -167,8 +169,10 @@ class OpenClosedILC(TrialController):
         non-finite e would turn into NaN, so that case goes the matrix way.
         """
         (g0, g1, g2), (d0, d1, d2) = self._diagonal
-        e0, e1, e2 = o[6] - o[0], o[7] - o[1], o[8] - o[2]
-        v0, v1, v2 = o[9] - o[3], o[10] - o[4], o[11] - o[5]
+        (r0, r1, r2), (q0, q1, q2) = o[_REF], o[_Q]
+        (w0, w1, w2), (s0, s1, s2) = o[_REF_D], o[_QD]
+        e0, e1, e2 = r0 - q0, r1 - q1, r2 - q2
+        v0, v1, v2 = w0 - s0, w1 - s1, w2 - s2
         if not math.isfinite(e0 + e1 + e2 + v0 + v1 + v2):
             return None
         f0, f1, f2 = self.feedforward[step].tolist()

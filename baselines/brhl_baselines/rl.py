@@ -39,7 +39,14 @@ from brhl_baselines.feedback import PDController
 from brhl_baselines.numpy_policy import NumpyPolicy
 from brhl_gym.errors import ArgumentError
 from brhl_gym.noise import InitialStateError, ParameterMismatch, SensorNoise, TorqueNoise
-from brhl_gym.wrappers import ExperimentCycle, PreviousTrial, TrialMemory, bionic_error, memory_observation_space
+from brhl_gym.wrappers import (
+    ExperimentCycle,
+    PreviousTrial,
+    TrialMemory,
+    bionic_error,
+    float_list,
+    memory_observation_space,
+)
 
 ALGORITHMS = ("ppo", "sac", "td3")
 VARIANTS = ("torque", "residual", "memory", "residual_memory", "increment", "learned_gain")
@@ -123,16 +130,11 @@ class ResidualPD:
 
         In plain floats, the same float64 operations as on arrays: this runs every control step.
         """
-        base = self.pd.act_list(_floats(observation))
-        return np.array([min(max(b + RESIDUAL_SCALE * r, -1.0), 1.0) for b, r in zip(base, _floats(residual), strict=True)],
-                        dtype=np.float32)
+        base = self.pd.act_list(float_list(observation))
+        residual = float_list(residual)
+        combined = [min(max(b + RESIDUAL_SCALE * r, -1.0), 1.0) for b, r in zip(base, residual, strict=True)]
+        return np.array(combined, dtype=np.float32)
 
-
-def _floats(values) -> list[float]:
-    """A 1-D array (or a batch of one) as a list of Python floats, exactly (float32 -> float64 is exact)."""
-    if type(values) is np.ndarray and values.ndim == 1:
-        return values.tolist()
-    return np.asarray(values, dtype=np.float64).reshape(-1).tolist()
 
 
 class AgentAction:
@@ -178,7 +180,7 @@ class AgentAction:
         if self.variant in FEEDFORWARD_VARIANTS:
             # plain floats, the same float64 operations (and NaN propagation) as numpy's clip on arrays
             n = min(self.step, self.n_steps - 1)
-            r = [min(max(x, -1.0), 1.0) for x in _floats(action)[:3]]
+            r = [min(max(x, -1.0), 1.0) for x in float_list(action)[:3]]
             if self.variant == "increment":
                 change = [INCREMENT_SCALE * x for x in r]
             else:
@@ -187,7 +189,7 @@ class AgentAction:
             following = [min(max(f + c, -1.0), 1.0) for f, c in zip(self.feedforward[n].tolist(), change, strict=True)]
             self._next[n] = following
             self.step += 1
-            base = self.residual.pd.act_list(_floats(observation))
+            base = self.residual.pd.act_list(float_list(observation))
             return np.array([min(max(b + v, -1.0), 1.0) for b, v in zip(base, following, strict=True)],
                             dtype=np.float32)
         return np.asarray(action, dtype=np.float32)

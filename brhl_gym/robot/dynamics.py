@@ -83,44 +83,34 @@ def inverse_dynamics(chain: PlanarChain, q: np.ndarray, qd: np.ndarray, qdd: np.
 def inverse_dynamics_list(chain: PlanarChain, q, qd, qdd) -> list[float]:
     """:func:`inverse_dynamics` on sequences of floats, returning a list: the per-step form.
 
-    Plain floats on purpose, the recursion unrolled over the three links: the master controller runs this
-    every control step, where numpy's per-call overhead (or a loop's) would cost more than the arithmetic.
-    Each link's lines are the same operations in the same order as a loop over the links would do.
+    Plain floats on purpose: the master controller runs this every control step, where numpy's per-call
+    overhead would cost more than the arithmetic.
     """
     cos, sin = math.cos, math.sin
-    (s0, cx0, cz0, tx0, tz0, m0, j0), (s1, cx1, cz1, tx1, tz1, m1, j1), (s2, cx2, cz2, tx2, tz2, m2, j2) = chain.links
-    q0, q1, q2 = q
-    qd0, qd1, qd2 = qd
-    qdd0, qdd1, qdd2 = qdd
-    # forward pass: absolute pitch, rate and angular acceleration; per link its COM offset g and tip offset
-    # r in the world, mass times COM acceleration (mx, mz) and inertia times angular acceleration (ja);
-    # then the joint acceleration (ax, az) at its tip. A base accelerating upwards at g stands for gravity.
+    # forward pass: absolute pitch, rate and angular acceleration; joint and COM accelerations.
+    # A base accelerating upwards at g stands for gravity.
+    phi = omega = alpha = 0.0
     ax, az = 0.0, GRAVITY
-    phi, omega, alpha = 0.0 + s0 * q0, 0.0 + s0 * qd0, 0.0 + s0 * qdd0
-    c, sn = cos(phi), sin(phi)
-    gx0, gz0, rx0, rz0 = c * cx0 + sn * cz0, -sn * cx0 + c * cz0, c * tx0 + sn * tz0, -sn * tx0 + c * tz0
-    w2 = omega * omega
-    mx0, mz0, ja0 = m0 * (ax + alpha * gz0 - w2 * gx0), m0 * (az - alpha * gx0 - w2 * gz0), j0 * alpha
-    ax, az = ax + alpha * rz0 - w2 * rx0, az - alpha * rx0 - w2 * rz0
-    phi, omega, alpha = phi + s1 * q1, omega + s1 * qd1, alpha + s1 * qdd1
-    c, sn = cos(phi), sin(phi)
-    gx1, gz1, rx1, rz1 = c * cx1 + sn * cz1, -sn * cx1 + c * cz1, c * tx1 + sn * tz1, -sn * tx1 + c * tz1
-    w2 = omega * omega
-    mx1, mz1, ja1 = m1 * (ax + alpha * gz1 - w2 * gx1), m1 * (az - alpha * gx1 - w2 * gz1), j1 * alpha
-    ax, az = ax + alpha * rz1 - w2 * rx1, az - alpha * rx1 - w2 * rz1
-    phi, omega, alpha = phi + s2 * q2, omega + s2 * qd2, alpha + s2 * qdd2
-    c, sn = cos(phi), sin(phi)
-    gx2, gz2, rx2, rz2 = c * cx2 + sn * cz2, -sn * cx2 + c * cz2, c * tx2 + sn * tz2, -sn * tx2 + c * tz2
-    w2 = omega * omega
-    mx2, mz2, ja2 = m2 * (ax + alpha * gz2 - w2 * gx2), m2 * (az - alpha * gx2 - w2 * gz2), j2 * alpha
-    # backward pass: force (fx, fz) and moment n (about +y) exerted on each link by its parent;
-    # the y-component of a x b in the x-z plane is a_z b_x - a_x b_z
+    links = []
+    for (s, cx, cz, tx, tz, m, inertia), qi, qdi, qddi in zip(chain.links, q, qd, qdd, strict=True):
+        phi += s * qi
+        omega += s * qdi
+        alpha += s * qddi
+        c, sn = cos(phi), sin(phi)
+        gx, gz = c * cx + sn * cz, -sn * cx + c * cz  # COM offset in the world
+        rx, rz = c * tx + sn * tz, -sn * tx + c * tz  # tip offset in the world
+        w2 = omega * omega
+        # mass times COM acceleration, offsets, inertia times angular acceleration
+        links.append((s, m * (ax + alpha * gz - w2 * gx), m * (az - alpha * gx - w2 * gz), gx, gz, rx, rz,
+                      inertia * alpha))
+        ax, az = ax + alpha * rz - w2 * rx, az - alpha * rx - w2 * rz
+    # backward pass: force and moment (about +y) exerted on each link by its parent
     fx = fz = n = 0.0
-    n = ja2 + (gz2 * mx2 - gx2 * mz2) + (rz2 * fx - rx2 * fz) + n
-    fx, fz = mx2 + fx, mz2 + fz
-    tau2 = s2 * n
-    n = ja1 + (gz1 * mx1 - gx1 * mz1) + (rz1 * fx - rx1 * fz) + n
-    fx, fz = mx1 + fx, mz1 + fz
-    tau1 = s1 * n
-    n = ja0 + (gz0 * mx0 - gx0 * mz0) + (rz0 * fx - rx0 * fz) + n
-    return [s0 * n, tau1, tau2]
+    tau = [0.0, 0.0, 0.0]
+    for i in (2, 1, 0):
+        s, mx, mz, gx, gz, rx, rz, i_alpha = links[i]
+        # y-component of a x b in the x-z plane is a_z b_x - a_x b_z
+        n = i_alpha + (gz * mx - gx * mz) + (rz * fx - rx * fz) + n
+        fx, fz = mx + fx, mz + fz
+        tau[i] = s * n
+    return tau

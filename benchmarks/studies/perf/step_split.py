@@ -80,22 +80,8 @@ def physics_in_trial(entry: str, iterations: int = 30, scenario: str = "nominal"
 
     cell = Cell(entry, scenario, seed, iterations)
     run_cell(cell)  # warm: imports, caches
-    originals = {name: getattr(pb, name) for name in RECORDED}
-    spent = [0.0]
-
-    def timer(function):
-        clock = time.perf_counter
-
-        def call(*args, **kwargs):
-            start = clock()
-            try:
-                return function(*args, **kwargs)
-            finally:
-                spent[0] += clock() - start
-        return call
-
-    for name, function in originals.items():
-        setattr(pb, name, timer(function))
+    spent: dict[str, float] = defaultdict(float)
+    originals = {name: timed(pb, name, spent, "pybullet") for name in RECORDED}
     try:
         start = time.perf_counter()
         _, arrays, physics = run_cell(cell)
@@ -105,7 +91,7 @@ def physics_in_trial(entry: str, iterations: int = 30, scenario: str = "nominal"
             setattr(pb, name, function)
     steps_per_trial = len(arrays["first_time"])
     replayed = physics["physics_step_s"]
-    in_trial = (spent[0] - replayed * steps_per_trial) / (iterations * steps_per_trial)
+    in_trial = (spent["pybullet"] - replayed * steps_per_trial) / (iterations * steps_per_trial)
     return {"in_trial_us": in_trial * 1e6, "replayed_us": replayed * 1e6,
             "cell_us": wall / (iterations * steps_per_trial) * 1e6}
 
