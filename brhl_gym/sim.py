@@ -25,7 +25,8 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from typing import NamedTuple
 
 import numpy as np
@@ -49,6 +50,46 @@ STOP_FORCE = 1e4
 SOLVER_RESIDUAL = 1e-7
 """PyBullet's own default of ``solverResidualThreshold`` (m/s, rad/s): the solver stops iterating when every
 constraint row's velocity error is below it, else at ``solver_iterations``."""
+
+
+_SPARE: list[int] | None = None
+"""Headless clients of closed simulators kept for the next ones (:func:`reusing_clients`); None: none are kept."""
+
+
+@contextmanager
+def reusing_clients() -> Iterator[None]:
+    """Within the block, a closed headless simulator's PyBullet client is kept for the next simulator made.
+
+    Connecting a client costs far more than :meth:`BRHLSim._load`'s ``resetSimulation``, which already
+    rebuilds a world from nothing when a plant changes; a runner of many short experiments in one process
+    (``brhl-bench``'s cells) saves the difference. A reused client is reset before it is loaded, and every
+    setting the simulator depends on is set again, so a simulator on it behaves as on a new one (tested
+    bit for bit). Outside the block, :meth:`BRHLSim.close` disconnects as always; on leaving it, the kept
+    clients are disconnected.
+    """
+    global _SPARE
+    outer, _SPARE = _SPARE, ([] if _SPARE is None else _SPARE)
+    try:
+        yield
+    finally:
+        if outer is None:
+            for client in _SPARE:
+                _disconnect(client)
+            _SPARE = None
+
+
+def _connect(gui: bool) -> int:
+    """A new PyBullet client, or a kept headless one (:func:`reusing_clients`)."""
+    if not gui and _SPARE:
+        return _SPARE.pop()
+    return pb.connect(pb.GUI if gui else pb.DIRECT)
+
+
+def _disconnect(client: int) -> None:
+    try:
+        pb.disconnect(physicsClientId=client)
+    except pb.error:
+        pass
 
 
 class SimState(NamedTuple):
@@ -177,7 +218,7 @@ class BRHLSim:
         self.gui = gui
         self.rig = rig
         """The walking rig (:class:`~brhl_gym.rig.BoomRig`), or None for the fixed crotch."""
-        self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        self.client = _connect(gui)
         self._solver_iterations, self._solver_residual = solver_iterations, float(solver_residual)
         self._load(params)
 
@@ -278,12 +319,13 @@ class BRHLSim:
         self._load(params)
 
     def close(self) -> None:
-        """Disconnect the client; safe to call twice."""
+        """Disconnect the client (keep it, inside :func:`reusing_clients`); safe to call twice."""
         if self.client >= 0:
-            try:
-                pb.disconnect(physicsClientId=self.client)
-            except pb.error:
-                pass
+            if _SPARE is not None and not self.gui and len(_SPARE) < 2 and pb.isConnected(self.client):
+                pb.resetSimulation(physicsClientId=self.client)  # nothing of this simulator lives on in it
+                _SPARE.append(self.client)
+            else:
+                _disconnect(self.client)
             self.client = -1
 
     # -- copies ---------------------------------------------------------------------------------------
@@ -319,7 +361,7 @@ class BRHLSim:
         if state["joints"] is None:
             self.params, self.client = state["params"], -1
             return
-        self.client = pb.connect(pb.DIRECT)
+        self.client = _connect(False)
         self._load(state["params"])
         for j, (angle, rate) in enumerate(state["joints"]):
             pb.resetJointState(self.body, j, angle, rate, physicsClientId=self.client)

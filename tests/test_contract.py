@@ -137,6 +137,40 @@ def test_trial_controller_counts_steps() -> None:
         TrialController().predict(np.zeros(32))
 
 
+def test_the_float_form_of_act_gives_predict_the_array_forms_actions_bit_for_bit() -> None:
+    """PD and ILC predict through ``act_floats``; with it switched off, through ``act``: the same float32 bytes."""
+    config = ILCConfig(gamma=(2.0, 0.7, 0.3), gamma_d=(0.05, 0.17, 0.01), saturation=None)
+    makers = (lambda: PDController((150.0, 100.0, 30.0)),
+              lambda: OpenClosedILC(config, (150.0, 100.0, 30.0), 0.005, 40))
+    for make in makers:
+        fast, slow = make(), make()
+        assert type(fast)._floats
+        slow._floats = False  # the array form
+        rng = np.random.default_rng(5)
+        for step in range(40):
+            obs = rng.normal(0.0, 2.0, 32).astype(np.float32)
+            if step == 7:
+                obs[7] = np.nan
+            a, b = fast.predict(obs)[0], slow.predict(obs)[0]
+            assert a.dtype == b.dtype == np.float32 and a.tobytes() == b.tobytes(), (type(fast).__name__, step)
+
+
+def test_a_subclass_that_overrides_act_is_not_bypassed_by_the_float_form() -> None:
+    class Halved(PDController):
+        def act(self, observation, step):
+            return super().act(observation, step) / 2
+
+    class BothForms(Halved):
+        def act_floats(self, observation, step):
+            return [0.25, 0.25, 0.25]
+
+    obs = np.random.default_rng(6).normal(0.0, 1.0, 32).astype(np.float32)
+    full, half = PDController((150.0, 100.0, 30.0)).predict(obs)[0], Halved((150.0, 100.0, 30.0)).predict(obs)[0]
+    assert not Halved._floats and BothForms._floats
+    assert np.array_equal(half, (full.astype(np.float64) / 2).astype(np.float32))
+    assert BothForms((150.0, 100.0, 30.0)).predict(obs)[0].tolist() == [0.25, 0.25, 0.25]
+
+
 # -- the real environment -----------------------------------------------------------------------------
 def test_feedback_baselines_do_not_learn(make_env) -> None:
     env = make_env()

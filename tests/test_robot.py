@@ -17,7 +17,7 @@ from brhl_gym.errors import ArgumentError
 from brhl_gym.robot import fourbar
 from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics
 from brhl_gym.robot.params import BRHLParams, LegParams
-from brhl_gym.sim import BRHLSim
+from brhl_gym.sim import BRHLSim, reusing_clients
 
 pytestmark = pytest.mark.unit
 
@@ -233,4 +233,36 @@ def test_close_twice_and_disconnects(params: BRHLParams) -> None:
     assert pb.isConnected(cid)
     s.close()
     s.close()
+    assert not pb.isConnected(cid)
+
+
+def test_a_kept_client_is_reused_and_a_simulator_on_it_steps_as_on_a_new_one(params: BRHLParams) -> None:
+    """Inside ``reusing_clients`` a closed simulator's client serves the next one, reset; leaving it disconnects."""
+    def trajectory(sim: BRHLSim) -> list[list[float]]:
+        sim.reset_state(np.array([0.2, 0.3, -0.1, 0.1, 0.4, 0.05]), np.zeros(6))
+        out = []
+        for k in range(40):
+            sim.step([20.0 * math.sin(0.1 * k), -10.0, 3.0, 15.0, -8.0 * math.cos(0.2 * k), 2.0])
+            out.append(sim.read().q + sim.read().qd)
+        return out
+
+    fresh = BRHLSim(params)
+    try:
+        expected = trajectory(fresh)
+    finally:
+        fresh.close()
+    with reusing_clients():
+        first = BRHLSim(params, solver_iterations=50)  # other settings and another state on the client first
+        trajectory(first)
+        kept = first.client
+        first.close()
+        assert pb.isConnected(kept) and first.client == -1
+        second = BRHLSim(params)
+        assert second.client == kept
+        assert trajectory(second) == expected  # bit for bit
+        second.close()
+    assert not pb.isConnected(kept)
+    outside = BRHLSim(params)
+    cid = outside.client
+    outside.close()
     assert not pb.isConnected(cid)

@@ -38,6 +38,18 @@ class TrialController:
     Subclasses implement :meth:`act`; :meth:`predict` adapts it to the contract.
     """
 
+    _floats = False
+    """Whether :meth:`act_floats` stands for :meth:`act`: the class that defines it is the one whose ``act`` acts
+    (or below it), so that a subclass that overrides only ``act`` is not bypassed."""
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+
+        def owner(name: str) -> type:
+            return next(c for c in cls.__mro__ if name in c.__dict__)
+
+        cls._floats = owner("act_floats") is not TrialController and issubclass(owner("act_floats"), owner("act"))
+
     def begin_trial(self) -> None:
         """Called before each trial (episode)."""
         self.step = 0
@@ -49,14 +61,26 @@ class TrialController:
         """The normalized action at control step ``step`` of the trial."""
         raise NotImplementedError
 
+    def act_floats(self, observation: list[float], step: int) -> list[float] | None:
+        """:meth:`act` on the observation as floats, returning floats, where a subclass has that per-step form.
+
+        None (the default, or a subclass's answer for a case it leaves to :meth:`act`): :meth:`predict` calls
+        :meth:`act`. Both forms must give the same float64 values.
+        """
+        return None
+
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
         """SB3-style prediction: the action for this step of the trial, and no recurrent state."""
         if not hasattr(self, "step"):
             self.begin_trial()
-        action = self.act(np.asarray(observation, dtype=np.float64), self.step)
-        self.step += 1
-        return action.astype(np.float32), None
+        step = self.step
+        values = (self.act_floats(observation.tolist(), step)
+                  if self._floats and type(observation) is np.ndarray and observation.ndim == 1 else None)
+        action = (np.array(values, dtype=np.float32) if values is not None
+                  else self.act(np.asarray(observation, dtype=np.float64), step).astype(np.float32))
+        self.step = step + 1
+        return action, None
 
 
 class Sampled:

@@ -48,6 +48,10 @@ class PDController(TrialController):
         """
         return np.array(self.act_list(observation.tolist()))
 
+    def act_floats(self, observation: list[float], step: int) -> list[float]:
+        """:meth:`act` in floats (:meth:`act_list`)."""
+        return self.act_list(observation)
+
     def act_list(self, o: list[float]) -> list[float]:
         """:meth:`act` on the observation as a list of floats, returning a list: the per-step form."""
         return [min(max((kp * (ref - q) + kd * (ref_d - qd)) / limit, -1.0), 1.0)

@@ -144,10 +144,9 @@ class OpenClosedILC(TrialController):
             raise ArgumentError(f"step {step} is past this controller's {self.n_steps} steps per trial: build it "
                                 "with OpenClosedILC.for_env(env, config) for the env's trial length, and call "
                                 "begin_trial() before each trial")
-        if self._diagonal is not None and not self._policy_trial:
-            fast = self._act_diagonal(observation.tolist(), step)
-            if fast is not None:
-                return fast
+        fast = self.act_floats(observation.tolist(), step)
+        if fast is not None:
+            return np.array(fast)
         e = observation[OBS_INDEX["reference_q"]] - observation[OBS_INDEX["bionic_q"]]
         de = observation[OBS_INDEX["reference_qd"]] - observation[OBS_INDEX["bionic_qd"]]
         if self._policy_trial:
@@ -162,12 +161,15 @@ class OpenClosedILC(TrialController):
         self._u[step], self._e[step], self._de[step] = u, e, de
         return u / self.limits
 
-    def _act_diagonal(self, o: list[float], step: int) -> np.ndarray | None:
-        """:meth:`act` with diagonal G and Gd in plain floats (the per-step form), or None for a non-finite error.
+    def act_floats(self, o: list[float], step: int) -> list[float] | None:
+        """:meth:`act` with diagonal G and Gd in plain floats (the per-step form); None where :meth:`act` decides.
 
-        The same float64 operations as the matrix form: each row of G e adds exact zeros to g_ii e_i, which a
-        non-finite e would turn into NaN, so that case goes the matrix way.
+        None with G or Gd not diagonal, in a warm-started first trial, past the trial's end, and for a
+        non-finite error. The same float64 operations as the matrix form: each row of G e adds exact zeros
+        to g_ii e_i, which a non-finite e would turn into NaN, so that case goes the matrix way.
         """
+        if self._diagonal is None or self._policy_trial or step >= self.n_steps:
+            return None
         (g0, g1, g2), (d0, d1, d2) = self._diagonal
         (r0, r1, r2), (q0, q1, q2) = o[_REF], o[_Q]
         (w0, w1, w2), (s0, s1, s2) = o[_REF_D], o[_QD]
@@ -180,7 +182,7 @@ class OpenClosedILC(TrialController):
         u = [min(max(f0 + g0 * e0 + d0 * v0, -l0), l0), min(max(f1 + g1 * e1 + d1 * v1, -l1), l1),
              min(max(f2 + g2 * e2 + d2 * v2, -l2), l2)]
         self._u[step], self._e[step], self._de[step] = u, (e0, e1, e2), (v0, v1, v2)
-        return np.array([u[0] / l0, u[1] / l1, u[2] / l2])
+        return [u[0] / l0, u[1] / l1, u[2] / l2]
 
     def end_trial(self, trial: dict) -> None:
         """Learn the next trial's feed-forward f_{k+1} from this trial's error and input."""

@@ -26,6 +26,7 @@ from brhl_benchmarks.protocol import Cell, Protocol
 from brhl_benchmarks.results import failed_row, finished_ok, same_cell, write_cell, write_copy
 from brhl_benchmarks.scenarios import SCENARIOS
 from brhl_gym.errors import ArgumentError
+from brhl_gym.sim import reusing_clients
 
 Finished = Callable[[Cell, tuple], None]
 """Called with each cell and its result (rows, arrays, physics) as soon as it finishes."""
@@ -45,7 +46,8 @@ def run_cell(cell: Cell) -> tuple[list[dict], dict, dict]:
     """
     start = time.perf_counter()
     try:
-        env = SCENARIOS[cell.scenario].make(**json.loads(cell.env_kwargs or "{}"))
+        # Gymnasium's passive checker looks at the first reset and step only, and is one wrapper more on every step
+        env = SCENARIOS[cell.scenario].make(**{"disable_env_checker": True, **json.loads(cell.env_kwargs or "{}")})
         try:
             controller = resolve(cell.entry)(env)
             probe = LastTrialPhysics(env, cell.iterations)
@@ -71,6 +73,27 @@ def run_cell(cell: Cell) -> tuple[list[dict], dict, dict]:
     if gait is not None:
         arrays |= {f"gait_{k}": np.float64(v) for k, v in gait.items()}
     return rows, arrays, {**physics, "cell_s": time.perf_counter() - start}
+
+
+_KEPT = None
+"""This worker process's :func:`brhl_gym.sim.reusing_clients` block, entered once and left at its exit."""
+
+
+def keep_clients() -> None:
+    """Make this worker process reuse its closed simulators' PyBullet clients from now on (a pool initializer).
+
+    A cell connects a client of its own otherwise, which costs more than resetting a kept one.
+    """
+    global _KEPT
+    if _KEPT is None:
+        _KEPT = reusing_clients()
+        _KEPT.__enter__()
+
+
+def run_cell_kept(cell: Cell) -> tuple[list[dict], dict, dict]:
+    """:func:`run_cell` in a worker that keeps its clients (:func:`keep_clients`): a Ray task."""
+    keep_clients()
+    return run_cell(cell)
 
 
 def progress_bar(total: int, initial: int):
@@ -156,8 +179,9 @@ def run_cells(cells: list[Cell], out, workers: int, executor: str = "process", r
         if executor == "ray":
             run_ray(todo, finished, ray_address)
         elif workers <= 1:
-            for cell in todo:
-                finished(cell, run_cell(cell))
+            with reusing_clients():
+                for cell in todo:
+                    finished(cell, run_cell(cell))
         else:
             run_pool(todo, finished, workers)
     finally:
@@ -197,7 +221,7 @@ def run_pool(cells: list[Cell], finished: Finished, workers: int) -> None:
     again alone, in a pool of its own, and recorded as failed only if its worker dies again.
     """
     broken = []
-    with ProcessPoolExecutor(workers) as pool:
+    with ProcessPoolExecutor(workers, initializer=keep_clients) as pool:
         pending = {pool.submit(run_cell, c): c for c in cells}
         try:
             while pending:
@@ -230,7 +254,7 @@ def run_ray(cells: list[Cell], finished: Finished, address: str | None) -> None:
     except ImportError as exc:
         raise ArgumentError("--executor ray needs Ray: pip install 'brhl-gym[ray]'") from exc
     ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
-    remote = ray.remote(max_retries=3)(run_cell)
+    remote = ray.remote(max_retries=3)(run_cell_kept)
     pending = {remote.remote(c): c for c in cells}
     while pending:
         ready, _ = ray.wait(list(pending), num_returns=1)
