@@ -56,3 +56,13 @@ def test_no_tuning_training_or_selection_code_names_a_held_out_task() -> None:
 def test_the_check_would_see_a_name() -> None:
     assert NAMED.findall(f'runs = [("{HELD_OUT[0]}", 1000)]') == [HELD_OUT[0]]
     assert not NAMED.findall('runs = [("nominal", 1000)]')
+
+
+def test_no_tuning_training_or_selection_code_uses_the_held_out_gaits() -> None:
+    """The evaluation studies' gaits outside the training distribution (``studies/common.py``) choose nothing."""
+    common = (REPO / "benchmarks" / "studies" / "common.py").read_text()
+    assert "OUT_OF_DISTRIBUTION = {" in common and "def ood_curve(" in common
+    for path in CHOOSERS:
+        text = path.read_text(errors="replace")
+        found = re.findall(r"\b(OUT_OF_DISTRIBUTION|ood_curve|OOD_PLANTS|OOD_SEEDS)\b", text)
+        assert not found, f"{path.relative_to(REPO)} uses the held-out gaits: {sorted(set(found))}"

@@ -256,3 +256,32 @@ def test_damping_profile_runs_each_setting_and_keeps_the_brake_only(tmp_path: Pa
     # the first trial of every setting with the same b_1 is the same trial: learning only acts after it
     assert curves["learned, s = -1"][0] == curves["learned, s = +1"][0]
     assert "mr_damper       no knee command" in proc.stdout
+
+
+def test_ood_gaits_runs_every_agent_seed_on_every_held_out_gait(tmp_path: Path) -> None:
+    out = tmp_path / "ood.json"
+    proc = run_module("evaluation/ood_gaits", "--iterations", "1", "--workers", "2", "--out", str(out))
+    result = json.loads(out.read_text())
+    experiments = len(result["gaits"]) * len(result["plants"]) * len(result["seeds"])
+    assert experiments == 24 and result["iterations"] == 1
+    assert result["entries"]["pd"]["training_seeds"] == 1 and result["entries"]["ppo_dr"]["training_seeds"] >= 5
+    assert result["entries"]["pd"]["ratio_to_pd"] == 1.0
+    dr = result["entries"]["ppo_dr"]
+    assert dr["eK_deg_mean"] == pytest.approx(sum(dr["eK_deg_per_training_seed"]) / dr["training_seeds"], abs=1e-3)
+    assert result["met"] == (dr["ratio_to_pd"] <= 0.5) and "ppo_dr's E@1 / PD's" in proc.stdout
+    refused("evaluation/ood_gaits", "--iterations", "0")
+
+
+def test_search_rl_trains_the_preset_first_and_resumes_where_it_stood(tmp_path: Path) -> None:
+    out, runs = tmp_path / "search.json", tmp_path / "runs"
+    run_module("rl/search_rl", "--trials", "2", "--steps", "320", "--runs", str(runs), "--out", str(out))
+    first = json.loads(out.read_text())
+    assert first["trials_done"] == 2 and first["steps_spent"] == sum(t["steps"] for t in first["trials"])
+    assert first["trials"][0]["steps"] == 1600  # PPO runs whole rollouts: the preset's n_steps at least
+    preset = first["preset_trial"]["params"]
+    assert (preset["learning_rate"], preset["width"], preset["n_steps"]) == (3e-4, 64, 1600)
+    assert first["best"]["score_rms_deg"] == min(t["score_rms_deg"] for t in first["trials"])
+    proc = run_module("rl/search_rl", "--trials", "3", "--steps", "320", "--runs", str(runs), "--out", str(out))
+    again = json.loads(out.read_text())
+    assert again["trials"][:2] == first["trials"] and again["trials_done"] == 3 and "trial  2:" in proc.stdout
+    assert "--steps 320 to resume" in refused("rl/search_rl", "--steps", "640", "--out", str(out)).stderr

@@ -1,4 +1,4 @@
-"""What the studies share: the results folder, their workloads, timers of PyBullet calls and tuning curves.
+"""What the studies share: the results folder, workloads, timers of PyBullet calls, tuning curves, gaits held out.
 
 A study is a script on the public API of brhl_gym, brhl_baselines and brhl_benchmarks, run from a checkout
 (``python benchmarks/studies/perf/step_cost.py``); it finds this module by putting ``benchmarks/studies`` on
@@ -8,6 +8,7 @@ A study is a script on the public API of brhl_gym, brhl_baselines and brhl_bench
 from __future__ import annotations
 
 import importlib.util
+import math
 import sys
 import time
 from collections import defaultdict
@@ -23,8 +24,11 @@ import pybullet as pb
 import brhl_gym  # noqa: F401  (registers the environments)
 from brhl_baselines.contract import evaluate
 from brhl_baselines.presets import make_ilc
+from brhl_benchmarks.entries import ENTRIES
 from brhl_benchmarks.report.intervals import resampled
 from brhl_benchmarks.scenarios import make_env
+from brhl_gym.experiment_distribution import TRAINING_DISTRIBUTION, ExperimentTask, GaitFamily
+from brhl_gym.gait_variant import GaitVariant
 
 STUDIES = Path(__file__).resolve().parent
 """``benchmarks/studies``: this module's folder, one subfolder per kind of study."""
@@ -168,3 +172,32 @@ def two_level_mean(stack: np.ndarray) -> list[float]:
     """95 % percentile interval of the mean of a (training seeds x evaluation seeds) array, resampled at both levels."""
     return np.percentile(resampled(stack[:, :, None]).mean(axis=(1, 2, 3)), [2.5, 97.5]).tolist()
 
+
+
+# -- gaits outside the training distribution: the evaluation studies' held-out gaits -------------------------
+_D = math.radians
+OUT_OF_DISTRIBUTION = {
+    "warp_0.35": GaitVariant(rates=(0.25, 0.10), phases=(0.5, 2.0)),
+    "amplitude_1.25": GaitVariant(amplitude=(1.25, 1.25, 1.25)),
+    "amplitude_0.75_offset_8deg": GaitVariant(amplitude=(0.75, 0.75, 0.75),
+                                              offset_rad=(_D(-8.0), _D(8.0), _D(8.0))),
+    "warp_0.3_amplitude_1.2": GaitVariant(rates=(0.1, 0.2), phases=(4.0, 1.0), amplitude=(1.2, 1.2, 1.2)),
+}
+"""Gaits of Winter's cycle that the training distribution cannot draw (its warps reach 0.2, its amplitude
+factors 0.85-1.15, its offsets -5 to 5 deg): each beyond it in at least one respect. Fixed with the learned
+ILC law's study (``evaluation/ilc_law.py``) before any agent was run on them; no study chooses anything on them."""
+OOD_PLANTS = ("nominal", "mismatch_10pct")
+"""Plant families of the training distribution that the out-of-distribution gaits run on."""
+OOD_SEEDS = (0, 1, 2)
+"""The experiments' seeds on each gait and plant."""
+
+
+def ood_curve(entry: str, gait: str, plant: str, seed: int, iterations: int) -> list[float]:
+    """E_RMS over ``iterations`` trials of ``entry`` on the out-of-distribution ``gait`` and training ``plant``."""
+    family = GaitFamily(gait, warp=0.85)  # only names the base gait: the variant is given
+    task = ExperimentTask(TRAINING_DISTRIBUTION.family(plant), family, OUT_OF_DISTRIBUTION[gait], seed)
+    env = gym.make("BRHL/Track-v0", gait=task.reference(0.8), disturbances=task.plant.disturbances)
+    try:
+        return [r.rms_deg for r in evaluate(ENTRIES[entry].make(env), env, iterations, seed=seed)]
+    finally:
+        env.close()

@@ -32,21 +32,17 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 
 import brhl_gym  # noqa: F401  (registers the environments)
-from brhl_baselines.contract import evaluate
 from brhl_benchmarks.entries import ENTRIES, base_entry
 from brhl_benchmarks.provenance import save_json
 from brhl_benchmarks.report.intervals import training_seed_stacks
 from brhl_benchmarks.results import parse_rows
 from brhl_benchmarks.scenarios import HELD_OUT_SUITE
-from brhl_gym.experiment_distribution import TRAINING_DISTRIBUTION, ExperimentTask, GaitFamily
-from brhl_gym.gait_variant import GaitVariant
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/studies, for common.py
-from common import RESULTS, board_curves, two_level_mean  # noqa: E402
+from common import OOD_PLANTS, OOD_SEEDS, OUT_OF_DISTRIBUTION, RESULTS, board_curves, ood_curve, two_level_mean  # noqa: E402,I001
 
 LAW, TUNED = "ppo_ilc_law", "open_closed_ilc"
 SEEDS = (0, 1, 2, 3, 4)
@@ -58,18 +54,6 @@ HELD_OUT_TRACK = tuple(s.name for s in HELD_OUT_SUITE if s.env_id == "BRHL/Track
 CONVERGENCE, CLIMB, OOD_RATIO = 20.0, 1.2, 2.0
 """Under mismatch: E@K <= E@1 / CONVERGENCE and E@K <= CLIMB x the lowest E of the curve; out of distribution:
 E@K <= OOD_RATIO x the tuned law's."""
-_D = math.radians
-OUT_OF_DISTRIBUTION = {
-    "warp_0.35": GaitVariant(rates=(0.25, 0.10), phases=(0.5, 2.0)),
-    "amplitude_1.25": GaitVariant(amplitude=(1.25, 1.25, 1.25)),
-    "amplitude_0.75_offset_8deg": GaitVariant(amplitude=(0.75, 0.75, 0.75), offset_rad=(_D(-8.0), _D(8.0), _D(8.0))),
-    "warp_0.3_amplitude_1.2": GaitVariant(rates=(0.1, 0.2), phases=(4.0, 1.0), amplitude=(1.2, 1.2, 1.2)),
-}
-"""Gaits of Winter's cycle that the training distribution cannot draw (its warps reach 0.2, its amplitude
-factors 0.85-1.15, its offsets -5 to 5 deg): each beyond it in at least one respect."""
-OOD_PLANTS = ("nominal", "mismatch_10pct")
-"""Plant families of the training distribution that the out-of-distribution gaits run on."""
-OOD_SEEDS = (0, 1, 2)
 
 
 def entries() -> list[str]:
@@ -92,22 +76,12 @@ def measures(found: dict, scenario: str) -> dict:
     return out
 
 
-def ood_curve(entry: str, gait: str, plant: str, seed: int) -> list[float]:
-    """E_RMS over K trials of ``entry`` on the out-of-distribution ``gait`` and training ``plant``, from ``seed``."""
-    family = GaitFamily(gait, warp=0.85)  # only names the base gait: the variant is given
-    task = ExperimentTask(TRAINING_DISTRIBUTION.family(plant), family, OUT_OF_DISTRIBUTION[gait], seed)
-    env = gym.make("BRHL/Track-v0", gait=task.reference(0.8), disturbances=task.plant.disturbances)
-    try:
-        return [r.rms_deg for r in evaluate(ENTRIES[entry].make(env), env, ITERATIONS, seed=seed)]
-    finally:
-        env.close()
-
-
 def out_of_distribution(workers: int) -> dict:
     """E@K of every entry on every out-of-distribution experiment, and each law seed's ratio to the tuned law."""
     jobs = [(e, g, p, s) for e in entries() for g in OUT_OF_DISTRIBUTION for p in OOD_PLANTS for s in OOD_SEEDS]
     with ProcessPoolExecutor(workers) as pool:
-        found = dict(zip(jobs, pool.map(ood_curve, *zip(*jobs, strict=True)), strict=True))
+        found = dict(zip(jobs, pool.map(ood_curve, *zip(*jobs, strict=True), [ITERATIONS] * len(jobs)),
+                         strict=True))
     final = {e: np.array([found[(e, g, p, s)][-1] for g in OUT_OF_DISTRIBUTION for p in OOD_PLANTS
                           for s in OOD_SEEDS]) for e in entries()}
     tuned = float(final[TUNED].mean())
