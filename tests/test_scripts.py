@@ -281,7 +281,9 @@ def test_search_rl_trains_the_preset_first_and_resumes_where_it_stood(tmp_path: 
     preset = first["preset_trial"]["params"]
     assert (preset["learning_rate"], preset["width"], preset["n_steps"]) == (3e-4, 64, 1600)
     assert first["best"]["score_rms_deg"] == min(t["score_rms_deg"] for t in first["trials"])
-    proc = run_module("rl/search_rl", "--trials", "3", "--steps", "320", "--runs", str(runs), "--out", str(out))
+    proc = run_module("rl/search_rl", "--trials", "4", "--steps", "320", "--runs", str(runs), "--out", str(out),
+                      "--workers", "2")
     again = json.loads(out.read_text())
-    assert again["trials"][:2] == first["trials"] and again["trials_done"] == 3 and "trial  2:" in proc.stdout
+    assert again["trials"][:2] == first["trials"] and again["trials_done"] == 4 and "trial  3:" in proc.stdout
+    assert [t["number"] for t in again["trials"]] == [0, 1, 2, 3]
     assert "--steps 320 to resume" in refused("rl/search_rl", "--steps", "640", "--out", str(out)).stderr

@@ -12,10 +12,12 @@ Each trial trains with :func:`brhl_baselines.train_rl.main` on training seed 10 
 the mean E_RMS of one trial on the four tuning conditions (nominal, white_noise, mismatch, combined) and
 evaluation seeds 50-54 (the board's are 0-4). Every finished trial is saved at once to
 ``benchmarks/results/search_rl.json``; a rerun resumes from it (its trials are told to the sampler again),
-so a search stopped by a session's end goes on where it stood. The script chooses nothing for the shipped
+so a search stopped by a session's end goes on where it stood. With ``--workers`` above 1, trials train side by
+side; the sampler asks for each new one knowing which are still running (TPE's constant liar). The script chooses nothing for the shipped
 models: a winner becomes one only by retraining at the full budget on the shipped seeds.
 
-    python benchmarks/studies/rl/search_rl.py [--trials 24] [--steps 150000] [--runs runs/search_rl]
+    python benchmarks/studies/rl/search_rl.py [--trials 24] [--steps 150000] [--workers 2]
+        [--runs runs/search_rl] [--out benchmarks/results/search_rl.json]
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 import optuna
@@ -123,9 +126,11 @@ def run(argv: list[str] | None = None) -> dict:
     parser.add_argument("--steps", type=int, default=150_000, help="training steps per configuration")
     parser.add_argument("--runs", type=Path, default=Path("runs/search_rl"), help="folder of the trained agents")
     parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--workers", type=int, default=1, help="trials trained at once (one core each)")
     args = parser.parse_args(argv)
-    if args.trials < 1 or args.steps < 1:
-        parser.error(f"--trials and --steps must be positive integers; got {args.trials}, {args.steps}")
+    if args.trials < 1 or args.steps < 1 or args.workers < 1:
+        parser.error(f"--trials, --steps and --workers must be positive integers; got {args.trials}, {args.steps}, "
+                     f"{args.workers}")
     done: list[dict] = []
     if args.out.is_file():
         before = json.loads(args.out.read_text())
@@ -134,7 +139,7 @@ def run(argv: list[str] | None = None) -> dict:
                          f"use --steps {before.get('steps_per_trial')} to resume it, or another --out")
         done = before["trials"]
     study = optuna.create_study(direction="minimize",
-                                sampler=optuna.samplers.TPESampler(seed=0, n_startup_trials=6))
+                                sampler=optuna.samplers.TPESampler(seed=0, n_startup_trials=6, constant_liar=True))
     for t in done:  # the finished trials, told again
         study.add_trial(optuna.trial.create_trial(params=t["params"], distributions=distributions(),
                                                   value=t["score_rms_deg"]))
@@ -142,17 +147,26 @@ def run(argv: list[str] | None = None) -> dict:
         study.enqueue_trial(preset_point())
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     start = time.perf_counter()
-    while len(done) < args.trials:
-        trial = study.ask()
-        point = sample(trial)
-        result = train(point, len(done), args.steps, args.runs)
-        study.tell(trial, result["score_rms_deg"])
-        done.append(result)
-        report = save(args.out, args.steps, done)
-        print(f"trial {result['number']:2d}: {result['score_rms_deg']:.3f} deg (best so far "
-              f"{report['best']['score_rms_deg']:.3f}, trial {report['best']['number']}); "
-              f"{time.perf_counter() - start:.0f} s", flush=True)
-    return save(args.out, args.steps, done)
+    asked = len(done)
+    with ProcessPoolExecutor(args.workers) as pool:
+        running = {}
+        while len(done) < args.trials:
+            while len(running) < args.workers and asked < args.trials:  # the sampler knows the running ones
+                trial = study.ask()
+                point = sample(trial)
+                running[pool.submit(train, point, asked, args.steps, args.runs)] = trial
+                asked += 1
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in finished:
+                trial = running.pop(future)
+                result = future.result()
+                study.tell(trial, result["score_rms_deg"])
+                done.append(result)
+                report = save(args.out, args.steps, sorted(done, key=lambda t: t["number"]))
+                print(f"trial {result['number']:2d}: {result['score_rms_deg']:.3f} deg (best so far "
+                      f"{report['best']['score_rms_deg']:.3f}, trial {report['best']['number']}); "
+                      f"{time.perf_counter() - start:.0f} s", flush=True)
+    return save(args.out, args.steps, sorted(done, key=lambda t: t["number"]))
 
 
 if __name__ == "__main__":
