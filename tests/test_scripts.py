@@ -287,3 +287,28 @@ def test_search_rl_trains_the_preset_first_and_resumes_where_it_stood(tmp_path: 
     assert again["trials"][:2] == first["trials"] and again["trials_done"] == 4 and "trial  3:" in proc.stdout
     assert [t["number"] for t in again["trials"]] == [0, 1, 2, 3]
     assert "--steps 320 to resume" in refused("rl/search_rl", "--steps", "640", "--out", str(out)).stderr
+
+
+def test_row_cost_reads_the_board_and_refuses_a_folder_without_one(tmp_path: Path) -> None:
+    import csv
+    import math
+
+    out = tmp_path / "row_cost.json"
+    proc = run_module("perf/row_cost", "--out", str(out))
+    result = json.loads(out.read_text())
+    board = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "leaderboard" / "results.csv"
+    with board.open() as f:
+        rows = [r for r in csv.DictReader(f) if r["scenario"] in result["scenarios"] and r["wall_s"]
+                and math.isfinite(float(r["wall_s"]))]
+
+    def mean_ms(entry: str) -> float:
+        walls = [float(r["wall_s"]) for r in rows if r["entry"].partition("__seed")[0] == entry]
+        return 1e3 * sum(walls) / len(walls)
+
+    for entry in ("pd", "ppo_dr"):
+        assert result["entries"][entry]["mean_row_ms"] == pytest.approx(mean_ms(entry), abs=1e-3)
+        assert result["entries"][entry]["ratio_to_ilc"] == pytest.approx(mean_ms(entry) / mean_ms("open_closed_ilc"),
+                                                                         abs=1e-3)
+    assert result["entries"]["ppo_dr"]["rl"] and not result["entries"]["pd"]["rl"]
+    assert result["met"] == (result["worst_rl_ratio"] <= 1.3) and "the dearest RL entry's row" in proc.stdout
+    assert "results.csv" in refused("perf/row_cost", "--board", str(tmp_path), "--out", str(out)).stderr

@@ -12,9 +12,10 @@ Each trial trains with :func:`brhl_baselines.train_rl.main` on training seed 10 
 the mean E_RMS of one trial on the four tuning conditions (nominal, white_noise, mismatch, combined) and
 evaluation seeds 50-54 (the board's are 0-4). Every finished trial is saved at once to
 ``benchmarks/results/search_rl.json``; a rerun resumes from it (its trials are told to the sampler again),
-so a search stopped by a session's end goes on where it stood. With ``--workers`` above 1, trials train side by
-side; the sampler asks for each new one knowing which are still running (TPE's constant liar). The script chooses nothing for the shipped
-models: a winner becomes one only by retraining at the full budget on the shipped seeds.
+so a search stopped by a session's end goes on where it stood. With ``--workers`` above 1, trials train side
+by side; the sampler asks for each new one knowing which are still running (TPE's constant liar). The script
+chooses nothing for the shipped models: a winner becomes one only by retraining at the full budget on the
+shipped seeds.
 
     python benchmarks/studies/rl/search_rl.py [--trials 24] [--steps 150000] [--workers 2]
         [--runs runs/search_rl] [--out benchmarks/results/search_rl.json]
