@@ -260,7 +260,7 @@ _AGENTS = (
               borrows_from=("open_closed_ilc",)),
 )
 """The shipped RL agents, each acting deterministically (the mean of its policy)."""
-SAMPLED = ("ppo", "ppo_dr", "ppo_residual", "ppo_learned_gain")
+SAMPLED = ("ppo", "ppo_dr", "ppo_residual", "ppo_memory", "ppo_residual_memory", "ppo_increment", "ppo_learned_gain")
 """The agents that also have an entry ``<agent>_sampled``: actions sampled from the policy's Gaussian, as PPO
 acted in training (their exports carry ``log_std``)."""
 SAMPLED_BY_DEFAULT = ("ppo_learned_gain",)
