@@ -254,3 +254,15 @@ def test_the_flattening_measure_compares_the_last_fifth_with_the_fifth_before() 
     curve = [{"steps": s, "rms_deg": v} for s, v in ((0, 9.0), (65, 2.0), (75, 2.0), (85, 1.0), (100, 1.0))]
     assert last_fifth_change(curve, 100) == pytest.approx(-0.5)  # still falling: not flat
     assert last_fifth_change(curve[:2], 100) is None  # nothing in the last fifth
+
+
+def test_the_dr_search_preset_is_the_searchs_best_configuration_over_dr() -> None:
+    """``presets.dr_search`` = the ``dr`` preset with the best trial of ``results/search_rl.json`` put in."""
+    import json
+
+    search = load("rl/search_rl")
+    result = json.loads((Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "search_rl.json").read_text())
+    best = min(result["trials"], key=lambda t: t["score_rms_deg"])
+    assert best == result["best"] and best["params"] != search.preset_point()
+    expected = hyperparameters("ppo", "torque", preset="dr") | search.overrides(best["params"])
+    assert hyperparameters("ppo", "torque", preset="dr_search") == expected

@@ -227,6 +227,23 @@ presets:
       early_end_penalty: observed
       domain_randomization: combined
       policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
+  # The dr preset with the best configuration of the Optuna search of dr's hyperparameters (trial 14 of
+  # benchmarks/results/search_rl.json: 24 configurations x 150k steps on training seed 10, scored on seeds
+  # 50-54 of the four tuning conditions; 0.705 deg against the dr preset's 7.29 deg there).
+  dr_search:
+    ppo:
+      learning_rate: lin_0.000721077
+      n_steps: 1600
+      batch_size: 80
+      n_epochs: 10
+      gamma: 0.98
+      gae_lambda: 0.95
+      clip_range: 0.2
+      ent_coef: 0.001
+      normalize: true
+      early_end_penalty: observed
+      domain_randomization: combined
+      policy_kwargs: {net_arch: [64, 64], log_std_init: -0.6944099795617199}
   # rl-zoo3's settings for the PyBullet locomotion tasks (hyperparams/sac.yml and td3.yml of rl-zoo3 2.9:
   # HalfCheetahBulletEnv-v0's defaults, with Walker2DBulletEnv-v0's linear learning rate for SAC); rl-zoo3
   # trains them for 1 M steps. Not what the shipped models used.
