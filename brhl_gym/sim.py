@@ -54,6 +54,8 @@ constraint row's velocity error is below it, else at ``solver_iterations``."""
 
 _SPARE: list[int] | None = None
 """Headless clients of closed simulators kept for the next ones (:func:`reusing_clients`); None: none are kept."""
+_MAX_SPARE = 2
+"""Clients kept at most: what one cell at a time needs (its env, and a copy or a model identification's)."""
 
 
 @contextmanager
@@ -321,7 +323,7 @@ class BRHLSim:
     def close(self) -> None:
         """Disconnect the client (keep it, inside :func:`reusing_clients`); safe to call twice."""
         if self.client >= 0:
-            if _SPARE is not None and not self.gui and len(_SPARE) < 2 and pb.isConnected(self.client):
+            if _SPARE is not None and not self.gui and len(_SPARE) < _MAX_SPARE and pb.isConnected(self.client):
                 pb.resetSimulation(physicsClientId=self.client)  # nothing of this simulator lives on in it
                 _SPARE.append(self.client)
             else:
