@@ -14,7 +14,10 @@ from brhl_gym.robot import fourbar
 from brhl_gym.robot.dynamics import PlanarChain, inverse_dynamics_list
 from brhl_gym.robot.params import LegParams
 
-_Q, _QD, _REF, _REF_D = (OBS_INDEX[k] for k in ("bionic_q", "bionic_qd", "reference_q", "reference_qd"))
+TRACKING_SLICES = tuple(OBS_INDEX[k] for k in ("bionic_q", "bionic_qd", "reference_q", "reference_qd"))
+"""Where the bionic joints' angles and rates and their references sit in the observation: the slices that the
+controllers' per-step float forms read (:meth:`PDController.act_list`, ``OpenClosedILC.act_floats``)."""
+_Q, _QD, _REF, _REF_D = TRACKING_SLICES
 PD_KP = (600.0, 300.0, 60.0)
 """Default PD position gains of the bionic hip, knee (on T2) and ankle (N m/rad)."""
 PD_KD = (30.0, 10.0, 3.0)

@@ -29,13 +29,13 @@ import numpy as np
 from scipy.signal import butter, filtfilt
 
 from brhl_baselines.contract import Controller, TrialController
-from brhl_baselines.feedback import model_feedforward
+from brhl_baselines.feedback import TRACKING_SLICES, model_feedforward
 from brhl_baselines.ilc_config import DEG_PER_RAD, ILCConfig, gain_matrix
 from brhl_baselines.lifted import paper_condition
 from brhl_gym.envs.track import OBS_INDEX
-
-_Q, _QD, _REF, _REF_D = (OBS_INDEX[k] for k in ("bionic_q", "bionic_qd", "reference_q", "reference_qd"))
 from brhl_gym.errors import ArgumentError, expect
+
+_Q, _QD, _REF, _REF_D = TRACKING_SLICES
 
 
 class OpenClosedILC(TrialController):
