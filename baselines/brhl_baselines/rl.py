@@ -1,4 +1,4 @@
-"""Reinforcement-learning baselines: stable-baselines3 PPO, SAC and TD3 on ``BRHL/Track-v0``.
+"""Reinforcement-learning baselines: stable-baselines3 PPO, SAC and TD3 on ``BRHL/Track-v0`` (and ``Walk-v0``).
 
 Six variants per algorithm, with the same reward:
 
@@ -62,6 +62,8 @@ GAIN_SCALE_NM_PER_RAD = (600.0, 300.0, 60.0)
 FEEDFORWARD_VARIANTS = ("increment", "learned_gain")
 MEMORY_ITERATIONS = 30
 """Iterations per training experiment of the memory variant (the leaderboard's K)."""
+TRAINING_ENVS = {"track": "BRHL/Track-v0", "walk": "BRHL/Walk-v0"}
+"""The environments an agent trains on, by short name (``train_rl --env``)."""
 MEMORY_TRAINING_DISTURBANCES = (TorqueNoise(5.0), SensorNoise(math.radians(0.5)), InitialStateError(math.radians(2.0)),
                                 ParameterMismatch(0.10, 0.03))
 """What the memory variant trains under: the levels of the benchmark's ``combined`` scenario (a new plant
@@ -76,6 +78,9 @@ TUNING_CONDITIONS = {
 }
 """The conditions an RL checkpoint may be chosen on, by the benchmark scenario whose levels they are. Only
 scenarios that already chose something are here; the held-out tasks never are."""
+WALK_TUNING_CONDITIONS = ("nominal", "white_noise")
+"""The conditions of :data:`TUNING_CONDITIONS` that may choose on ``BRHL/Walk-v0``: those whose walking
+scenarios (``walk_nominal``, ``walk_white_noise``) tuned the walking ILC presets."""
 TUNING_SEEDS = (1000, 1001, 1002)
 """Seeds to choose on (the ILC presets were tuned on these); never the leaderboard's."""
 LEADERBOARD_SEEDS = tuple(range(20))
@@ -287,9 +292,9 @@ class EarlyEndPenalty(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-def make_training_env(variant: str, *, early_end_penalty: float | str | None = None,
+def make_training_env(variant: str, *, env: str = "track", early_end_penalty: float | str | None = None,
                        domain_randomization: str | None = None, **env_kwargs) -> gym.Env:
-    """``BRHL/Track-v0`` as the agent of ``variant`` sees it.
+    """The environment ``env`` (a key of :data:`TRAINING_ENVS`, default Track-v0) as the agent of ``variant`` sees it.
 
     The memory variants train under :data:`MEMORY_TRAINING_DISTURBANCES` unless ``disturbances`` is
     given, in experiments of :data:`MEMORY_ITERATIONS` iterations. ``domain_randomization``, the name of a
@@ -300,25 +305,26 @@ def make_training_env(variant: str, *, early_end_penalty: float | str | None = N
     unpenalized, as the shipped models trained.
     """
     check_choice("variant", variant, VARIANTS)
+    check_choice("env", env, tuple(TRAINING_ENVS))
     if domain_randomization is not None:
         check_choice("domain_randomization", domain_randomization, tuple(TUNING_CONDITIONS))
         env_kwargs.setdefault("disturbances", TUNING_CONDITIONS[domain_randomization])
     elif uses_memory(variant):
         env_kwargs.setdefault("disturbances", MEMORY_TRAINING_DISTURBANCES)
-    env = gym.make("BRHL/Track-v0", **env_kwargs)
+    wrapped = gym.make(TRAINING_ENVS[env], **env_kwargs)
     if uses_memory(variant):
-        env = PreviousTrial(ExperimentCycle(env, MEMORY_ITERATIONS), MEMORY_LEADS)
+        wrapped = PreviousTrial(ExperimentCycle(wrapped, MEMORY_ITERATIONS), MEMORY_LEADS)
     elif domain_randomization is not None:
-        env = ExperimentCycle(env, MEMORY_ITERATIONS)
+        wrapped = ExperimentCycle(wrapped, MEMORY_ITERATIONS)
     if variant not in ("torque", "memory"):
-        env = AgentActionWrapper(env, variant)
+        wrapped = AgentActionWrapper(wrapped, variant)
     if early_end_penalty is None:
-        return env
+        return wrapped
     if early_end_penalty == "observed":
-        return EarlyEndPenalty(env)
+        return EarlyEndPenalty(wrapped)
     if isinstance(early_end_penalty, str):
         raise ArgumentError(f"early_end_penalty must be a number, 'observed' or None; got {early_end_penalty!r}")
-    return EarlyEndPenalty(env, early_end_penalty)
+    return EarlyEndPenalty(wrapped, early_end_penalty)
 
 
 class NormalizedPolicy:

@@ -1,4 +1,4 @@
-"""Train a stable-baselines3 agent on ``BRHL/Track-v0`` and record its learning curve on the ILC axis.
+"""Train a stable-baselines3 agent on ``BRHL/Track-v0`` (or ``Walk-v0``) and record its learning curve on the ILC axis.
 
 Reads top to bottom: settings, the training options, environments, model, the evaluation callback,
 training, saving. The iteration axis of RL is the training episode: every ``eval_every`` episodes the
@@ -32,6 +32,11 @@ Every record has ``flatness``: the last fifth of the curve against the fifth bef
     python -m brhl_baselines.train_rl --algo ppo --variant memory --steps 1000000 --eval-every 200
     python -m brhl_baselines.train_rl --algo sac --preset zoo --set normalize=true --steps 1000000
     python -m brhl_baselines.train_rl --eval-seeds 1000,1001,1002 --eval-conditions nominal,mismatch --keep-best
+    python -m brhl_baselines.train_rl --env walk --preset dr --eval-seeds 100,101,102 \
+        --eval-conditions nominal,white_noise --keep-best
+
+``--env walk`` trains on ``BRHL/Walk-v0`` (one episode is one stride); its checkpoint may be chosen on
+:data:`~brhl_baselines.rl.WALK_TUNING_CONDITIONS` only.
 """
 
 from __future__ import annotations
@@ -52,8 +57,10 @@ from brhl_baselines.rl import (
     ALGORITHMS,
     LEADERBOARD_SEEDS,
     MEMORY_TRAINING_SEED,
+    TRAINING_ENVS,
     TUNING_CONDITIONS,
     VARIANTS,
+    WALK_TUNING_CONDITIONS,
     RLController,
     algorithm_class,
     check_choice,
@@ -80,6 +87,8 @@ class Settings:
     """torque (the agent outputs the torque) or residual (the agent corrects the PD baseline)"""
     seed: int = 0
     """seed of the agent and of the training environment"""
+    env: str = "track"
+    """the environment to train and evaluate on: track (BRHL/Track-v0) or walk (BRHL/Walk-v0)"""
     episodes: int | None = 200
     """budget in training episodes (trials of 160 steps); ignored when steps is given"""
     steps: int | None = None
@@ -136,8 +145,10 @@ def check_evaluation(settings: Settings) -> None:
     """ArgumentError unless the evaluation settings can be used (and, to choose, are tuning ones)."""
     if settings.eval_iterations < 1:
         raise ArgumentError(f"eval_iterations must be a positive integer; got {settings.eval_iterations}")
+    check_choice("env", settings.env, tuple(TRAINING_ENVS))
+    allowed = WALK_TUNING_CONDITIONS if settings.env == "walk" else tuple(TUNING_CONDITIONS)
     for name in settings.eval_conditions:
-        check_choice("eval_conditions", name, tuple(TUNING_CONDITIONS))
+        check_choice(f"eval_conditions on {settings.env}", name, allowed)
     reported = sorted(set(settings.eval_seeds) & set(LEADERBOARD_SEEDS))
     if settings.keep_best and reported:
         raise ArgumentError(f"keep_best chooses a checkpoint, so eval_seeds must avoid the leaderboard's seeds "
@@ -147,9 +158,10 @@ def check_evaluation(settings: Settings) -> None:
 def make_eval_envs(settings: Settings) -> dict:
     """The evaluation environments by condition (``""``: the default one)."""
     if settings.eval_conditions:
-        return {name: make_env("torque", disturbances=TUNING_CONDITIONS[name]) for name in settings.eval_conditions}
-    return {"": (make_env("torque", disturbances=MEMORY_EVAL_DISTURBANCES) if uses_memory(settings.variant)
-                 else make_env("torque"))}
+        return {name: make_env("torque", env=settings.env, disturbances=TUNING_CONDITIONS[name])
+                for name in settings.eval_conditions}
+    return {"": (make_env("torque", env=settings.env, disturbances=MEMORY_EVAL_DISTURBANCES)
+                 if uses_memory(settings.variant) else make_env("torque", env=settings.env))}
 
 
 def evaluation_point(model, settings: Settings, eval_envs, episodes: int, steps: int) -> dict:
@@ -230,7 +242,8 @@ def main(args: Settings | list[str] | None = None) -> dict:
         import torch
 
         torch.set_num_threads(settings.threads)
-    run_name = f"BRHL-Track-v0__{settings.algo}-{settings.variant}__{settings.seed}__{int(time.time())}"
+    env_id = TRAINING_ENVS[settings.env].replace("/", "-")
+    run_name = f"{env_id}__{settings.algo}-{settings.variant}__{settings.seed}__{int(time.time())}"
     run_dir = settings.out / run_name
     save = settings.save or (settings.resume if settings.resume is not None else run_dir / "model.zip")
     last = last_path(save) if settings.keep_best else save
@@ -241,7 +254,8 @@ def main(args: Settings | list[str] | None = None) -> dict:
     table = hyperparameters(settings.algo, settings.variant, preset=settings.preset)
     params = table | settings.extra
     randomized = params.get("domain_randomization")
-    env = make_env(settings.variant, early_end_penalty=params.get("early_end_penalty"), domain_randomization=randomized)
+    env = make_env(settings.variant, env=settings.env, early_end_penalty=params.get("early_end_penalty"),
+                   domain_randomization=randomized)
     # disturbed training experiments draw from seeds apart from the benchmark's
     disturbed = uses_memory(settings.variant) or randomized is not None
     env.reset(seed=MEMORY_TRAINING_SEED + 1000 * settings.seed if disturbed else settings.seed)
@@ -353,6 +367,8 @@ def parse(argv: list[str] | None) -> Settings:
     parser.add_argument("--algo", choices=ALGORITHMS, default="ppo", help="algorithm")
     parser.add_argument("--variant", choices=VARIANTS, default="torque", help="torque, residual or memory")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--env", choices=tuple(TRAINING_ENVS), default="track",
+                        help="train on BRHL/Track-v0 (track) or BRHL/Walk-v0 (walk)")
     parser.add_argument("--episodes", type=int, default=200, help="budget in training episodes (trials)")
     parser.add_argument("--steps", type=int, default=None, help="budget in steps (overrides --episodes)")
     parser.add_argument("--eval-every", type=int, default=20, help="episodes between evaluations")
@@ -373,7 +389,7 @@ def parse(argv: list[str] | None) -> Settings:
     parser.add_argument("--no-progress", dest="progress", action="store_false")
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
     a = parser.parse_args(argv)
-    return Settings(algo=a.algo, variant=a.variant, seed=a.seed, episodes=a.episodes, steps=a.steps,
+    return Settings(algo=a.algo, variant=a.variant, seed=a.seed, env=a.env, episodes=a.episodes, steps=a.steps,
                     eval_every=a.eval_every, eval_seeds=a.eval_seeds, eval_iterations=a.eval_iterations,
                     eval_conditions=a.eval_conditions, keep_best=a.keep_best, preset=a.preset,
                     resume=a.resume, out=a.out, save=a.save, tensorboard=a.tensorboard, progress=a.progress,
