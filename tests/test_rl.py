@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -100,6 +103,38 @@ def test_bad_names_are_refused() -> None:
         budget_steps(Settings(episodes=0), 160)
     assert budget_steps(Settings(episodes=3), 160) == 480
     assert budget_steps(Settings(steps=100), 160) == 100
+    with pytest.raises(ArgumentError, match="env must be one of"):
+        make_training_env("torque", env="stairs")
+    # on Walk-v0 only the walking tuning conditions may choose a checkpoint
+    with pytest.raises(ArgumentError, match="eval_conditions on walk.*'mismatch'"):
+        main(Settings(env="walk", steps=160, eval_seeds=(100,), eval_conditions=("mismatch",), progress=False))
+
+
+def test_walk_training_from_the_command_line_evaluates_and_chooses_on_walk_v0(tmp_path: Path) -> None:
+    save = tmp_path / "ppo_walk.zip"
+    result = subprocess.run(
+        [sys.executable, "-m", "brhl_baselines.train_rl", "--env", "walk", "--preset", "dr", "--steps", "320",
+         "--eval-every", "1", "--eval-seeds", "100", "--eval-conditions", "nominal,white_noise", "--keep-best",
+         "--set", "n_steps=160", "--set", "batch_size=80", "--set", "n_epochs=1", "--save", str(save),
+         "--out", str(tmp_path), "--no-progress", "--threads", "1"],
+        capture_output=True, text=True, timeout=600, check=False)
+    assert result.returncode == 0, result.stderr
+    assert "BRHL-Walk-v0__ppo-torque__0" in result.stdout
+    record = json.loads(save.with_suffix(".json").read_text())
+    assert record["settings"]["env"] == "walk" and record["total_steps"] == 320
+    episodes = [c["episode"] for c in record["curve"]]  # an untrained policy's strides may end early
+    assert episodes[0] == 0 and episodes == sorted(episodes) and len(episodes) >= 3
+    assert set(record["curve"][-1]["conditions"]) == {"nominal", "white_noise"}
+    # the shipped checkpoint acts on Walk-v0's observations, as evaluated in training
+    env = gym.make("BRHL/Walk-v0")
+    controller = RLController.load(save, "torque", env)
+    assert env.observation_space.shape == (37,)
+    # the chosen checkpoint is a point of the curve (the final evaluation does not replace it)
+    chosen, = (c for c in record["curve"] if (c["episode"], c["steps"]) == (record["chosen"]["episode"],
+                                                                           record["chosen"]["steps"]))
+    rms = evaluate(controller, gym.make("BRHL/Walk-v0"), 1, seed=100)[0].rms_deg
+    assert rms == pytest.approx(chosen["conditions"]["nominal"], rel=1e-4)
+    env.close()
 
 
 @pytest.mark.parametrize("variant", ["memory", "residual_memory", "increment", "learned_gain"])

@@ -375,7 +375,10 @@ def test_keep_best_ships_the_best_evaluated_checkpoint(tmp_path: Path, monkeypat
     common = dict(algo="ppo", eval_every=1, eval_seeds=(1000,), keep_best=True, out=tmp_path, save=save,
                   progress=False, extra=TINY["ppo"])
     record = main(Settings(steps=480, **common))
-    assert [c["rms_deg"] for c in record["curve"]] == [5.0, 1.0, 3.0, 4.5]  # 4.0: replaced by the final point
+    # the final point (4.5, the last update's policy) comes beside the episode-3 point it was taken with,
+    # which keep_best could have shipped
+    assert [c["rms_deg"] for c in record["curve"]] == [5.0, 1.0, 3.0, 4.0, 4.5]
+    assert [c["episode"] for c in record["curve"]] == [0, 1, 2, 3, 3]
     assert record["chosen"] == {"episode": 1, "steps": 160, "rms_deg": 1.0}
     assert json.loads(save.with_suffix(".json").read_text())["chosen"] == record["chosen"]
     shipped, last = (algorithm_class("ppo").load(p, device="cpu") for p in (save, last_path(save)))
@@ -383,7 +386,7 @@ def test_keep_best_ships_the_best_evaluated_checkpoint(tmp_path: Path, monkeypat
     assert NumpyPolicy(save.with_suffix(".npz")).predict(np.zeros(32))[0] == pytest.approx(
         shipped.predict(np.zeros(32, np.float32), deterministic=True)[0], abs=1e-5)
     resumed = main(Settings(steps=640, resume=save, **common))  # from the last iterate, not the chosen one
-    assert [c["episode"] for c in resumed["curve"]] == [0, 1, 2, 3, 4] and resumed["total_steps"] == 640
+    assert [c["episode"] for c in resumed["curve"]] == [0, 1, 2, 3, 3, 4, 4] and resumed["total_steps"] == 640
     assert resumed["chosen"]["episode"] == 1
 
 

@@ -193,8 +193,8 @@ def make_callback(settings: Settings, eval_env, curve: list[dict], checkpoint):
     """An SB3 callback that evaluates the policy every ``eval_every`` finished training episodes.
 
     Each point is the policy as it stood when that episode ended; the last point is the saved model
-    (with ``keep_best``: the last iterate). After each point ``checkpoint()`` saves the model and the
-    record so far.
+    (with ``keep_best``: the last iterate, and the chosen checkpoint is one of the points). After each point
+    ``checkpoint()`` saves the model and the record so far.
     """
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -214,9 +214,10 @@ def make_callback(settings: Settings, eval_env, curve: list[dict], checkpoint):
                     checkpoint()
 
         def _on_training_end(self) -> None:
-            # the saved model: it replaces a point taken at the same episode before the last update
+            # the saved model: it replaces a point taken at the same episode before the last update, unless
+            # keep_best may ship that point's checkpoint (then the curve keeps every point it chose from)
             self._evaluate()
-            if len(curve) > 1 and curve[-2]["episode"] == curve[-1]["episode"]:
+            if not settings.keep_best and len(curve) > 1 and curve[-2]["episode"] == curve[-1]["episode"]:
                 del curve[-2]
 
         def _on_step(self) -> bool:
