@@ -49,6 +49,7 @@ import numpy as np
 
 from brhl_gym.errors import expect, is_real
 from brhl_gym.gait import GaitReference
+from brhl_gym.gait_measures import minimum_toe_clearance
 from brhl_gym.robot import fourbar
 from brhl_gym.robot.params import BRHLParams, LegParams
 from brhl_gym.robot.urdf import BoomLinks, foot_contact_centres
@@ -208,7 +209,9 @@ class FittedGait:
         info: what the fit measured: ``ik_residual_m`` (the largest inverse-kinematics residual, m),
             ``max_correction_deg`` ((2, 3): the largest |fitted - Winter| per leg and joint, deg),
             ``swing_clearance_m`` (the swing foot's lowest point above the ground between toe-off and the
-            landing, m, artificial leg).
+            landing, m, artificial leg: the ball as it leaves the ground) and ``min_toe_clearance_m`` (the
+            ball's lowest height over the middle half of the planned swing, m, artificial leg: the gait lab's
+            minimum toe clearance, :func:`~brhl_gym.gait_measures.minimum_toe_clearance`).
     """
 
     artificial: PeriodicGait
@@ -326,7 +329,10 @@ def _fit(gait: GaitReference, params: BRHLParams, links: BoomLinks, n: int, s: F
     lowest = [min(_sole_centre(art, q, p)[1] for p in ((heel_x, heel_z), (ball_x, ball_z))) - r for q in smooth]
     swing = slice(n_off + 2, n_land if n_land < n else n - 2)
     clearance = float(min(z + h for z, h in zip(lowest[swing], height[swing], strict=True)))
-    info = {"ik_residual_m": residual, "max_correction_deg": corrections, "swing_clearance_m": clearance}
+    ball = np.array([_sole_centre(art, q, (ball_x, ball_z))[1] - r for q in smooth]) + height[:n]
+    toe = minimum_toe_clearance(ball, np.arange(n) <= n_off)
+    info = {"ik_residual_m": residual, "max_correction_deg": corrections, "swing_clearance_m": clearance,
+            "min_toe_clearance_m": toe}
     return FittedGait(fits[0], fits[1], v, s, info)
 
 

@@ -80,6 +80,27 @@ def test_the_fitted_gait_is_periodic_and_its_rates_are_its_derivatives(fitted) -
     assert fitted.info["swing_clearance_m"] > 0.0
 
 
+def test_the_planned_minimum_toe_clearance_is_the_balls_lowest_point_in_mid_swing_in_pybullet(rig_sim, fitted) -> None:
+    """The fitted artificial leg posed in PyBullet over the middle half of its planned swing, the crotch at the
+    planned hip height: the ball sphere's lowest point stays at least the fit's minimum toe clearance above the
+    ground, touches it within 0.1 mm, and that clearance is at least 1.5 cm."""
+    s, n = fitted.settings, 160
+    n_off = round(s.toe_off * n)
+    length = n - 1 - n_off  # the swing's samples n_off + 1 ... n - 1
+    ks = np.arange(n_off + 1 + length // 4, n - length // 4)
+    t = ks * PERIOD / n
+    height = s.hip_height - s.bob * np.cos(4 * np.pi * t / PERIOD)
+    lowest = []
+    for k, q in enumerate(fitted.artificial.angles(t)):
+        rig_sim.reset_state(np.array([*q, 0.0, 0.3, 0.0]), np.zeros(6), (0.0, 0.0, 0.0, 0.0))
+        ball = rig_sim.ground.sole_points()[0][1]  # the artificial foot's ball sphere: (x, lowest z, vx)
+        lowest.append(ball[1] + height[k])
+    assert min(lowest) == pytest.approx(fitted.info["min_toe_clearance_m"], abs=1e-4)
+    assert fitted.info["min_toe_clearance_m"] >= 0.015
+    # the toe just leaves the ground after toe-off: the foot's lowest point there is what swing_clearance_m is
+    assert fitted.info["swing_clearance_m"] < fitted.info["min_toe_clearance_m"]
+
+
 def test_settings_are_validated() -> None:
     with pytest.raises(ArgumentError, match="heel_off"):
         FitSettings(heel_off=0.6, toe_off=0.55)

@@ -7,7 +7,7 @@ continuous walking under the torque noise of ``walk_white_noise`` on the board's
 selected nothing), and continuous walking with the Track-v0 preset for comparison. For every stride it prints the speed against the gait's, the master's and the bionic
 knee's RMS errors, the mean vertical ground reaction over the weight the boom does not carry, each
 foot's slip and stance fraction, the bionic knee drive's work by sign and the bionic torques' saturated
-sign flips (a control-rate limit cycle), and the fitted gait's planned swing clearance; for the
+sign flips (a control-rate limit cycle), and the fitted gait's planned swing and minimum toe clearance; for the
 five-seed run one line per seed. The step cost of Walk-v0
 against Track-v0 is measured by ``python benchmarks/studies/perf/perf.py``.
 
@@ -24,6 +24,8 @@ import argparse
 import json
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from brhl_baselines.contract import evaluate
 from brhl_baselines.ilc import OpenClosedILC
@@ -53,15 +55,19 @@ def stride_rows(records) -> list[dict]:
                      "slip_mm": (t["slip_total"] * 1e3).tolist(), "stance_fraction": t["stance_fraction"].tolist(),
                      "knee_work_j": [t["knee_work_positive"], t["knee_work_negative"]],
                      "max_loop_error_mm": t["max_loop_error"] * 1e3,
-                     "saturated_sign_flips": t["saturated_sign_flips"].tolist()})
+                     "saturated_sign_flips": t["saturated_sign_flips"].tolist(),
+                     "min_toe_clearance_mm": (np.asarray(t["min_toe_clearance"]) * 1e3).tolist(),
+                     "impact_peak_bw": np.asarray(t["impact_peak_bw"]).tolist()})
     return rows
 
 
 def print_strides(name: str, run: dict) -> None:
     """One line per stride of a one-seed run."""
-    clearance = run["swing_clearance_mm"]
-    print(f"\n{name} ({run['scenario']}, {run['env_kwargs'] or 'same start'}): gait speed {run['gait_speed_m_s']:.2f} m/s"
-          + ("" if clearance is None else f", planned swing clearance {clearance:.1f} mm"))
+    clearance, toe = run["swing_clearance_mm"], run["min_toe_clearance_mm"]
+    print(f"\n{name} ({run['scenario']}, {run['env_kwargs'] or 'same start'}): "
+          f"gait speed {run['gait_speed_m_s']:.2f} m/s"
+          + ("" if clearance is None else f", planned: swing clearance {clearance:.1f} mm (the toe leaving the "
+             f"ground), minimum toe clearance {toe:.1f} mm (mid-swing)"))
     print("stride | status | speed | master RMS hip/knee/ankle | bionic knee | GRF/W | slip a/b mm | "
           "stance a/b | knee work +/- J | loop mm | flips")
     for r in run["rows"]:
@@ -112,8 +118,10 @@ def main(argv: list[str] | None = None) -> dict:
             per_seed = [stride_rows(evaluate(OpenClosedILC.for_env(env, config), env, args.strides, seed=seed))
                         for seed in seeds]
             fitted = env.unwrapped.fitted
+            planned = {key: None if fitted is None else fitted.info[f"{key[:-3]}_m"] * 1e3
+                       for key in ("swing_clearance_mm", "min_toe_clearance_mm")}
             result[name] = {"scenario": scenario, "env_kwargs": kwargs, "gait_speed_m_s": env.unwrapped.gait_speed,
-                            "swing_clearance_mm": None if fitted is None else fitted.info["swing_clearance_m"] * 1e3}
+                            **planned}
         finally:
             env.close()
         if len(seeds) == 1:
