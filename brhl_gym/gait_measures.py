@@ -7,6 +7,7 @@ Pure functions on arrays, used by ``BRHL/Walk-v0`` for its trial record (:mod:`b
   80 % of that peak, body weights per second), at the resolution the forces are given in (the physics step);
 - :func:`minimum_toe_clearance`: the lowest height of the toe (the ball of the foot) over the middle half
   of the longest swing;
+- :func:`knee_function`: a knee's peak swing flexion, its angle at heel strike and its stance flexion;
 - :func:`step_lengths` and :func:`symmetry_index`: the step length of each leg at its touchdown and the
   symmetry index 100 |a - b| / ((a + b) / 2) (%) of a measure of the two legs (the symmetry index of
   Robinson et al. 1987, *Arch Phys Med Rehabil*; recalled, not re-read);
@@ -61,6 +62,18 @@ def impact_and_loading(force: np.ndarray, dt: float, weight: float) -> tuple[flo
     return peak / weight, rate / weight
 
 
+def longest_run(mask: np.ndarray) -> tuple[int, int]:
+    """(length, first index) of the longest run of true samples in ``mask`` (the later of equal ones), or (0, 0)."""
+    best, start = (0, 0), None
+    for i, s in enumerate([*np.asarray(mask, dtype=bool), False]):
+        if s and start is None:
+            start = i
+        elif not s and start is not None:
+            best = max(best, (i - start, start))
+            start = None
+    return best
+
+
 def minimum_toe_clearance(toe_height: np.ndarray, stance: np.ndarray, min_samples: int = 4) -> float:
     """The lowest toe height (m) over the middle half of the longest run of swing samples; 0 without one.
 
@@ -69,19 +82,34 @@ def minimum_toe_clearance(toe_height: np.ndarray, stance: np.ndarray, min_sample
         stance: (n,) whether the foot bore load.
         min_samples: the shortest swing counted.
     """
-    swing = ~np.asarray(stance, dtype=bool)
-    best, start = (0, 0), None
-    for i, s in enumerate([*swing, False]):
-        if s and start is None:
-            start = i
-        elif not s and start is not None:
-            best = max(best, (i - start, start))
-            start = None
-    length, first = best
+    length, first = longest_run(~np.asarray(stance, dtype=bool))
     if length < min_samples:
         return 0.0
     middle = np.asarray(toe_height, dtype=float)[first + length // 4:first + length - length // 4]
     return float(middle.min())
+
+
+def knee_function(knee: np.ndarray, stance: np.ndarray, min_samples: int = 4) -> tuple[float, float, float]:
+    """(peak swing flexion, knee angle at heel strike, stance flexion) of one knee over a stride (its angle's unit).
+
+    The functional measures of a prosthetic knee (what a semi-active knee's controller is set for):
+
+    - peak swing flexion: the largest knee angle over the longest run of swing samples;
+    - at heel strike: the angle at the first sample of the longest run of stance samples (a leg whose stance
+      opens the stride gives its start state, which is its heel strike);
+    - stance flexion: the largest angle over the first half of that stance run (weight acceptance).
+
+    Each is 0 where the stride has no swing (or stance) of ``min_samples``. ``knee``: (n,) flexion angles;
+    ``stance``: (n,) whether the foot bore load.
+    """
+    knee = np.asarray(knee, dtype=float)
+    stance = np.asarray(stance, dtype=bool)
+    swing_length, swing_first = longest_run(~stance)
+    peak = float(knee[swing_first:swing_first + swing_length].max()) if swing_length >= min_samples else 0.0
+    length, first = longest_run(stance)
+    if length < min_samples:
+        return peak, 0.0, 0.0
+    return peak, float(knee[first]), float(knee[first:first + max(1, length // 2)].max())
 
 
 def step_lengths(heel_x: np.ndarray, stance: np.ndarray) -> tuple[float, float]:

@@ -12,6 +12,8 @@ import brhl_gym  # noqa: F401
 from brhl_gym.gait_measures import (
     cost_of_transport,
     impact_and_loading,
+    knee_function,
+    longest_run,
     minimum_toe_clearance,
     positive_work,
     saturated_sign_flips,
@@ -40,6 +42,21 @@ def test_toe_clearance_is_the_lowest_of_the_middle_of_the_longest_swing() -> Non
     # the middle half of the 20 swing samples is samples 15-24: the lowest, the 6th of the ramp
     assert minimum_toe_clearance(toe, stance) == pytest.approx(0.1 * 5 / 19)
     assert minimum_toe_clearance(toe, np.ones(38, dtype=bool)) == 0.0  # never left the ground
+
+
+@pytest.mark.unit
+def test_knee_function_reads_swing_peak_heel_strike_and_stance_flexion() -> None:
+    # a stride that opens in swing (the bionic leg's): swing 0-39 peaking at 60, heel strike at 40 with the
+    # knee at 5, flexing to 18 in the first half of the stance (40-99), then 30 in its second half
+    knee = np.concatenate([60.0 * np.sin(np.linspace(0.0, np.pi, 40)),
+                           5.0 + 13.0 * np.sin(np.linspace(0, np.pi, 30)), np.full(30, 30.0)])
+    stance = np.arange(100) >= 40
+    peak, strike, flexion = knee_function(knee, stance)
+    assert peak == pytest.approx(60.0 * np.sin(np.pi * 20 / 39)) and strike == 5.0
+    assert flexion == pytest.approx(5.0 + 13.0 * np.sin(np.pi * 14 / 29))  # 30 lies in the second half
+    assert knee_function(knee, np.ones(100, dtype=bool)) == (0.0, knee[0], knee[:50].max())  # no swing: stance from 0
+    assert knee_function(knee, np.zeros(100, dtype=bool))[1:] == (0.0, 0.0)  # no stance
+    assert longest_run([1, 1, 0, 1, 1, 0]) == (2, 3) and longest_run([0, 0]) == (0, 0)  # the later of equal runs
 
 
 @pytest.mark.unit
@@ -88,6 +105,11 @@ def test_a_walking_stride_records_its_measures_and_its_physics_steps_add_up() ->
         assert 0.0 <= trial["impact_peak_bw"][foot] <= physics[:, foot].max() / weight + 1e-12
     assert trial["positive_work"] > 0 and trial["cost_of_transport"] > 0
     assert trial["saturated_sign_flips"].shape == (3,) and trial["saturated_sign_flips"].dtype.kind == "i"
+    knees = trial["knee_function_deg"]  # per leg: the recorded knee angles' own peak, heel strike, stance flexion
+    assert knees.shape == (2, 3) and trial["knee_function_reference_deg"].shape == (3,)
+    for leg, joint in ((0, 1), (1, 4)):
+        assert knees[leg, 0] <= np.degrees(trial["q"][:, joint].max()) + 1e-9
+        assert np.degrees(trial["q"][:, joint].min()) - 1e-9 <= knees[leg, 1] <= knees[leg, 2]
     clearance = trial["min_toe_clearance"]
     assert clearance.shape == (2,) and np.all(clearance > -env.unwrapped.rig.max_penetration)  # above the ground
     assert not any(np.isnan(np.atleast_1d(v)).any() for v in trial.values() if isinstance(v, float | np.ndarray)

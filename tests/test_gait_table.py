@@ -33,6 +33,8 @@ def test_a_walking_cell_keeps_its_last_strides_measures_and_a_track_cell_none() 
     assert {k: float(arrays[f"gait_{k}"]) for k in GAIT_COLUMNS} == expected
     assert expected["slip_mm_prosthetic"] == trial["slip_total"][1] * 1e3
     assert expected["sign_flips"] == trial["saturated_sign_flips"].sum()
+    assert expected["knee_at_heel_strike_deg"] == trial["knee_function_deg"][1][1]  # the prosthetic knee's
+    assert expected["knee_swing_peak_reference_deg"] == trial["knee_function_reference_deg"][0]
     _, track, _ = run_cell(Cell("pd", "nominal", 0, 1))
     assert not any(k.startswith("gait_") for k in track)
 

@@ -25,11 +25,15 @@ FEET = ("robot", "prosthetic")
 PER_FOOT = (("slip_mm", "slip_total", 1e3), ("impact_bw", "impact_peak_bw", 1.0),
             ("loading_rate_bw_s", "loading_rate_bw_per_s", 1.0), ("toe_clearance_mm", "min_toe_clearance", 1e3))
 """(column stem, trial key, scale): the measures given per foot."""
+KNEE_COLUMNS = ("knee_swing_peak_deg", "knee_at_heel_strike_deg", "knee_stance_flexion_deg")
+"""The prosthetic knee's functional measures (:func:`brhl_gym.gait_measures.knee_function`), in its order."""
 GAIT_COLUMNS = ("sign_flips", *(f"{stem}_{foot}" for stem, _, _ in PER_FOOT for foot in FEET),
-                "step_symmetry_pct", "stance_symmetry_pct", "cost_of_transport")
+                "step_symmetry_pct", "stance_symmetry_pct", "cost_of_transport", *KNEE_COLUMNS,
+                "knee_swing_peak_reference_deg")
 """The gait table's columns: saturated sign flips of the bionic torques (summed over the three joints), per
 foot slip (mm), impact peak (body weights), loading rate (body weights/s) and minimum toe clearance (mm),
-step-length and stance-time symmetry indices (%), and the cost of transport."""
+step-length and stance-time symmetry indices (%), the cost of transport, the prosthetic knee's peak swing
+flexion, angle at heel strike and stance flexion (deg), and its reference's peak swing flexion (deg)."""
 GAIT_FILE = "gait.csv"
 """The merged gait rows in a board's folder."""
 
@@ -45,6 +49,8 @@ def gait_values(trial: dict) -> dict[str, float] | None:
     out |= {"step_symmetry_pct": float(trial["step_length_symmetry"]),
             "stance_symmetry_pct": float(trial["stance_time_symmetry"]),
             "cost_of_transport": float(trial["cost_of_transport"])}
+    out |= {column: float(v) for column, v in zip(KNEE_COLUMNS, trial["knee_function_deg"][1], strict=True)}
+    out["knee_swing_peak_reference_deg"] = float(trial["knee_function_reference_deg"][0])
     return out
 
 

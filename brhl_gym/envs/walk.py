@@ -14,6 +14,7 @@ from brhl_gym.gait_fit import FitSettings, FittedGait, fit_gait_cached
 from brhl_gym.gait_measures import (
     cost_of_transport,
     impact_and_loading,
+    knee_function,
     minimum_toe_clearance,
     positive_work,
     saturated_sign_flips,
@@ -115,7 +116,10 @@ class BRHLWalkEnv(BRHLTrackEnv):
     ``stance_time_symmetry`` (%: 100 |a - b| / mean), ``positive_work`` (J: the joints' positive work,
     the bionic knee's drive included), ``cost_of_transport`` (positive work / (m g stride length)) and
     ``saturated_sign_flips`` (3: per bionic joint, torque reversals from one limit towards the other
-    between consecutive steps, a control-rate limit cycle).
+    between consecutive steps, a control-rate limit cycle), ``knee_function_deg`` ((2, 3): per leg, the
+    knee's peak swing flexion, its angle at heel strike and its stance flexion, deg;
+    :func:`~brhl_gym.gait_measures.knee_function`) and ``knee_function_reference_deg`` (3: the same of the
+    bionic knee's reference over the bionic foot's stance).
     A measure a stride cannot give (no touchdown, no swing, no progress) takes the value
     :mod:`brhl_gym.gait_measures` names for it, never NaN.
 
@@ -302,7 +306,10 @@ class BRHLWalkEnv(BRHLTrackEnv):
         # positive work: every joint but the bionic knee's drive by tau dq, the drive by its own work record
         work = positive_work(trial["torque"], trial["q"], self._q_start, (0, 1, 2, 3, 5)) + rec["work"][0]
         fraction = trial["stance_fraction"]
-        return {"grf_vertical_physics": normals, "impact_peak_bw": np.array([p for p, _ in impact]),
+        knees = np.degrees(np.array([knee_function(trial["q"][:, j], stance[:, i]) for i, j in ((0, 1), (1, 4))]))
+        return {"knee_function_deg": knees,
+                "knee_function_reference_deg": np.degrees(knee_function(trial["reference"][:, 1], stance[:, 1])),
+                "grf_vertical_physics": normals, "impact_peak_bw": np.array([p for p, _ in impact]),
                 "loading_rate_bw_per_s": np.array([r for _, r in impact]),
                 "min_toe_clearance": np.array([minimum_toe_clearance(toe[:, i], stance[:, i]) for i in (0, 1)]),
                 "step_length": np.array(steps), "step_length_symmetry": symmetry_index(*steps),

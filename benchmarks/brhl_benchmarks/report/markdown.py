@@ -132,12 +132,15 @@ def gait_markdown(gait: dict, protocol) -> list[str]:
              "summed over the physics steps in which the foot bore load), impact peak (body weights, the "
              "largest vertical force within 50 ms of a touchdown, per physics step), loading rate (body weights "
              "per s, from 20 % to 80 % of that peak), minimum toe clearance in swing (mm), step-length and "
-             "stance-time symmetry indices (%, 100 |a - b| / mean) and the cost of transport (positive joint "
-             "work over weight times stride length). Definitions: `brhl_gym.gait_measures`.", ""]
+             "stance-time symmetry indices (%, 100 |a - b| / mean), the cost of transport (positive joint "
+             "work over weight times stride length) and the prosthetic knee's function (°): its peak swing "
+             "flexion (its reference's in brackets), its angle at heel strike and its stance flexion (the "
+             "largest over the first half of the stance). Definitions: `brhl_gym.gait_measures`.", ""]
     for scenario in scenarios:
         lines += [f"### {scenario}", "",
                   "| entry | sign flips | slip (mm) | impact peak (BW) | loading rate (BW/s) | min toe clearance (mm) "
-                  "| step / stance symmetry (%) | cost of transport |", "|---|---|---|---|---|---|---|---|"]
+                  "| step / stance symmetry (%) | cost of transport | prosthetic knee: swing peak (reference) / "
+                  "heel strike / stance flexion (°) |", "|---|---|---|---|---|---|---|---|---|"]
         for entry in (e for e in protocol.entries if e in gait[scenario]):
             g = gait[scenario][entry]
 
@@ -147,7 +150,9 @@ def gait_markdown(gait: dict, protocol) -> list[str]:
             lines.append(f"| `{entry}` | {_mean_sd(g['sign_flips'], 0)} | {pair('slip_mm', 1)} | {pair('impact_bw', 2)} "
                          f"| {pair('loading_rate_bw_s', 0)} | {pair('toe_clearance_mm', 1)} | "
                          f"{_mean_sd(g['step_symmetry_pct'], 1)} / {_mean_sd(g['stance_symmetry_pct'], 1)} | "
-                         f"{_mean_sd(g['cost_of_transport'], 2)} |")
+                         f"{_mean_sd(g['cost_of_transport'], 2)} | {_mean_sd(g['knee_swing_peak_deg'], 1)} "
+                         f"({_mean_sd(g['knee_swing_peak_reference_deg'], 1)}) / "
+                         f"{_mean_sd(g['knee_at_heel_strike_deg'], 1)} / {_mean_sd(g['knee_stance_flexion_deg'], 1)} |")
         lines.append("")
     return lines
 

@@ -57,7 +57,9 @@ def stride_rows(records) -> list[dict]:
                      "max_loop_error_mm": t["max_loop_error"] * 1e3,
                      "saturated_sign_flips": t["saturated_sign_flips"].tolist(),
                      "min_toe_clearance_mm": (np.asarray(t["min_toe_clearance"]) * 1e3).tolist(),
-                     "impact_peak_bw": np.asarray(t["impact_peak_bw"]).tolist()})
+                     "impact_peak_bw": np.asarray(t["impact_peak_bw"]).tolist(),
+                     "knee_function_deg": t["knee_function_deg"].tolist(),
+                     "knee_function_reference_deg": t["knee_function_reference_deg"].tolist()})
     return rows
 
 
