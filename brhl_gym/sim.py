@@ -299,6 +299,11 @@ class BRHLSim:
         return tuple(self._read_joints)
 
     @property
+    def stop_engaged(self) -> bool:
+        """Whether the knee's end stop held the drive joint in the last physics step (a non-smooth event)."""
+        return self._stop_engaged
+
+    @property
     def read_links(self) -> tuple[int, ...]:
         """The link indices whose states one :meth:`read` queries (``pybullet.getLinkStates``), in its order.
 
