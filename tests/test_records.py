@@ -37,6 +37,23 @@ def test_every_record_is_consistent() -> None:
     assert not any(s.held_out for e in ENTRIES.values() for s in map(SCENARIOS.get, e.in_sample))
 
 
+def test_an_entry_runs_on_the_environments_its_record_names() -> None:
+    """``env_ids``: the walking agent only on Walk-v0's scenarios, the Track-v0 agents only on Track-v0's, the
+    laws everywhere; a protocol built for every scenario leaves out the cells an entry cannot run."""
+    from brhl_benchmarks.entries import applies
+    from brhl_benchmarks.scenarios import TRACK, WALK
+
+    for scenario, record in SCENARIOS.items():
+        assert applies("ppo_walk", scenario) == (record.env_id == WALK)
+        assert applies("ppo_walk_warm_started_ilc__seed1", scenario) == (record.env_id == WALK)
+        assert applies("ppo_dr", scenario) == (record.env_id == TRACK) == applies("norm_optimal_ilc", scenario)
+        assert applies("open_closed_ilc", scenario) and applies("my_package:make", scenario)
+    assert ENTRIES["ppo_walk__seed1"].env_ids == (WALK,) and ENTRIES["ppo_walk"].agent == "ppo_walk"
+    protocol = Protocol(entries=("ppo_walk", "pd"), scenarios=("nominal", "walk_nominal"), seeds=(0,), iterations=1)
+    assert {(c.entry, c.scenario) for c in protocol.cells()} == {("ppo_walk", "walk_nominal"), ("pd", "nominal"),
+                                                                 ("pd", "walk_nominal")}
+
+
 def test_one_record_each_reaches_the_cli_the_cells_and_the_report(registered, tmp_path) -> None:
     help_text = parser().format_help()
     assert "test_gentle_noise" in help_text and "test_pd" in help_text

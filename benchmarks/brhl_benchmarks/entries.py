@@ -49,7 +49,7 @@ from brhl_baselines.ilc_law import AdaptiveILC
 from brhl_baselines.numpy_policy import NumpyPolicy
 from brhl_baselines.presets import NORM_OPTIMAL_TUNED_PATH, TUNED_PATH, TUNED_WALK_PATH, make_ilc, make_norm_optimal
 from brhl_baselines.rl import MODELS, RLController
-from brhl_benchmarks.scenarios import SCENARIOS
+from brhl_benchmarks.scenarios import SCENARIOS, TRACK, WALK
 from brhl_gym.errors import ArgumentError
 
 SEED_MARK = "__seed"
@@ -88,7 +88,7 @@ class Entry:
         summary: one line: what the controller is.
         in_sample: the scenarios whose conditions selected its preset or trained its agent (on other
             seeds where the scenario is random): its rows there are in-sample.
-        track_only: it runs on ``BRHL/Track-v0`` only.
+        env_ids: the environments it runs on (``()``: every one).
         training_seed_of: for an RL agent's other training seed, the entry it is a seed of.
         borrows_from: the entries whose tuned gains it takes (its rows are in-sample where theirs are).
         identifies_model: its controller identifies a lifted model of the plant when it is made (kept in the
@@ -107,7 +107,7 @@ class Entry:
     family: str
     summary: str
     in_sample: tuple[str, ...] = ()
-    track_only: bool = False
+    env_ids: tuple[str, ...] = ()
     training_seed_of: str | None = None
     borrows_from: tuple[str, ...] = ()
     identifies_model: bool = False
@@ -126,7 +126,7 @@ def _ilc(scheme: str, preset: str) -> Callable:
     return lambda env: make_ilc(env, scheme, preset)
 
 
-AGENT_MODELS = {"ppo_dr": ("ppo_torque_dr", "torque")}
+AGENT_MODELS = {"ppo_dr": ("ppo_torque_dr", "torque"), "ppo_walk": ("ppo_torque_walk", "torque")}
 """Agents whose name is not ``<algo>[_<variant>]``: agent -> (model file stem, variant)."""
 
 
@@ -183,7 +183,7 @@ def _ilc_law(agent: str) -> Callable:
 
 
 def _tuning_effort(scheme: str) -> Callable[[], Effort]:
-    """The tuned presets' grid searches (``ilc_tuned.json``, ``ilc_tuned_walk.json``): configurations x runs x trials."""
+    """The tuned presets' grid searches: configurations x runs x trials of each preset file."""
     def effort() -> Effort:
         trials, parts = 0, []
         for path, flag in ((TUNED_PATH, ""), (TUNED_WALK_PATH, " --env walk")):
@@ -234,12 +234,12 @@ def design_effort(name: str) -> tuple[tuple[str, Effort], ...]:
 
 
 def _rl_entry(name: str, summary: str, memory: bool = False, borrows_from: tuple[str, ...] = (),
-              in_sample: tuple[str, ...] | None = None) -> Entry:
+              in_sample: tuple[str, ...] | None = None, env_id: str = TRACK) -> Entry:
     # the memory agents trained under combined's disturbances (seeds >= 10 000), the others on the nominal env
     if in_sample is None:
         in_sample = ("combined",) if memory else ("nominal",)
     return Entry(name, _rl(name), "RL with memory" if memory else "RL", summary,
-                 in_sample=in_sample, track_only=True, borrows_from=borrows_from,
+                 in_sample=in_sample, env_ids=(env_id,), borrows_from=borrows_from,
                  agent=name, from_agent=_rl, effort=_training_effort(name))
 
 
@@ -258,6 +258,11 @@ _AGENTS = (
     _rl_entry("ppo_increment", "PPO that changes a kept feedforward from trial to trial", memory=True),
     _rl_entry("ppo_learned_gain", "PPO that sets a learning gain on a kept feedforward", memory=True,
               borrows_from=("open_closed_ilc",)),
+    # ppo_dr's recipe on Walk-v0: trained under combined's disturbances there (its torque noise and initial
+    # error are walk_white_noise's and walk_initial_error's), its checkpoint chosen on walking nominal and
+    # white_noise (seeds 100-102)
+    _rl_entry("ppo_walk", "PPO, torque actions, trained on BRHL/Walk-v0 as ppo_dr on Track-v0", env_id=WALK,
+              in_sample=("walk_nominal", "walk_white_noise", "walk_initial_error")),
 )
 """The shipped RL agents, each acting deterministically (the mean of its policy)."""
 SAMPLED = ("ppo", "ppo_dr", "ppo_residual", "ppo_memory", "ppo_residual_memory", "ppo_increment", "ppo_learned_gain")
@@ -279,7 +284,7 @@ _RECORDS = (
           "the paper's law with gains designed on the identified model of the nominal plant", in_sample=("nominal",)),
     Entry("norm_optimal_ilc", make_norm_optimal, "model-based ILC",
           "norm-optimal ILC: the learning gain computed from the identified lifted model",
-          in_sample=("nominal", "white_noise", "mismatch"), track_only=True, borrows_from=("open_closed_ilc",),
+          in_sample=("nominal", "white_noise", "mismatch"), env_ids=(TRACK,), borrows_from=("open_closed_ilc",),
           identifies_model=True, effort=_norm_optimal_effort),
     Entry("pd", PDController.for_env, "feedback", "PD feedback on every joint"),
     Entry("computed_torque", ComputedTorqueController.for_env, "feedback", "computed-torque feedback"),
@@ -290,15 +295,20 @@ _RECORDS = (
       for agent in _AGENTS if agent.name in SAMPLED),
     Entry("ppo_warm_started_ilc", _warm_started_ilc("ppo"), "RL + ILC",
           "the tuned open-closed ILC, warm-started: torque PPO runs the first trial, the law learns from it",
-          track_only=True, borrows_from=("open_closed_ilc", "ppo"), agent="ppo", from_agent=_warm_started_ilc),
+          env_ids=(TRACK,), borrows_from=("open_closed_ilc", "ppo"), agent="ppo", from_agent=_warm_started_ilc),
+    Entry("ppo_walk_warm_started_ilc", _warm_started_ilc("ppo_walk"), "RL + ILC",
+          "ppo_warm_started_ilc on Walk-v0: ppo_walk runs the first stride, the walking preset's law learns from it",
+          env_ids=(WALK,), borrows_from=("open_closed_ilc", "ppo_walk"), agent="ppo_walk",
+          from_agent=_warm_started_ilc),
     Entry("ppo_ilc_law", _ilc_law("ppo_ilc_law"), "RL + ILC",
           "a learned ILC law: PPO sets the tuned open-closed law's learning gains, Q-filter and leakage each trial",
-          in_sample=("nominal", "combined"), track_only=True, borrows_from=("open_closed_ilc",), agent="ppo_ilc_law",
+          in_sample=("nominal", "combined"), env_ids=(TRACK,), borrows_from=("open_closed_ilc",), agent="ppo_ilc_law",
           from_agent=_ilc_law, effort=_training_effort("ppo_ilc_law")),
 )
-"""Norm-optimal ILC and the RL agents run on ``BRHL/Track-v0`` only: the agents' networks take Track-v0's 32
-observations, and the lifted model assumes the fixed crotch, on which the artificial leg does not move the
-bionic one. ``pd``, ``computed_torque`` and the paper's gains were not selected on any scenario."""
+"""Norm-optimal ILC and the RL agents run on the environment they were made for (:attr:`Entry.env_ids`): an
+agent's network takes its environment's observations (32 on Track-v0, 37 on Walk-v0), and the lifted model
+assumes the fixed crotch, on which the artificial leg does not move the bionic one. ``pd``, ``computed_torque``
+and the paper's gains were not selected on any scenario."""
 
 
 def _seed_entries(records) -> tuple[Entry, ...]:
@@ -386,8 +396,9 @@ def in_sample(entry: str, scenario: str) -> bool:
 
 
 def applies(entry: str, scenario: str) -> bool:
-    """Whether ``entry`` runs in ``scenario``: every entry does, but a Track-only one only on Track-v0."""
-    return not (entry in ENTRIES and ENTRIES[entry].track_only) or SCENARIOS[scenario].env_id == "BRHL/Track-v0"
+    """Whether ``entry`` runs in ``scenario``: an entry with :attr:`Entry.env_ids` only on those, others everywhere."""
+    env_ids = ENTRIES[entry].env_ids if entry in ENTRIES else ()
+    return not env_ids or SCENARIOS[scenario].env_id in env_ids
 
 
 def installed_entries() -> dict[str, str]:

@@ -1,5 +1,8 @@
 """Score the shipped RL models with the common evaluator, nominal and under white noise.
 
+A model trained on Walk-v0 (``train_rl --env walk``) is scored on ``walk_nominal`` and ``walk_white_noise``
+(``env`` in its row), the others on Track-v0's ``nominal`` and ``white_noise``.
+
 For each model in ``baselines/brhl_baselines/models/``: its training record (budget, throughput, episodes to E_RMS <
 2 deg during training, best E_RMS on the training curve) and the E_RMS of the saved policy, mean over
 the leaderboard's seeds, in the nominal and the white-noise scenario; for the memory agents also E_RMS
@@ -112,8 +115,10 @@ def score(path: Path) -> dict:
            "training_episodes_to_2deg": record["episodes_to_2deg"], "training_best_rms_deg": record["best_rms_deg"],
            "training_last_fifth_change": last_fifth_change(record["curve"], record["total_steps"]),
            "command": record["command"]}
+    walk = record["settings"].get("env", "track") == "walk"  # a Walk-v0 agent: its walking twins
+    row["env"] = "walk" if walk else "track"
     for scenario in ("nominal", "white_noise"):
-        env = make_env(scenario)
+        env = make_env(f"walk_{scenario}" if walk else scenario)
         controller = RLController.load(path, variant, env)
         rms = [evaluate(controller, env, 1, seed=s)[0].rms_deg for s in LEADERBOARD_SEEDS]
         row[f"{scenario}_rms_deg"] = float(np.mean(rms))
