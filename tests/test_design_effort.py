@@ -49,3 +49,12 @@ def test_the_report_lists_each_entry_once_cheapest_first() -> None:
     rows = [line for line in effort_markdown(protocol) if line.startswith("| `")]
     assert [r.split("`")[1] for r in rows] == ["pd", "ppo", "open_closed_ilc"]
     assert "32,400" in rows[-1] and ENTRIES["pd"].effort is None
+
+
+def test_the_damping_knee_counts_every_stride_its_choice_ran_and_the_ilc_it_borrows() -> None:
+    scored = json.loads((RESULTS / "damping_knee.json").read_text())  # the study's own output, stride by stride
+    strides = sum(len(run["rms_deg"]) for stage in ("grid", "terminal") for setting in scored[stage].values()
+                  for run in setting["seeds"].values())
+    assert strides > 0
+    assert [e for e, _ in design_effort("damping_knee")] == ["damping_knee", "open_closed_ilc"]
+    assert trials("damping_knee") == strides + trials("open_closed_ilc")

@@ -120,6 +120,8 @@ def test_a_walking_stride_records_its_measures_and_its_physics_steps_add_up() ->
 def test_load_cells_observe_the_steps_ground_reaction_in_body_weights() -> None:
     from gymnasium.utils.env_checker import check_env
 
+    from brhl_gym.envs.walk import WALK_OBS_INDEX
+
     env = gym.make("BRHL/Walk-v0", load_cells=True)
     try:
         check_env(env.unwrapped, skip_render_check=True)
@@ -129,7 +131,12 @@ def test_load_cells_observe_the_steps_ground_reaction_in_body_weights() -> None:
         weight = ground.weight - ground.support_force
         for _ in range(60):
             obs, *_, info = env.step(np.zeros(3, dtype=np.float32))
-        np.testing.assert_allclose(obs[37:], (info["grf"] / weight).ravel().astype(np.float32), rtol=1e-6)
+        cells = obs[WALK_OBS_INDEX["load_cells"]]
+        np.testing.assert_allclose(cells, (info["grf"] / weight).ravel().astype(np.float32), rtol=1e-6)
+        # the named slices tile the rig's observations, from Track-v0's 32 to the last
+        slices = list(WALK_OBS_INDEX.values())
+        assert slices[0].start == 32 and slices[-1].stop == obs.size
+        assert all(a.stop == b.start for a, b in zip(slices, slices[1:], strict=False))
         assert obs[37] + obs[39] > 0.5  # the feet carry the body
     finally:
         env.close()

@@ -14,6 +14,7 @@ from rollout import random_actions, run
 import brhl_gym  # noqa: F401
 from brhl_baselines.contract import evaluate
 from brhl_baselines.presets import make_ilc
+from brhl_gym.envs.walk import WALK_OBS_INDEX
 from brhl_gym.errors import ArgumentError
 from brhl_gym.noise import ParameterMismatch
 from brhl_gym.rig import GRAVITY, BoomRig
@@ -136,7 +137,7 @@ def test_info_and_the_stride_summary(walk) -> None:
         x.append(info["crotch"][0])
         if terminated or truncated:
             break
-    np.testing.assert_array_equal(obs[35:37], info["stance"].astype(np.float32))
+    np.testing.assert_array_equal(obs[WALK_OBS_INDEX["stance"]], info["stance"].astype(np.float32))
     assert obs[32] == pytest.approx(info["crotch"][1], abs=1e-6)
     trial = info["trial"]
     assert trial["stride_length"] == pytest.approx(x[-1], abs=1e-9)  # the stride started at x = 0

@@ -5,8 +5,9 @@ open-loop and closed-loop ILC take the paper's Gamma' and Gamma alone. ``tuned``
 ``ilc_tuned.json`` beside this file, written by the tuning script ``python benchmarks/studies/tuning/tune_ilc.py``
 (the procedure and grid are in that script's docstring and in the file). On ``BRHL/Walk-v0`` the ``tuned``
 preset is read from ``ilc_tuned_walk.json`` instead, selected on walking tuning runs by
-``python benchmarks/studies/tuning/tune_ilc.py --env walk``. Every preset file is written through
-:func:`write_preset`, which checks that the readers of this module accept it.
+``python benchmarks/studies/tuning/tune_ilc.py --env walk``. ``damping_knee_tuned.json`` holds the finite-state
+damping knee's schedule, chosen by ``python benchmarks/studies/walk/damping_knee.py``. Every preset file is
+written through :func:`write_preset`, which checks that the readers of this module accept it.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import os
 from dataclasses import replace
 from pathlib import Path
 
+from brhl_baselines.damping_knee import DampingKnee, DampingSchedule
 from brhl_baselines.ilc import ClosedLoopILC, OpenClosedILC, OpenLoopILC
 from brhl_baselines.ilc_config import PAPER, ILCConfig
 from brhl_baselines.norm_optimal import NormOptimalConfig, NormOptimalILC
@@ -41,8 +43,10 @@ PRESETS = ("tuned", "paper", "auto")
 
 SCHEMES = {"open_closed": OpenClosedILC, "open_loop": OpenLoopILC, "closed_loop": ClosedLoopILC}
 """Scheme name -> controller class."""
+DAMPING_KNEE_TUNED_PATH = Path(__file__).with_name("damping_knee_tuned.json")
+"""The finite-state damping knee's schedule (:func:`damping_knee_schedule`), chosen on walking tuning seeds."""
 PRESET_FILES = {"tuned": TUNED_PATH, "tuned_model_input": TUNED_MODEL_INPUT_PATH, "tuned_walk": TUNED_WALK_PATH,
-                "auto": AUTO_PATH, "norm_optimal": NORM_OPTIMAL_TUNED_PATH}
+                "auto": AUTO_PATH, "norm_optimal": NORM_OPTIMAL_TUNED_PATH, "damping_knee": DAMPING_KNEE_TUNED_PATH}
 """Kind of preset file -> where :func:`write_preset` writes it by default and this module reads it."""
 
 
@@ -147,6 +151,23 @@ def make_norm_optimal(env) -> NormOptimalILC:
     return NormOptimalILC.for_env(env, norm_optimal_config())
 
 
+def damping_knee_schedule() -> DampingSchedule:
+    """The damping schedule of ``damping_knee_tuned.json`` (the leaderboard's ``damping_knee``)."""
+    if not DAMPING_KNEE_TUNED_PATH.is_file():
+        raise FileNotFoundError(f"{DAMPING_KNEE_TUNED_PATH} is missing: run "
+                                "`python benchmarks/studies/walk/damping_knee.py` to create it")
+    return _schedule(json.loads(DAMPING_KNEE_TUNED_PATH.read_text())["best"])
+
+
+def _schedule(best: dict) -> DampingSchedule:
+    return DampingSchedule(**{k: tuple(v) if isinstance(v, list) else v for k, v in best.items()})
+
+
+def make_damping_knee(env) -> DampingKnee:
+    """The bionic knee by :func:`damping_knee_schedule`'s finite-state damping, hip and ankle by the tuned ILC."""
+    return DampingKnee.for_env(env, make_ilc(env, "open_closed", "tuned"), damping_knee_schedule())
+
+
 def _check_preset(kind: str, payload: dict) -> None:
     """Raise ArgumentError unless this module's readers accept ``payload`` as the ``kind`` file."""
     if kind in ("tuned", "tuned_model_input", "tuned_walk"):
@@ -157,6 +178,8 @@ def _check_preset(kind: str, payload: dict) -> None:
                    config.initial_input, f"{initial_input!r}, the first input of the {kind} presets")
     elif kind == "auto":
         ILCConfig.from_dict(payload["best"]["config"])
+    elif kind == "damping_knee":
+        _schedule(payload["best"])
     else:
         best = payload["best"]
         NormOptimalConfig(q_filter_hz=best["q_filter_hz"], r_weight=best["r_weight"])
@@ -170,12 +193,14 @@ def write_preset(kind: str, payload: dict, path: str | Path | None = None) -> Pa
 
     Args:
         kind: which preset file: ``"tuned"`` (:func:`tuned_config` from u_0 = 0), ``"tuned_model_input"``
-            (the same from the model's first input), ``"tuned_walk"`` (the same on Walk-v0), ``"auto"`` (:func:`auto_config`) or
-            ``"norm_optimal"`` (:func:`norm_optimal_config`); see :data:`PRESET_FILES`.
+            (the same from the model's first input), ``"tuned_walk"`` (the same on Walk-v0), ``"auto"``
+            (:func:`auto_config`), ``"norm_optimal"`` (:func:`norm_optimal_config`) or ``"damping_knee"``
+            (:func:`damping_knee_schedule`); see :data:`PRESET_FILES`.
         payload: the file's contents. ``tuned*``: ``payload["schemes"][scheme]["best"]`` an
             :class:`~brhl_baselines.ilc_config.ILCConfig` dict for every scheme of :data:`SCHEMES`;
             ``auto``: ``payload["best"]["config"]`` one; ``norm_optimal``: ``payload["best"]`` with the
-            ``q_filter_hz`` (Hz or None) and ``r_weight`` (1/(N m)^2) of the leaderboard's norm-optimal ILC.
+            ``q_filter_hz`` (Hz or None) and ``r_weight`` (1/(N m)^2) of the leaderboard's norm-optimal ILC;
+            ``damping_knee``: ``payload["best"]`` a :class:`~brhl_baselines.damping_knee.DampingSchedule` dict.
         path: where to write instead of the preset's own file (e.g. a tuning script's ``--out``).
 
     Returns:

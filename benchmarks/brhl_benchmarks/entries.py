@@ -47,7 +47,15 @@ from brhl_baselines.contract import Sampled
 from brhl_baselines.feedback import ComputedTorqueController, PDController
 from brhl_baselines.ilc_law import AdaptiveILC
 from brhl_baselines.numpy_policy import NumpyPolicy
-from brhl_baselines.presets import NORM_OPTIMAL_TUNED_PATH, TUNED_PATH, TUNED_WALK_PATH, make_ilc, make_norm_optimal
+from brhl_baselines.presets import (
+    DAMPING_KNEE_TUNED_PATH,
+    NORM_OPTIMAL_TUNED_PATH,
+    TUNED_PATH,
+    TUNED_WALK_PATH,
+    make_damping_knee,
+    make_ilc,
+    make_norm_optimal,
+)
 from brhl_baselines.rl import MODELS, RLController
 from brhl_benchmarks.scenarios import SCENARIOS, TRACK, WALK
 from brhl_gym.errors import ArgumentError
@@ -204,6 +212,13 @@ def _norm_optimal_effort() -> Effort:
                   "the model's identification not counted")
 
 
+def _damping_knee_effort() -> Effort:
+    """The damping schedule's search (``damping_knee_tuned.json``): settings x seeds x strides."""
+    data = json.loads(DAMPING_KNEE_TUNED_PATH.read_text())
+    searched, seeds, k = data["searched"], len(data["tuning_seeds"]), data["strides"]
+    return Effort(searched * seeds * k, f"{searched} schedules x {seeds} seeds x {k} strides (damping_knee study)")
+
+
 def _training_effort(agent: str) -> Callable[[], Effort]:
     """An agent's training budget from its shipped record: training trials (episodes), and steps."""
     def effort() -> Effort:
@@ -286,6 +301,11 @@ _RECORDS = (
           "norm-optimal ILC: the learning gain computed from the identified lifted model",
           in_sample=("nominal", "white_noise", "mismatch"), env_ids=(TRACK,), borrows_from=("open_closed_ilc",),
           identifies_model=True, effort=_norm_optimal_effort),
+    # chosen with walk_white_noise's torque noise on the damper knee (seeds 1000-1002)
+    Entry("damping_knee", make_damping_knee, "ILC",
+          "the bionic knee by finite-state damping (it only brakes), hip and ankle by the tuned open-closed ILC",
+          in_sample=("walk_mr_damper", "walk_white_noise"), env_ids=(WALK,), borrows_from=("open_closed_ilc",),
+          effort=_damping_knee_effort),
     Entry("pd", PDController.for_env, "feedback", "PD feedback on every joint"),
     Entry("computed_torque", ComputedTorqueController.for_env, "feedback", "computed-torque feedback"),
     *_AGENTS,

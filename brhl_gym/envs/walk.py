@@ -29,6 +29,10 @@ START_CONTACT = 1e-3
 """A foot whose lowest point is at most this high (m) when a stride starts counts as in stance."""
 WALK_OBS_BOUNDS = np.array([2.0, 10.0, 10.0, 1.0, 1.0], dtype=np.float32)
 """Bounds of the rig's observations (crotch z, vx, vz, two stance flags), appended to Track-v0's 32."""
+WALK_OBS_INDEX = {"crotch_height": slice(32, 33), "crotch_velocity": slice(33, 35), "stance": slice(35, 37),
+                  "load_cells": slice(37, 41)}
+"""Where the rig's observations sit (after Track-v0's :data:`~brhl_gym.envs.track.OBS_INDEX`); ``stance`` is
+the artificial foot's flag, then the bionic's; ``load_cells`` only with ``load_cells=True``."""
 LOAD_CELL_BOUND = 10.0
 """Bound of the load-cell observations (body weights): each foot's mean vertical and horizontal ground reaction."""
 WALKING_TORQUE_LIMITS = {"artificial": (250.0, 200.0, 120.0), "bionic": (250.0, 200.0, 120.0)}
