@@ -37,6 +37,7 @@ from brhl_gym.errors import expect
 
 STATES = ("stance_flexion", "stance_extension", "pre_swing", "swing_flexion", "swing_extension")
 """The controller's states, in the order of :attr:`DampingKnee.state`'s values."""
+_STANCE_FLEXION, _STANCE_EXTENSION, _PRE_SWING, _SWING_FLEXION, _SWING_EXTENSION = range(len(STATES))
 _KNEE = 1  # the bionic knee's place in the action and in the joint slices
 _Q, _QD, _REF = (OBS_INDEX[k].start + _KNEE for k in ("bionic_q", "bionic_qd", "reference_q"))
 _STANCE = WALK_OBS_INDEX["stance"].start + 1  # the bionic foot's flag
@@ -96,6 +97,7 @@ class DampingKnee(TrialController):
         expect(knee_limit > 0, "knee_limit", knee_limit, "a positive torque in N m")
         self.base, self.knee_limit = base, float(knee_limit)
         self.schedule = schedule if schedule is not None else DampingSchedule()
+        self._terminal_angle = math.radians(self.schedule.terminal_angle_deg)
         self.swing_damping = self.schedule.swing_flexion
         """The swing-flexion damping of the next stride (N m s/rad), adapted after every stride."""
         self.strides: list[tuple[float, float, float]] = []
@@ -128,30 +130,30 @@ class DampingKnee(TrialController):
         q, rate, reference = (float(observation[i]) for i in (_Q, _QD, _REF))
         self.state = self._next_state(self.state, observation[_STANCE] > 0.5, rate)
         self._target = max(self._target, reference)
-        if self.state >= 3:
+        if self.state >= _SWING_FLEXION:
             self._peak = max(self._peak, q)
         action[_KNEE] = min(max(-self.damping(self.state, q) * rate / self.knee_limit, -1.0), 1.0)
         return action
 
     def _next_state(self, state: int | None, loaded: bool, rate: float) -> int:
         band = self.schedule.rate_band
-        if state is None:
-            return 2 if loaded else 3  # a stride starts at a leg's heel strike: the other leg is in pre-swing
-        if loaded and state >= 3:
-            return 0
-        if not loaded and state <= 2:
-            return 3
-        if state in (0, 3) and rate < -band:
-            return state + 1
-        if state == 1 and rate > band:
-            return 2
+        if state is None:  # a stride starts at a leg's heel strike: the other leg is in pre-swing
+            return _PRE_SWING if loaded else _SWING_FLEXION
+        if loaded and state >= _SWING_FLEXION:
+            return _STANCE_FLEXION
+        if not loaded and state <= _PRE_SWING:
+            return _SWING_FLEXION
+        if state in (_STANCE_FLEXION, _SWING_FLEXION) and rate < -band:
+            return state + 1  # stance or swing extension
+        if state == _STANCE_EXTENSION and rate > band:
+            return _PRE_SWING
         return state
 
     def damping(self, state: int, q: float) -> float:
         """The damping b (N m s/rad) in ``state`` (an index of :data:`STATES`) at knee flexion ``q`` (rad)."""
         s = self.schedule
-        if state == 4:
-            return s.terminal_extension if q < math.radians(s.terminal_angle_deg) else s.swing_extension
+        if state == _SWING_EXTENSION:
+            return s.terminal_extension if q < self._terminal_angle else s.swing_extension
         return (s.stance_flexion, s.stance_extension, s.pre_swing, self.swing_damping)[state]
 
     def end_trial(self, trial: dict) -> None:
